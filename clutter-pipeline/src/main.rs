@@ -1,0 +1,50 @@
+//! The `clutter` command-line tool.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "clutter", version, about = "RGB-D perception and suction grasping in clutter")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the demo. So far: register the raw depth of a real APC 2016 shelf
+    /// scene into its colour camera and compare with the toolbox's own
+    /// registration (the perception stages are added as they land).
+    Demo {
+        /// APC toolbox scene folder (default: the shared APC 2016 bin B scene).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Print one JSON object instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo { scene, json } => {
+            let scene = scene.unwrap_or_else(|| clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b"));
+            let r = clutter_pipeline::demo::run_reprojection_demo(&scene)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+            } else {
+                let s = &r.stats;
+                println!("clutter demo: depth-to-colour reprojection on {}", scene.display());
+                println!("  frames:               {}", r.frames);
+                println!("  median |error|:       {:.2} mm", s.median_abs_m * 1e3);
+                println!("  90th pct |error|:     {:.2} mm", s.p90_abs_m * 1e3);
+                println!("  coverage of reference: {:.3}", s.coverage);
+                println!("  reprojection time:    {:.2} ms/frame (median)", r.median_reproject_ms);
+                println!("(Only the calibration stage exists so far; detection, segmentation and grasping follow.)");
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,3 @@
+//! Readers for on-disk RGB-D data sets.
+
+pub mod apc;

@@ -1,0 +1,170 @@
+//! A scene folder of the APC 2016 vision toolbox layout:
+//!
+//! ```text
+//! cam.info.txt
+//! frame-000000.color.png      colour, colour camera
+//! frame-000000.depth.png      depth registered to the colour camera (bit-rotated)
+//! raw/frame-000000.depth.png  raw depth in the depth camera (bit-rotated, optional)
+//! segm/frame-000000.segm.png  labels (optional)
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use crate::camera::CameraIntrinsics;
+use crate::error::{Result, RgbdError};
+use crate::image::{DepthImage, RgbImage};
+use crate::io::{ApcCamInfo, DepthEncoding, GrayImage, read_depth_png, read_gray8_png, read_rgb_png};
+
+/// Image size of the toolbox's RealSense F200/SR300 streams, used when a
+/// scene has no image to read the size from.
+pub const APC_IMAGE_SIZE: (u32, u32) = (640, 480);
+
+/// An APC toolbox scene folder.
+#[derive(Debug, Clone)]
+pub struct ApcScene {
+    dir: PathBuf,
+    info: ApcCamInfo,
+    frames: Vec<String>,
+}
+
+impl ApcScene {
+    /// Opens a scene: parses `cam.info.txt` and lists the `frame-*.color.png`
+    /// files (sorted by name).
+    ///
+    /// # Errors
+    /// [`RgbdError::Io`] when the folder or `cam.info.txt` cannot be read,
+    /// parse errors of [`ApcCamInfo::parse`], [`RgbdError::Missing`] when
+    /// there are no frames.
+    pub fn open(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref().to_path_buf();
+        let info = ApcCamInfo::read(dir.join("cam.info.txt"))?;
+        let mut frames: Vec<String> = std::fs::read_dir(&dir)
+            .map_err(|e| RgbdError::io(&dir, e))?
+            .filter_map(|e| e.ok())
+            .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".color.png")).map(str::to_owned))
+            .filter(|n| n.starts_with("frame-"))
+            .collect();
+        frames.sort();
+        if frames.is_empty() {
+            return Err(RgbdError::Missing { name: dir.display().to_string(), what: "frame-*.color.png files".into() });
+        }
+        Ok(ApcScene { dir, info, frames })
+    }
+
+    /// The scene folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+    /// The parsed calibration.
+    pub fn info(&self) -> &ApcCamInfo {
+        &self.info
+    }
+    /// Frame names (`frame-000000`, …) in order.
+    pub fn frames(&self) -> &[String] {
+        &self.frames
+    }
+
+    fn frame(&self, index: usize) -> Result<&str> {
+        self.frames.get(index).map(String::as_str).ok_or_else(|| {
+            RgbdError::InvalidArgument(format!("frame index {index} out of range (scene has {})", self.frames.len()))
+        })
+    }
+
+    /// Colour image of frame `index`.
+    ///
+    /// # Errors
+    /// Reader errors, or [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn color(&self, index: usize) -> Result<RgbImage> {
+        read_rgb_png(self.dir.join(format!("{}.color.png", self.frame(index)?)))
+    }
+
+    /// Depth registered to the colour camera.
+    ///
+    /// # Errors
+    /// Reader errors, or [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn registered_depth(&self, index: usize) -> Result<DepthImage> {
+        read_depth_png(self.dir.join(format!("{}.depth.png", self.frame(index)?)), DepthEncoding::Apc2016BitRotated)
+    }
+
+    /// Raw depth in the depth camera (`raw/`).
+    ///
+    /// # Errors
+    /// Reader errors (including [`RgbdError::Io`] when `raw/` is absent), or
+    /// [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn raw_depth(&self, index: usize) -> Result<DepthImage> {
+        read_depth_png(
+            self.dir.join("raw").join(format!("{}.depth.png", self.frame(index)?)),
+            DepthEncoding::Apc2016BitRotated,
+        )
+    }
+
+    /// Label image (`segm/`): value / 6 = 1-based index into the
+    /// alphabetical APC 2016 object list, 0 = background.
+    ///
+    /// # Errors
+    /// Reader errors, or [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn labels(&self, index: usize) -> Result<GrayImage> {
+        read_gray8_png(self.dir.join("segm").join(format!("{}.segm.png", self.frame(index)?)))
+    }
+
+    /// Colour intrinsics with the size of `image`.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidIntrinsics`].
+    pub fn color_intrinsics(&self, width: u32, height: u32) -> Result<CameraIntrinsics> {
+        self.info.color_intrinsics(width, height)
+    }
+
+    /// Depth intrinsics for a `width × height` depth image.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidIntrinsics`].
+    pub fn depth_intrinsics(&self, width: u32, height: u32) -> Result<CameraIntrinsics> {
+        self.info.depth_intrinsics(width, height)
+    }
+}
+
+/// Result of [`reprojection_check`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ReprojectionReport {
+    /// Frames processed.
+    pub frames: usize,
+    /// Pooled error statistics over all frames.
+    pub stats: crate::metrics::DepthErrorStats,
+    /// Median wall time of the reprojection itself per frame, milliseconds
+    /// (file decoding excluded).
+    pub median_reproject_ms: f64,
+    /// Median wall time per frame including reading both depth PNGs, ms.
+    pub median_total_ms: f64,
+}
+
+/// Reprojects every frame's raw depth (`raw/`) into the colour camera with
+/// the scene's calibration and compares it with the registered depth the
+/// toolbox ships — an end-to-end check of intrinsics, extrinsics direction,
+/// depth decoding and reprojection on real sensor data.
+///
+/// # Errors
+/// Reader errors for any frame, or reprojection errors.
+pub fn reprojection_check(scene: &ApcScene, options: &crate::ReprojectOptions) -> Result<ReprojectionReport> {
+    let mut acc = crate::metrics::DepthErrorAccumulator::default();
+    let (mut reproject_ms, mut total_ms) = (Vec::new(), Vec::new());
+    for i in 0..scene.frames().len() {
+        let t0 = std::time::Instant::now();
+        let raw = scene.raw_depth(i)?;
+        let reference = scene.registered_depth(i)?;
+        let depth_cam = scene.depth_intrinsics(raw.width(), raw.height())?;
+        let color_cam = scene.color_intrinsics(reference.width(), reference.height())?;
+        let t1 = std::time::Instant::now();
+        let out = crate::reproject_depth(&raw, &depth_cam, &color_cam, &scene.info().color_from_depth, options)?;
+        let t2 = std::time::Instant::now();
+        acc.add(&out, &reference)?;
+        reproject_ms.push((t2 - t1).as_secs_f32() * 1e3);
+        total_ms.push((t2 - t0).as_secs_f32() * 1e3);
+    }
+    Ok(ReprojectionReport {
+        frames: scene.frames().len(),
+        stats: acc.finish(),
+        median_reproject_ms: crate::metrics::percentile(&mut reproject_ms, 0.5),
+        median_total_ms: crate::metrics::percentile(&mut total_ms, 0.5),
+    })
+}
