@@ -6,8 +6,8 @@
 
 use std::path::PathBuf;
 
-use rgbd_fusion::datasets::apc::{reprojection_check, ApcScene};
 use rgbd_fusion::ReprojectOptions;
+use rgbd_fusion::datasets::apc::{ApcScene, reprojection_check};
 
 fn scene_dir() -> Option<PathBuf> {
     let base = std::env::var_os("CLUTTER_SHARED_DATA")
