@@ -1,6 +1,8 @@
 //! # ur10-kinematics
 //!
-//! UR10 arm with a linear + rotary suction end effector: FK, analytic and nullspace IK, keyframe motions, collision checks.
-//!
-//! **Not implemented yet**: this crate is a placeholder in the workspace; its
-//! API lands with issue 7. See the crate README for the planned scope.
+//! WIP
+pub mod chain;
+mod error;
+pub mod robot;
+pub mod ur;
+pub use error::{KinematicsError, Result};
