@@ -5,7 +5,7 @@
 //! (`a = [0, a2, a3, 0, 0, 0]`, `d = [d1, 0, 0, d4, d5, d6]`,
 //! `α = [π/2, 0, 0, π/2, −π/2, 0]`). [`UrGeometry::fk`] returns
 //! `dh_base_from_flange`; the ROS `base_link` frame is rotated by π about
-//! z from the DH base (see [`crate::BASE_LINK_FROM_DH_BASE`]).
+//! z from the DH base (see [`crate::robot::base_link_from_dh_base`]).
 //!
 //! The inverse is derived directly in these frames (same structure as the
 //! ROS-Industrial `ur_kinematics` solver: shoulder, wrist 2, wrist 3, then the
@@ -143,6 +143,12 @@ pub fn nearest_equivalent(q: f64, seed: f64, lower: f64, upper: f64) -> Option<f
 /// Wraps an angle into `(−π, π]`.
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
+    if a > -PI && a <= PI {
+        return a;
+    }
+    if !a.is_finite() {
+        return a;
+    }
     let r = a.rem_euclid(TAU);
     if r > PI { r - TAU } else { r }
 }
@@ -176,17 +182,27 @@ impl UrGeometry {
         let (s6, c6) = q[5].sin_cos();
         let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
         let (s234, c234) = (s23 * c4 + c23 * s4, c23 * c4 - s23 * s4);
-        // R1 = Rz(q1) Rx(π/2); A = Rz(q234) Rx(π/2); B = Rz(q5) Rx(−π/2).
-        let r1 = Matrix3::new(c1, 0.0, s1, s1, 0.0, -c1, 0.0, 1.0, 0.0);
-        let a = Matrix3::new(c234, 0.0, s234, s234, 0.0, -c234, 0.0, 1.0, 0.0);
-        let b = Matrix3::new(c5, 0.0, -s5, s5, 0.0, c5, 0.0, -1.0, 0.0);
-        let rz6 = Matrix3::new(c6, -s6, 0.0, s6, c6, 0.0, 0.0, 0.0, 1.0);
-        let r4 = r1 * a;
-        let r5 = r4 * b;
-        let r6 = r5 * rz6;
-        let planar = Vector3::new(self.a2 * c2 + self.a3 * c23, self.a2 * s2 + self.a3 * s23, self.d4);
-        let p4 = Vector3::new(0.0, 0.0, self.d1) + r1 * planar;
-        let p = p4 + r4.column(2) * self.d5 + r5.column(2) * self.d6;
+        // R4 = Rz(q1) Rx(π/2) Rz(q234) Rx(π/2), expanded.
+        let r4 = [[c1 * c234, s1, c1 * s234], [s1 * c234, -c1, s1 * s234], [s234, 0.0, -c234]];
+        // R5 = R4 Rz(q5) Rx(−π/2); R6 = R5 Rz(q6).
+        let mut r6 = Matrix3::zeros();
+        let mut z5 = Vector3::zeros();
+        for i in 0..3 {
+            let r50 = r4[i][0] * c5 + r4[i][1] * s5;
+            let r51 = -r4[i][2];
+            let r52 = -r4[i][0] * s5 + r4[i][1] * c5;
+            r6[(i, 0)] = r50 * c6 + r51 * s6;
+            r6[(i, 1)] = -r50 * s6 + r51 * c6;
+            r6[(i, 2)] = r52;
+            z5[i] = r52;
+        }
+        let x = self.a2 * c2 + self.a3 * c23;
+        let y = self.a2 * s2 + self.a3 * s23;
+        let p = Vector3::new(
+            c1 * x + s1 * self.d4 + self.d5 * r4[0][2] + self.d6 * z5[0],
+            s1 * x - c1 * self.d4 + self.d5 * r4[1][2] + self.d6 * z5[1],
+            self.d1 + y + self.d5 * r4[2][2] + self.d6 * z5[2],
+        );
         (r6, p)
     }
 
@@ -200,7 +216,7 @@ impl UrGeometry {
         let a = [0.0, self.a2, self.a3, 0.0, 0.0, 0.0];
         let d = [self.d1, 0.0, 0.0, self.d4, self.d5, self.d6];
         for i in 0..6 {
-            t = t * dh_transform(q[i], d[i], a[i], alpha[i]);
+            t *= dh_transform(q[i], d[i], a[i], alpha[i]);
             out[i] = Point3::from(t.translation.vector);
         }
         out
@@ -242,24 +258,32 @@ impl UrGeometry {
         }
         let phi = p5.y.atan2(p5.x);
         let asn = ratio.asin();
-        for q1 in [phi + asn, phi + std::f64::consts::PI - asn] {
-            let (s1, c1) = q1.sin_cos();
+        let (sphi, cphi) = (p5.y / rho, p5.x / rho);
+        let cos_asn = (1.0 - ratio * ratio).max(0.0).sqrt();
+        // sin/cos of q1 = φ + asin and φ + π − asin by angle addition.
+        for (q1, ca) in [(phi + asn, cos_asn), (phi + std::f64::consts::PI - asn, -cos_asn)] {
+            let s1 = sphi * ca + cphi * ratio;
+            let c1 = cphi * ca - sphi * ratio;
             let z1 = Vector3::new(s1, -c1, 0.0);
             // q5: z6 · z1 = cos q5.
             let c5 = z6.dot(&z1).clamp(-1.0, 1.0);
-            let q5a = c5.acos();
-            for q5 in [q5a, -q5a] {
-                let s5 = q5.sin();
+            // z1 expressed in frame 6 is (s5 c6, −s5 s6, c5): |s5| is the
+            // norm of its first two components, well conditioned near the
+            // wrist singularity where acos(c5) is not.
+            let (wx, wy) = (x6.dot(&z1), y6.dot(&z1));
+            let wn = wx.hypot(wy);
+            let q5a = wn.atan2(c5);
+            let s5a = wn;
+            for (q5, s5) in [(q5a, s5a), (-q5a, -s5a)] {
                 let wrist = s5.abs() < SINGULAR_SIN;
-                // q6 from z1 expressed in frame 6: (s5 c6, −s5 s6, c5).
-                let q6 = if wrist {
-                    q6_hint
+                let (q6, s6, c6) = if wrist || wn < 1e-300 {
+                    let (s, c) = q6_hint.sin_cos();
+                    (q6_hint, s, c)
                 } else {
-                    let wx = x6.dot(&z1);
-                    let wy = y6.dot(&z1);
-                    (-wy / s5).atan2(wx / s5)
+                    // s5 c6 = wx, −s5 s6 = wy.
+                    let (c6, s6) = (wx / wn * s5.signum(), -wy / wn * s5.signum());
+                    (s6.atan2(c6), s6, c6)
                 };
-                let (s6, c6) = q6.sin_cos();
                 let x5 = x6 * c6 - y6 * s6;
                 let y5 = x6 * s6 + y6 * c6;
                 let x4 = x5 * c5 - z6 * s5;
@@ -277,9 +301,9 @@ impl UrGeometry {
                     c3 = c3.signum();
                 }
                 let q3a = c3.acos();
+                let s3a = (1.0 - c3 * c3).max(0.0).sqrt();
                 let q234 = x4.z.atan2(c1 * x4.x + s1 * x4.y);
-                for q3 in [q3a, -q3a] {
-                    let s3 = q3.sin();
+                for (q3, s3) in [(q3a, s3a), (-q3a, -s3a)] {
                     let q2 = yy.atan2(xx) - (self.a3 * s3).atan2(self.a2 + self.a3 * c3);
                     let q4 = q234 - q2 - q3;
                     out.push(IkSolution {
