@@ -5,9 +5,10 @@
 //! picking (APC shelf / tote) and disaster-response pipelines of Schwarz et
 //! al. (IJRR 2017).
 //!
-//! **Status:** only the sensor-calibration check exists so far (the
-//! perception stages land with their issues); `clutter demo` runs it on the
-//! real APC 2016 scene in `../shared/data`.
+//! **Status:** the sensor-calibration check and the arm motion exist so far
+//! (the perception stages land with their issues); `clutter demo` runs the
+//! calibration check on the real APC 2016 scene in `../shared/data` and a
+//! collision-checked UR10 reach into a shelf bin.
 //!
 //! ```no_run
 //! let data = clutter_pipeline::shared_data_dir();

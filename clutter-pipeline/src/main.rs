@@ -15,7 +15,8 @@ struct Cli {
 enum Command {
     /// Run the demo. So far: register the raw depth of a real APC 2016 shelf
     /// scene into its colour camera and compare with the toolbox's own
-    /// registration (the perception stages are added as they land).
+    /// registration, then plan a collision-checked UR10 reach into a shelf
+    /// bin (the perception stages are added as they land).
     Demo {
         /// APC toolbox scene folder (default: the shared APC 2016 bin B scene).
         #[arg(long)]
@@ -32,8 +33,9 @@ fn main() -> anyhow::Result<()> {
         Command::Demo { scene, json } => {
             let scene = scene.unwrap_or_else(|| clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b"));
             let r = clutter_pipeline::demo::run_reprojection_demo(&scene)?;
+            let reach = clutter_pipeline::demo::run_reach_demo()?;
             if json {
-                println!("{}", serde_json::to_string(&r)?);
+                println!("{}", serde_json::json!({"reprojection": r, "reach": reach}));
             } else {
                 let s = &r.stats;
                 println!("clutter demo: depth-to-colour reprojection on {}", scene.display());
@@ -42,7 +44,11 @@ fn main() -> anyhow::Result<()> {
                 println!("  90th pct |error|:     {:.2} mm", s.p90_abs_m * 1e3);
                 println!("  coverage of reference: {:.3}", s.coverage);
                 println!("  reprojection time:    {:.2} ms/frame (median)", r.median_reproject_ms);
-                println!("(Only the calibration stage exists so far; detection, segmentation and grasping follow.)");
+                println!("clutter demo: UR10 + suction finger reaching into shelf bin E (keyframe motion)");
+                println!("  duration:             {:.2} s, {} samples", reach.duration_s, reach.samples);
+                println!("  collision free:       {}", reach.collision_free);
+                println!("  TCP depth in bin:     {:.3} m", reach.max_depth_in_bin_m);
+                println!("(Calibration and arm motion exist so far; detection, segmentation and grasping follow.)");
             }
         }
     }

@@ -153,21 +153,29 @@ fn prefill_cracks(src: &[f32], w: usize, h: usize, o: &ReprojectOptions) -> Vec<
     if w < 3 || h < 3 {
         return out;
     }
-    // Offsets of the four opposite-neighbour pairs.
-    let pairs: [(isize, isize); 4] = [
-        (-1, 1),
-        (-(w as isize), w as isize),
-        (-(w as isize) - 1, w as isize + 1),
-        (-(w as isize) + 1, w as isize - 1),
-    ];
     for y in 1..h - 1 {
+        let prev = &src[(y - 1) * w..y * w];
+        let cur = &src[y * w..(y + 1) * w];
+        let next = &src[(y + 1) * w..(y + 2) * w];
+        let out_row = &mut out[y * w..(y + 1) * w];
         for x in 1..w - 1 {
-            let i = y * w + x;
-            let c = src[i];
+            let c = cur[x];
+            // Opposite-neighbour pairs: left/right, up/down, two diagonals.
+            let pairs =
+                [(cur[x - 1], cur[x + 1]), (prev[x], next[x]), (prev[x - 1], next[x + 1]), (prev[x + 1], next[x - 1])];
+            if c > 0.0 {
+                // Fast path: a valid pixel that is not far behind any pair
+                // of neighbours stays (same test as below, without the
+                // agreement check).
+                let skip = pairs.iter().all(|&(a, b)| {
+                    a <= 0.0 || b <= 0.0 || c - a.max(b) <= o.see_through_relative_margin * 0.5 * (a + b)
+                });
+                if skip {
+                    continue;
+                }
+            }
             let mut best: Option<f32> = None;
-            for &(a, b) in &pairs {
-                let da = src[(i as isize + a) as usize];
-                let db = src[(i as isize + b) as usize];
+            for (da, db) in pairs {
                 if da <= 0.0 || db <= 0.0 {
                     continue;
                 }
@@ -182,7 +190,7 @@ fn prefill_cracks(src: &[f32], w: usize, h: usize, o: &ReprojectOptions) -> Vec<
                 }
             }
             if let Some(m) = best {
-                out[i] = m;
+                out_row[x] = m;
             }
         }
     }

@@ -27,6 +27,11 @@ use crate::error::{KinematicsError, Result};
 use crate::redundant::{IkTarget, RedundantIkParams, solve_redundant};
 use crate::robot::{DOF, Joints, Ur10Suction};
 
+/// The shipped example motion `motions/reach_bin_e.yaml`: into the centre
+/// bin E of the Kiva shelf at [`crate::collision::KivaShelf::default_placement`]
+/// and back out.
+pub const REACH_BIN_E_YAML: &str = include_str!("../motions/reach_bin_e.yaml");
+
 /// Where a keyframe goes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

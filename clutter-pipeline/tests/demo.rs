@@ -1,0 +1,23 @@
+//! The demo's stages produce correct results.
+
+#[test]
+fn reach_demo_enters_the_bin_without_collision() {
+    let r = clutter_pipeline::demo::run_reach_demo().unwrap();
+    assert!(r.collision_free);
+    // The shipped motion goes 0.35 m past the point 0.10 m before the opening.
+    assert!((r.max_depth_in_bin_m - 0.25).abs() < 1e-3, "{}", r.max_depth_in_bin_m);
+    assert!(r.duration_s > 1.0 && r.samples > 100);
+}
+
+#[test]
+fn reprojection_demo_on_shared_scene() {
+    let dir = clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b");
+    if !dir.is_dir() {
+        assert!(std::env::var_os("CI").is_none(), "shared data missing at {} under CI", dir.display());
+        eprintln!("SKIPPED: shared data not found at {}", dir.display());
+        return;
+    }
+    let r = clutter_pipeline::demo::run_reprojection_demo(&dir).unwrap();
+    assert_eq!(r.frames, 10);
+    assert!(r.stats.median_abs_m <= 0.005 && r.stats.coverage >= 0.8, "{:?}", r.stats);
+}
