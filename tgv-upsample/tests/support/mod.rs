@@ -1,0 +1,3 @@
+//! Test support code.
+
+pub mod middlebury;

@@ -1,0 +1,110 @@
+//! Analytic behaviour of the TGV solver.
+
+use tgv_upsample::{Plane, TgvParams, UpsampleError, tgv_upsample};
+
+fn holes(w: usize, h: usize) -> Plane {
+    // Data on 30 % of the pixels, missing in blobs and lines.
+    Plane::from_fn(w, h, |x, y| {
+        let blob = ((x as f32 - 20.0).powi(2) + (y as f32 - 15.0).powi(2)) < 64.0;
+        let band = (30..36).contains(&x);
+        if blob || band || (x * 7 + y * 13) % 10 >= 3 { 0.0 } else { 1.0 }
+    })
+}
+
+/// Settings that run to convergence. The released code's step update
+/// (the default) shrinks the primal step so much on sparse data that the
+/// second-order field needs tens of thousands of iterations to settle;
+/// plain preconditioned primal–dual converges in a few thousand here.
+fn converged() -> TgvParams {
+    TgvParams { tolerance: 0.0, max_iterations: 10_000, step_update: false, ..Default::default() }
+}
+
+#[test]
+fn constant_depth_with_holes_is_filled_exactly() {
+    let (w, h) = (64, 48);
+    let truth = Plane::filled(w, h, 1.25);
+    let guide = Plane::from_fn(w, h, |x, y| ((x / 8 + y / 8) % 2) as f32);
+    let (u, rep) = tgv_upsample(&truth, &holes(w, h), &guide, &converged()).unwrap();
+    let err = u.as_slice().iter().map(|v| (v - 1.25).abs()).fold(0.0, f32::max);
+    assert!(err <= 1e-3, "max error {err} after {} iterations", rep.iterations);
+}
+
+#[test]
+fn planar_depth_with_holes_is_filled_exactly() {
+    // Piecewise-affine functions are TGV's null space.
+    let (w, h) = (64, 48);
+    let truth = Plane::from_fn(w, h, |x, y| 0.8 + 0.004 * x as f32 - 0.003 * y as f32);
+    let guide = Plane::from_fn(w, h, |x, _| (x as f32 / 64.0).sin());
+    let (u, rep) = tgv_upsample(&truth, &holes(w, h), &guide, &converged()).unwrap();
+    let err = u.as_slice().iter().zip(truth.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    assert!(err <= 1e-3, "max error {err} after {} iterations", rep.iterations);
+}
+
+#[test]
+fn step_edge_aligned_with_guide_stays_sharp() {
+    let (w, h) = (80, 40);
+    let edge = 40;
+    let truth = Plane::from_fn(w, h, |x, _| if x < edge { 1.0 } else { 2.0 });
+    let guide = Plane::from_fn(w, h, |x, _| if x < edge { 0.1 } else { 0.9 });
+    // Sparse data on every 4th pixel, never right at the edge.
+    let weight = Plane::from_fn(w, h, |x, y| if x % 4 == 1 && y % 4 == 1 { 1.0 } else { 0.0 });
+    let (u, _) = tgv_upsample(&truth, &weight, &guide, &converged()).unwrap();
+    let row: Vec<String> = (30..50).map(|x| format!("{:.3}", u.at(x, h / 2))).collect();
+    eprintln!("row: {}", row.join(" "));
+    for y in 0..h {
+        for x in 0..w {
+            let d = (u.at(x, y) - truth.at(x, y)).abs();
+            // More than 2 px from the edge the depth must be right; no blur
+            // across the edge beyond 2 px.
+            if x + 2 < edge || x > edge + 1 {
+                assert!(d < 0.02, "({x},{y}): {} vs {}", u.at(x, y), truth.at(x, y));
+            }
+        }
+    }
+    // Right at the edge the transition is sharp (within one pixel).
+    let mid = h / 2;
+    assert!((u.at(edge - 1, mid) - 1.0).abs() < 0.1 && (u.at(edge, mid) - 2.0).abs() < 0.1);
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let p = TgvParams::default();
+    let d = Plane::filled(8, 8, 1.0);
+    let g = Plane::filled(8, 8, 0.5);
+    let zero = Plane::filled(8, 8, 0.0);
+    assert!(matches!(tgv_upsample(&d, &zero, &g, &p), Err(UpsampleError::NoData)));
+    let mut nan = d.clone();
+    nan.as_mut_slice()[9] = f32::NAN;
+    let one = Plane::filled(8, 8, 1.0);
+    assert!(matches!(tgv_upsample(&nan, &one, &g, &p), Err(UpsampleError::NonFinite { what: "data", x: 1, y: 1 })));
+    // NaN data where the weight is zero is ignored (no data there).
+    let mut w = one.clone();
+    w.as_mut_slice()[9] = 0.0;
+    assert!(tgv_upsample(&nan, &w, &g, &p).is_ok());
+    let small = Plane::filled(8, 7, 1.0);
+    assert!(matches!(tgv_upsample(&d, &small, &g, &p), Err(UpsampleError::SizeMismatch { .. })));
+    assert!(matches!(tgv_upsample(&d, &one, &small, &p), Err(UpsampleError::SizeMismatch { .. })));
+    let mut neg = one.clone();
+    neg.as_mut_slice()[0] = -1.0;
+    assert!(matches!(tgv_upsample(&d, &neg, &g, &p), Err(UpsampleError::NegativeWeight { .. })));
+    let mut gnan = g.clone();
+    gnan.as_mut_slice()[3] = f32::INFINITY;
+    assert!(matches!(tgv_upsample(&d, &one, &gnan, &p), Err(UpsampleError::NonFinite { what: "guide", .. })));
+    let bad = TgvParams { alpha1: -1.0, ..Default::default() };
+    assert!(matches!(tgv_upsample(&d, &one, &g, &bad), Err(UpsampleError::InvalidParameter(_))));
+    assert!(Plane::new(3, 3, vec![0.0; 8]).is_err());
+}
+
+#[test]
+fn never_emits_nan_on_hostile_input() {
+    // Extreme guide contrast, tiny and huge depths, a single data pixel.
+    let (w, h) = (33, 17);
+    let guide = Plane::from_fn(w, h, |x, y| if (x + y) % 2 == 0 { 0.0 } else { 1e6 });
+    let data = Plane::from_fn(w, h, |x, _| if x == 5 { 1e-6 } else { 1e4 });
+    let mut one = Plane::filled(w, h, 0.0);
+    one.as_mut_slice()[40] = 1.0;
+    for weight in [one, Plane::from_fn(w, h, |x, y| ((x * y) % 3) as f32 * 1e3)] {
+        let (u, _) = tgv_upsample(&data, &weight, &guide, &TgvParams::default()).unwrap();
+        assert!(u.as_slice().iter().all(|v| v.is_finite()));
+    }
+}
