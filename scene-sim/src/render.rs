@@ -171,7 +171,8 @@ pub fn sample_view(scene: &Scene, seed: u64) -> Isometry3<f64> {
         SceneKind::Tote => {
             let eye = o + Vector3::new(rng.f64(-0.08, 0.08), rng.f64(-0.05, 0.05), rng.f64(0.6, 0.8));
             let target = o + Vector3::new(rng.f64(-0.03, 0.03), rng.f64(-0.03, 0.03), 0.0);
-            look_at(eye, target, Vector3::x())
+            // Image rows along the tote's short side: the whole tote is in view.
+            look_at(eye, target, Vector3::y())
         }
         SceneKind::Workbench => {
             let eye = o + Vector3::new(-0.9 - rng.f64(0.0, 0.2), rng.f64(-0.2, 0.2), rng.f64(0.55, 0.75));
