@@ -302,7 +302,8 @@ pub fn render(scene: &Scene, rig: &Rig, world_from_reference: &Isometry3<f64>, n
     let mut units = Vec::new();
     for (k, unit) in rig.units.iter().enumerate() {
         let world_from_color = world_from_reference * unit.reference_from_color;
-        let world_from_depth = world_from_color * unit.color_from_depth.inverse();
+        // p_color = color_from_depth · p_depth, so world_from_depth = world_from_color · color_from_depth.
+        let world_from_depth = world_from_color * unit.color_from_depth;
         // Colour camera: shading, labels, exact depth.
         let citems = items(scene, &world_from_color);
         let g = render_gbuffer(&unit.color, &citems);

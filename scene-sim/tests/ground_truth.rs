@@ -141,8 +141,10 @@ fn black_objects_leave_holes_in_sr300_depth() {
         scene.objects.push(box_object(1, material, Point3::new(0.6, 0.0, 0.0), Vector3::new(0.05, 0.08, 0.08)));
         let u = &render(&scene, &rig, &view, 5).units[0];
         let (mut n, mut holes) = (0usize, 0usize);
+        // The front face is the nearest surface.
+        let front = u.depth_exact.as_slice().iter().copied().filter(|&z| z > 0.0).fold(f32::INFINITY, f32::min);
         for (&e, &s) in u.depth_exact.as_slice().iter().zip(u.depth_sensor.as_slice()) {
-            if (e - 0.5543).abs() < 0.003 {
+            if e > 0.0 && e - front < 0.003 {
                 n += 1;
                 holes += (s == 0.0) as usize;
             }
@@ -222,4 +224,27 @@ fn kinect_has_no_depth_in_the_colour_margins() {
         .filter(|&(x, y)| reg.get(x, y).is_some())
         .count();
     assert!(centre as f64 > 0.1 * (w as f64 / 2.0) * (h as f64 / 2.0), "{centre}");
+}
+
+#[test]
+fn ideal_depth_registered_into_colour_matches_exact_colour_depth() {
+    // Guards the depth-camera pose: reprojecting the depth camera's exact
+    // depth with color_from_depth must land on the colour camera's depth.
+    let scene = Scene::generate(SceneKind::Shelf, 6);
+    let rig = Rig::dual_sr300(SensorParams::ideal());
+    let frame = render(&scene, &rig, &sample_view(&scene, 6), 0);
+    for (u, spec) in frame.units.iter().zip(&rig.units) {
+        let reg = rgbd_fusion::reproject_depth(
+            &u.depth_sensor,
+            &spec.depth,
+            &spec.color,
+            &spec.color_from_depth,
+            &rgbd_fusion::ReprojectOptions::splat_only(),
+        )
+        .unwrap();
+        let mut acc = rgbd_fusion::metrics::DepthErrorAccumulator::default();
+        acc.add(&reg, &u.depth_exact_color).unwrap();
+        let s = acc.finish();
+        assert!(s.median_abs_m < 5e-4 && s.compared > 100_000, "{}: {s:?}", u.name);
+    }
 }
