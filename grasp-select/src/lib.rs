@@ -1,6 +1,54 @@
 //! # grasp-select
 //!
-//! Suction grasp selection from a segmentation mask, depth image and container geometry.
+//! Suction grasp selection for picking from shelf bins and totes: from the
+//! target's (possibly probabilistic) mask, a registered depth image, the
+//! camera's intrinsics and pose, and the container's box, it proposes and
+//! ranks suction grasps — contact point, approach direction, score and its
+//! parts, and the heuristic that made each — or says why there is none
+//! ([`GraspError`]).
 //!
-//! **Not implemented yet**: this crate is a placeholder in the workspace; its
-//! API lands with issue 8. See the crate README for the planned scope.
+//! - The APC 2016 robot's heuristics (Schwarz et al., IJRR 2017): mask
+//!   erosion per object, object height as the 90th percentile of heights
+//!   above the container floor, **top** (highest part near the XY centre,
+//!   straight down; `top_grasp_high` variant) and **center** (mean point and
+//!   normal in a 10 × 10 px window at the mask centre, approach along the
+//!   inverted normal, upward component clamped in the shelf), in the
+//!   robot's order (shelf: objects below 8 cm top first; tote: centre
+//!   first) or a per-object list ([`ObjectSettings::apc2016`] ships the
+//!   release's hints).
+//! - Beyond the heuristics: a **suction-seal score** for every candidate
+//!   (fraction of the 3 cm cup disc supported by the target's points, plane
+//!   fit residual in the disc), extra candidates found by sampling the
+//!   surface ([`Heuristic::SealSearch`]), and a **clearance check** of the
+//!   end effector's swept volume against the container's walls and lip
+//!   (parry3d) and the other objects' points. Every threshold is in
+//!   [`GraspParams`]; `use_seal_score: false` gives the plain heuristics.
+//!
+//! ## Example
+//! ```
+//! use grasp_select::{select_grasps, Container, ContainerKind, GraspInput, GraspParams, ObjectSettings};
+//! use nalgebra::{Isometry3, Vector3};
+//! use rgbd_fusion::{CameraIntrinsics, DepthImage};
+//!
+//! // A camera 0.6 m above a tote floor (camera z pointing down).
+//! let cam = CameraIntrinsics::new(600.0, 600.0, 159.5, 119.5, 320, 240)?;
+//! let world_from_camera = Isometry3::rotation(Vector3::new(std::f64::consts::PI, 0.0, 0.0)) ;
+//! let world_from_camera = Isometry3::translation(0.0, 0.0, 0.6) * world_from_camera;
+//! let container = Container { world_from_container: Isometry3::identity(), size_m: Vector3::new(0.6, 0.4, 0.2), kind: ContainerKind::Tote };
+//! // A 10 cm box top 5 cm above the floor in the middle of the image.
+//! let depth = DepthImage::from_fn(320, 240, |x, y| if (130..190).contains(&x) && (90..150).contains(&y) { 0.55 } else { 0.6 });
+//! let mask: Vec<f32> = (0..320 * 240).map(|i| { let (x, y) = (i % 320, i / 320); ((130..190).contains(&x) && (90..150).contains(&y)) as u8 as f32 }).collect();
+//! let input = GraspInput { mask: &mask, depth: &depth, intrinsics: &cam, world_from_camera, container: &container };
+//! let grasps = select_grasps(&input, &ObjectSettings::default(), &GraspParams::default())?;
+//! assert!((grasps[0].contact_world.z - 0.05).abs() < 0.005);
+//! assert!(grasps[0].approach_world.z < -0.99); // straight down
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod error;
+pub mod select;
+pub mod settings;
+
+pub use error::{GraspError, Result};
+pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, select_grasps};
+pub use settings::{GraspParams, Heuristic, ObjectSettings};

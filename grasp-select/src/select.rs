@@ -1,0 +1,564 @@
+//! The selection pipeline: mask → points → heuristic candidates → seal and
+//! clearance scores → ranking.
+
+use nalgebra::{Isometry3, Matrix3, Point2, Point3, Unit, Vector3};
+use parry3d::math::{Pose, Vector};
+use parry3d::shape::{Capsule, Cuboid};
+use rgbd_fusion::{CameraIntrinsics, DepthImage};
+
+use crate::error::{GraspError, Result};
+use crate::settings::{GraspParams, Heuristic, ObjectSettings};
+
+/// Shelf bin or tote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContainerKind {
+    /// A shelf bin, open at its front (`−x` face of the container frame).
+    Shelf,
+    /// A tote, open at the top.
+    Tote,
+}
+
+/// The container: a box in world coordinates, origin at the centre of its
+/// floor, z up; a shelf bin is open towards `−x`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Container {
+    /// Pose of the container frame.
+    pub world_from_container: Isometry3<f64>,
+    /// Inner size (x, y, z), m.
+    pub size_m: Vector3<f64>,
+    /// Shelf or tote.
+    pub kind: ContainerKind,
+}
+
+impl Container {
+    /// Thin boxes of its walls (and the shelf's front lip), container frame:
+    /// `(centre, half extents)`.
+    fn walls(&self) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        let s = self.size_m;
+        let t = 0.01;
+        let mut w = vec![
+            (Vector3::new(0.0, 0.0, -0.5 * t), Vector3::new(0.5 * s.x + t, 0.5 * s.y + t, 0.5 * t)),
+            (Vector3::new(0.0, 0.5 * s.y + 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+            (Vector3::new(0.0, -0.5 * s.y - 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+            (Vector3::new(0.5 * s.x + 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)),
+        ];
+        match self.kind {
+            ContainerKind::Shelf => {
+                w.push((Vector3::new(0.0, 0.0, s.z + 0.5 * t), Vector3::new(0.5 * s.x, 0.5 * s.y, 0.5 * t)));
+                w.push((Vector3::new(-0.5 * s.x + 0.005, 0.0, 0.01), Vector3::new(0.005, 0.5 * s.y, 0.01)));
+            }
+            ContainerKind::Tote => {
+                w.push((
+                    Vector3::new(-0.5 * s.x - 0.5 * t, 0.0, 0.5 * s.z),
+                    Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z),
+                ));
+            }
+        }
+        w
+    }
+}
+
+/// The inputs of one selection.
+#[derive(Debug, Clone, Copy)]
+pub struct GraspInput<'a> {
+    /// Target mask, row-major, one value per depth pixel in `[0, 1]`
+    /// (binary or probabilistic).
+    pub mask: &'a [f32],
+    /// Depth image (registered with the mask).
+    pub depth: &'a DepthImage,
+    /// Intrinsics of the depth image's camera.
+    pub intrinsics: &'a CameraIntrinsics,
+    /// Camera pose.
+    pub world_from_camera: Isometry3<f64>,
+    /// The container.
+    pub container: &'a Container,
+}
+
+/// The parts of a candidate's score.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ScoreParts {
+    /// Fraction of the cup disc supported by target points.
+    pub support: f64,
+    /// RMS distance of the disc points from their best-fit plane, m.
+    pub plane_rms_m: f64,
+    /// Points of other objects inside the swept end-effector cylinder.
+    pub blocking_points: usize,
+    /// Whether the sweep hits the container's walls or lip.
+    pub hits_container: bool,
+    /// Position of the heuristic in the object's order (0 = first).
+    pub heuristic_rank: usize,
+}
+
+/// A suction grasp candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraspCandidate {
+    /// Contact point, world frame, m.
+    pub contact_world: Point3<f64>,
+    /// Direction the cup moves to touch the object (into the surface).
+    pub approach_world: Unit<Vector3<f64>>,
+    /// Which heuristic made it.
+    pub heuristic: Heuristic,
+    /// Ranking score (higher is better).
+    pub score: f64,
+    /// Score components.
+    pub parts: ScoreParts,
+    /// The cup seals here (support and planarity thresholds met).
+    pub seals: bool,
+    /// The approach is free of the container and other objects.
+    pub clear: bool,
+}
+
+struct Cloud {
+    /// Masked pixels with depth: (pixel index, camera point, container point).
+    target: Vec<(usize, Point3<f64>, Point3<f64>)>,
+    /// Pixel index → index into `target` (`u32::MAX` = none).
+    index: Vec<u32>,
+    /// Other objects' valid points (world), subsampled; points on the
+    /// container's walls and floor are left out (the walls are checked as
+    /// boxes).
+    others: Vec<Point3<f64>>,
+}
+
+fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
+    let mut m = mask.to_vec();
+    for _ in 0..radius {
+        let src = m.clone();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if !src[i] {
+                    continue;
+                }
+                let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+                m[i] = !edge
+                    && src[i - 1]
+                    && src[i + 1]
+                    && src[i - w]
+                    && src[i + w]
+                    && src[i - w - 1]
+                    && src[i - w + 1]
+                    && src[i + w - 1]
+                    && src[i + w + 1];
+            }
+        }
+    }
+    m
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)]
+}
+
+/// Normal at a pixel from the cross product of neighbouring points (camera
+/// frame, facing the camera).
+fn pixel_normal(depth: &DepthImage, cam: &CameraIntrinsics, x: u32, y: u32) -> Option<Vector3<f64>> {
+    let r = 2;
+    let p = |x: u32, y: u32| depth.get(x, y).map(|z| cam.back_project(Point2::new(x as f64, y as f64), z as f64));
+    let (xl, xr) = (x.checked_sub(r)?, x + r);
+    let (yu, yd) = (y.checked_sub(r)?, y + r);
+    let (l, rr, u, d) = (p(xl, y)?, p(xr, y)?, p(x, yu)?, p(x, yd)?);
+    let n = (rr - l).cross(&(d - u));
+    let n = n.try_normalize(1e-12)?;
+    let c = p(x, y)?;
+    Some(if n.dot(&c.coords) > 0.0 { -n } else { n })
+}
+
+struct Ctx<'a> {
+    input: &'a GraspInput<'a>,
+    params: &'a GraspParams,
+    cloud: Cloud,
+    container_from_world: Isometry3<f64>,
+    walls: Vec<(Pose, Cuboid)>,
+}
+
+impl Ctx<'_> {
+    fn world(&self, p_cont: &Point3<f64>) -> Point3<f64> {
+        self.input.container.world_from_container * p_cont
+    }
+
+    /// Approach (container frame) along −normal, with the shelf's clamp of
+    /// the normal's upward component to ≥ 0.
+    fn approach_from_normal(&self, n_cont: Vector3<f64>) -> Option<Unit<Vector3<f64>>> {
+        let mut n = n_cont;
+        if self.input.container.kind == ContainerKind::Shelf {
+            n.z = n.z.max(0.0);
+        }
+        Unit::try_new(-n, 1e-9)
+    }
+
+    fn normal_cont(&self, pixel: usize) -> Option<Vector3<f64>> {
+        let w = self.input.depth.width() as usize;
+        let n = pixel_normal(self.input.depth, self.input.intrinsics, (pixel % w) as u32, (pixel / w) as u32)?;
+        Some(self.container_from_world.rotation * (self.input.world_from_camera.rotation * n))
+    }
+
+    fn top(&self, high: bool, object_height: f64) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
+        let pts: Vec<Point3<f64>> = self.cloud.target.iter().map(|t| t.2).collect();
+        let (cx, cy) = if high {
+            let sel: Vec<&Point3<f64>> = pts.iter().filter(|p| p.z >= 0.7 * object_height).collect();
+            let wsum: f64 = sel.iter().map(|p| p.z.max(1e-6)).sum();
+            if sel.is_empty() || wsum <= 0.0 {
+                return None;
+            }
+            (
+                sel.iter().map(|p| p.x * p.z.max(1e-6)).sum::<f64>() / wsum,
+                sel.iter().map(|p| p.y * p.z.max(1e-6)).sum::<f64>() / wsum,
+            )
+        } else {
+            let n = pts.len() as f64;
+            (pts.iter().map(|p| p.x).sum::<f64>() / n, pts.iter().map(|p| p.y).sum::<f64>() / n)
+        };
+        // Snap to the nearest masked point in XY.
+        let snap = pts.iter().min_by(|a, b| {
+            ((a.x - cx).powi(2) + (a.y - cy).powi(2)).total_cmp(&((b.x - cx).powi(2) + (b.y - cy).powi(2)))
+        })?;
+        let near: Vec<&Point3<f64>> = pts.iter().filter(|p| (p.x - snap.x).hypot(p.y - snap.y) <= 0.03).collect();
+        let mut hs: Vec<f64> = near.iter().map(|p| p.z).collect();
+        let h90 = percentile(&mut hs, 0.9);
+        let top: Vec<&&Point3<f64>> = near.iter().filter(|p| (p.z - h90).abs() <= 0.002).collect();
+        let n = top.len() as f64;
+        let c = Point3::new(
+            top.iter().map(|p| p.x).sum::<f64>() / n,
+            top.iter().map(|p| p.y).sum::<f64>() / n,
+            top.iter().map(|p| p.z).sum::<f64>() / n,
+        );
+        Some((c, -Vector3::z_axis()))
+    }
+
+    fn center(&self) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
+        let w = self.input.depth.width() as usize;
+        let n = self.cloud.target.len() as f64;
+        let (mx, my) =
+            self.cloud.target.iter().fold((0.0, 0.0), |(a, b), t| (a + (t.0 % w) as f64, b + (t.0 / w) as f64));
+        let (cx, cy) = ((mx / n).round() as i64, (my / n).round() as i64);
+        let mut sum = Vector3::zeros();
+        let mut nsum = Vector3::zeros();
+        let mut k = 0.0;
+        for t in &self.cloud.target {
+            let (x, y) = ((t.0 % w) as i64, (t.0 / w) as i64);
+            let inside = x >= cx - 5 && x < cx + 5 && y >= cy - 5 && y < cy + 5;
+            if let Some(nn) = inside.then(|| self.normal_cont(t.0)).flatten() {
+                sum += t.2.coords;
+                nsum += nn;
+                k += 1.0;
+            }
+        }
+        if k == 0.0 {
+            return None;
+        }
+        Some((Point3::from(sum / k), self.approach_from_normal(nsum / k)?))
+    }
+
+    /// Cup-disc support and plane RMS of a candidate (container frame),
+    /// from the target pixels in a window around the contact's projection.
+    fn seal(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> (f64, f64) {
+        let p = self.params;
+        let n = -a.into_inner();
+        let r = p.cup_radius_m;
+        let (u, v) = {
+            let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+            let u = n.cross(&t).normalize();
+            (u, n.cross(&u))
+        };
+        let cam = self.input.intrinsics;
+        let camera_from_container = self.input.world_from_camera.inverse() * self.input.container.world_from_container;
+        let c_cam = camera_from_container * c;
+        let n_cam = camera_from_container.rotation * n;
+        let cos = n_cam.dot(&(-c_cam.coords).normalize()).abs().max(0.3);
+        let footprint = c_cam.z.max(0.05) / cam.fx();
+        let cell = (1.6 * footprint / cos).max(0.002);
+        let cells = (r / cell).ceil() as i64;
+        let side = (2 * cells + 1) as usize;
+        let mut hit = vec![false; side * side];
+        let mut disc = Vec::new();
+        let (w, h) = (cam.width() as i64, cam.height() as i64);
+        let Some(uv) = cam.project(&c_cam) else { return (0.0, f64::INFINITY) };
+        let rad = ((r / footprint / cos) * 1.2 + 3.0).min(400.0) as i64;
+        let (u0, v0) = (uv.x.round() as i64, uv.y.round() as i64);
+        for y in (v0 - rad).max(0)..=(v0 + rad).min(h - 1) {
+            for x in (u0 - rad).max(0)..=(u0 + rad).min(w - 1) {
+                let k = self.cloud.index[(y * w + x) as usize];
+                if k == u32::MAX {
+                    continue;
+                }
+                let q = self.cloud.target[k as usize].2;
+                let d = q - c;
+                if d.dot(&n).abs() > p.support_band_m {
+                    continue;
+                }
+                let (du, dv) = (d.dot(&u), d.dot(&v));
+                if du * du + dv * dv > r * r {
+                    continue;
+                }
+                disc.push(q);
+                let (iu, iv) = ((du / cell).round() as i64 + cells, (dv / cell).round() as i64 + cells);
+                if (0..side as i64).contains(&iu) && (0..side as i64).contains(&iv) {
+                    hit[iv as usize * side + iu as usize] = true;
+                }
+            }
+        }
+        let mut total = 0usize;
+        let mut covered = 0usize;
+        for iv in 0..side {
+            for iu in 0..side {
+                let (du, dv) = ((iu as f64 - cells as f64) * cell, (iv as f64 - cells as f64) * cell);
+                if du * du + dv * dv <= r * r {
+                    total += 1;
+                    covered += hit[iv * side + iu] as usize;
+                }
+            }
+        }
+        (covered as f64 / total.max(1) as f64, plane_rms(&disc))
+    }
+
+    /// The end effector's swept volume for a candidate as capsule segments
+    /// (world frame): straight back along the approach; for a top grasp in
+    /// a shelf the bent finger comes in horizontally from the opening, so
+    /// a short vertical segment and a horizontal one to the front.
+    fn sweep_segments(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> Vec<(Point3<f64>, Point3<f64>)> {
+        let p = self.params;
+        let n = -a.into_inner();
+        let start = c + n * 0.01;
+        let segs = if self.input.container.kind == ContainerKind::Shelf && n.z > 0.7 {
+            // Rise only as far as the bin's ceiling allows the finger's radius.
+            let rise = (self.input.container.size_m.z - c.z - p.sweep_radius_m - 0.005).clamp(0.01, 0.06);
+            let bend = c + Vector3::z() * rise;
+            let front = Point3::new(-0.5 * self.input.container.size_m.x - 0.05, bend.y, bend.z);
+            vec![(start, bend), (bend, front)]
+        } else {
+            vec![(start, c + n * p.sweep_length_m)]
+        };
+        segs.into_iter().map(|(a, b)| (self.world(&a), self.world(&b))).collect()
+    }
+
+    /// Points of other objects inside the sweep, and whether it hits the container.
+    fn clearance(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> (usize, bool) {
+        let rad = self.params.sweep_radius_m;
+        let mut blocking = 0;
+        let mut hits = false;
+        for (a0, a1) in self.sweep_segments(c, a) {
+            let axis = a1 - a0;
+            let len2 = axis.norm_squared().max(1e-12);
+            let (lo, hi) = (a0.inf(&a1) - Vector3::repeat(rad), a0.sup(&a1) + Vector3::repeat(rad));
+            blocking += self
+                .cloud
+                .others
+                .iter()
+                .filter(|q| q.x >= lo.x && q.y >= lo.y && q.z >= lo.z && q.x <= hi.x && q.y <= hi.y && q.z <= hi.z)
+                .filter(|q| {
+                    let t = ((*q - a0).dot(&axis) / len2).clamp(0.0, 1.0);
+                    (*q - (a0 + axis * t)).norm() < rad
+                })
+                .count();
+            let cap = Capsule::new(
+                Vector::new(a0.x as f32, a0.y as f32, a0.z as f32),
+                Vector::new(a1.x as f32, a1.y as f32, a1.z as f32),
+                rad as f32,
+            );
+            hits |= self.walls.iter().any(|(pose, cub)| {
+                parry3d::query::intersection_test(&Pose::IDENTITY, &cap, pose, cub)
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true)
+            });
+        }
+        (blocking, hits)
+    }
+}
+
+/// RMS distance of points from their least-squares plane (0 for < 3 points).
+fn plane_rms(pts: &[Point3<f64>]) -> f64 {
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let n = pts.len() as f64;
+    let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+    let mut cov = Matrix3::zeros();
+    for p in pts {
+        let d = p.coords - mean;
+        cov += d * d.transpose();
+    }
+    let eig = (cov / n).symmetric_eigen();
+    eig.eigenvalues.min().max(0.0).sqrt()
+}
+
+fn to_pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        parry3d::math::Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
+    )
+}
+
+/// Selects ranked suction grasps for one target.
+///
+/// With [`GraspParams::use_seal_score`] (default) only candidates whose cup
+/// seals and whose approach is clear are returned, best first. Without it,
+/// the robot's plain heuristics: every candidate in heuristic order.
+///
+/// # Errors
+/// [`GraspError::SizeMismatch`] / [`GraspError::NonFinite`] for bad input,
+/// [`GraspError::EmptyMask`], [`GraspError::NoValidDepth`],
+/// [`GraspError::NoSeal`] (e.g. an object narrower than the cup),
+/// [`GraspError::AllBlocked`].
+pub fn select_grasps(
+    input: &GraspInput<'_>,
+    object: &ObjectSettings,
+    params: &GraspParams,
+) -> Result<Vec<GraspCandidate>> {
+    let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
+    if input.mask.len() != w * h {
+        return Err(GraspError::SizeMismatch(format!("mask has {} values, depth is {w}x{h}", input.mask.len())));
+    }
+    if (input.intrinsics.width() as usize, input.intrinsics.height() as usize) != (w, h) {
+        return Err(GraspError::SizeMismatch("intrinsics do not match the depth image".into()));
+    }
+    if input.mask.iter().any(|m| !m.is_finite()) {
+        return Err(GraspError::NonFinite("mask".into()));
+    }
+    let iso_ok =
+        |i: &Isometry3<f64>| i.translation.vector.iter().chain(i.rotation.coords.iter()).all(|v| v.is_finite());
+    if !iso_ok(&input.world_from_camera) || !iso_ok(&input.container.world_from_container) {
+        return Err(GraspError::NonFinite("pose".into()));
+    }
+    if !(params.cup_radius_m > 0.0 && params.sweep_radius_m > 0.0 && params.min_support.is_finite()) {
+        return Err(GraspError::InvalidParameter("cup and sweep radii must be positive".into()));
+    }
+    let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
+    if !raw.iter().any(|&b| b) {
+        return Err(GraspError::EmptyMask);
+    }
+    let mut mask = erode(&raw, w, h, object.erode_px);
+    if !mask.iter().any(|&b| b) {
+        mask = raw.clone();
+    }
+    let container_from_world = input.container.world_from_container.inverse();
+    let container_from_camera = container_from_world * input.world_from_camera;
+    let mut cloud = Cloud { target: Vec::new(), index: vec![u32::MAX; w * h], others: Vec::new() };
+    let half = input.container.size_m * 0.5;
+    for (i, &z) in input.depth.as_slice().iter().enumerate() {
+        if z <= 0.0 {
+            continue;
+        }
+        let (x, y) = (i % w, i / w);
+        let pc = input.intrinsics.back_project(Point2::new(x as f64, y as f64), z as f64);
+        if mask[i] {
+            cloud.index[i] = cloud.target.len() as u32;
+            cloud.target.push((i, pc, container_from_camera * pc));
+        } else if !raw[i] && x % 2 == 0 && y % 2 == 0 {
+            let q = container_from_camera * pc;
+            let on_container = q.z < 0.01
+                || half.y - q.y.abs() < 0.01
+                || half.x - q.x < 0.01
+                || (input.container.kind == ContainerKind::Shelf && input.container.size_m.z - q.z < 0.01);
+            if !on_container {
+                cloud.others.push(input.world_from_camera * pc);
+            }
+        }
+    }
+    if cloud.target.is_empty() {
+        return Err(GraspError::NoValidDepth);
+    }
+    let mut hs: Vec<f64> = cloud.target.iter().map(|t| t.2.z).collect();
+    let object_height = percentile(&mut hs, 0.9);
+    let order = object.heuristics.clone().unwrap_or_else(|| match input.container.kind {
+        ContainerKind::Shelf if object_height < params.low_object_m => vec![Heuristic::Top, Heuristic::Center],
+        ContainerKind::Shelf => vec![Heuristic::Center, Heuristic::Top],
+        ContainerKind::Tote => vec![Heuristic::Center, Heuristic::Top],
+    });
+    let walls = input
+        .container
+        .walls()
+        .into_iter()
+        .map(|(c, hh)| {
+            (
+                to_pose(&(input.container.world_from_container * nalgebra::Translation3::from(c))),
+                Cuboid::new(Vector::new(hh.x as f32, hh.y as f32, hh.z as f32)),
+            )
+        })
+        .collect();
+    let ctx = Ctx { input, params, cloud, container_from_world, walls };
+    // (heuristic, rank, contact, approach) in the container frame.
+    type Raw = (Heuristic, usize, Point3<f64>, Unit<Vector3<f64>>);
+    let mut raw_candidates: Vec<Raw> = Vec::new();
+    for (rank, hh) in order.iter().enumerate() {
+        let c = match hh {
+            Heuristic::Top => ctx.top(object.top_grasp_high, object_height),
+            Heuristic::Center => ctx.center(),
+            Heuristic::SealSearch => None,
+        };
+        if let Some((p, a)) = c {
+            raw_candidates.push((*hh, rank, p, a));
+        }
+    }
+    if params.use_seal_score {
+        let n = ctx.cloud.target.len();
+        let step = (n / params.seal_search_samples.max(1)).max(1);
+        for k in (step / 2..n).step_by(step) {
+            let t = &ctx.cloud.target[k];
+            if let Some(a) = ctx.normal_cont(t.0).and_then(|nn| ctx.approach_from_normal(nn)) {
+                raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, a));
+            }
+        }
+    }
+    let cwr = input.container.world_from_container.rotation;
+    let mut out: Vec<GraspCandidate> = raw_candidates
+        .into_iter()
+        .map(|(heuristic, rank, p, a)| {
+            let (support, rms) = ctx.seal(&p, &a);
+            let seals = support >= params.min_support && rms <= params.max_plane_rms_m;
+            let score = support - 10.0 * rms - 0.02 * rank as f64;
+            GraspCandidate {
+                contact_world: ctx.world(&p),
+                approach_world: Unit::new_normalize(cwr * a.into_inner()),
+                heuristic,
+                score,
+                parts: ScoreParts {
+                    support,
+                    plane_rms_m: rms,
+                    blocking_points: 0,
+                    hits_container: false,
+                    heuristic_rank: rank,
+                },
+                seals,
+                clear: false,
+            }
+        })
+        .collect();
+    let clearance = |c: &mut GraspCandidate| {
+        let p = ctx.container_from_world * c.contact_world;
+        let a = Unit::new_normalize(ctx.container_from_world.rotation * c.approach_world.into_inner());
+        let (blocking, hits) = ctx.clearance(&p, &a);
+        c.parts.blocking_points = blocking;
+        c.parts.hits_container = hits;
+        c.clear = !hits && blocking <= params.max_blocking_points;
+    };
+    if !params.use_seal_score {
+        out.iter_mut().for_each(clearance);
+        return Ok(out);
+    }
+    if !out.iter().any(|c| c.seals) {
+        let best = out.iter().map(|c| c.parts.support).fold(0.0, f64::max);
+        return Err(GraspError::NoSeal { best_support: best, required: params.min_support });
+    }
+    out.retain(|c| c.seals);
+    out.sort_by(|a, b| b.score.total_cmp(&a.score));
+    // Clearance only for the best sealing candidates, until enough are clear.
+    let sealing = out.len();
+    let mut kept = Vec::new();
+    for mut c in out {
+        clearance(&mut c);
+        if c.clear {
+            kept.push(c);
+            if kept.len() >= params.max_candidates {
+                break;
+            }
+        }
+    }
+    if kept.is_empty() {
+        return Err(GraspError::AllBlocked { candidates: sealing });
+    }
+    Ok(kept)
+}

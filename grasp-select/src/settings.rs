@@ -1,0 +1,104 @@
+//! Per-object settings and selection parameters.
+
+/// A way of proposing a grasp.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Heuristic {
+    /// From above, at the highest part near the object's XY centre.
+    Top,
+    /// At the mask centre, along the surface normal.
+    Center,
+    /// This crate's addition: the best-sealing point found by sampling the
+    /// object's surface.
+    SealSearch,
+}
+
+/// Per-object grasp settings (the robot's per-object YAML hints).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ObjectSettings {
+    /// Mask erosion before anything else, pixels.
+    pub erode_px: usize,
+    /// Heuristics to try, in order; `None` = the container's default order.
+    pub heuristics: Option<Vec<Heuristic>>,
+    /// Use the height-weighted top grasp (`top_grasp_high`).
+    pub top_grasp_high: bool,
+}
+
+/// The per-object hints of the APC 2016 objects: `(name, heuristics,
+/// top_grasp_high, erode_px)`. Source: `heuristic_grasps`, `top_grasp_high`
+/// and `erode` of the NimbRo Picking release's object files (BSD-3), as
+/// tabulated in `apc2016-objects.tsv`; objects not listed use the defaults.
+pub const APC2016_OBJECT_HINTS: [(&str, &[Heuristic], bool, usize); 12] = [
+    ("barkely_hide_bones", &[Heuristic::Top], false, 0),
+    ("clorox_utility_brush", &[Heuristic::Top, Heuristic::Center], true, 0),
+    ("crayola_24_ct", &[], true, 0),
+    ("dasani_water_bottle", &[Heuristic::Center], true, 0),
+    ("dove_beauty_bar", &[Heuristic::Center], true, 0),
+    ("dr_browns_bottle_brush", &[], false, 20),
+    ("easter_turtle_sippy_cup", &[], true, 10),
+    ("fitness_gear_3lb_dumbbell", &[Heuristic::Center], false, 20),
+    ("folgers_classic_roast_coffee", &[Heuristic::Center], false, 0),
+    ("kleenex_paper_towels", &[Heuristic::Top], false, 15),
+    ("kyjen_squeakin_eggs_plush_puppies", &[Heuristic::Top, Heuristic::Center], true, 0),
+    ("scotch_duct_tape", &[Heuristic::Center], false, 0),
+];
+
+impl ObjectSettings {
+    /// The shipped settings of an APC 2016 object (defaults if unknown).
+    pub fn apc2016(name: &str) -> Self {
+        APC2016_OBJECT_HINTS.iter().find(|h| h.0 == name).map_or_else(ObjectSettings::default, |h| ObjectSettings {
+            erode_px: h.3,
+            heuristics: (!h.1.is_empty()).then(|| h.1.to_vec()),
+            top_grasp_high: h.2,
+        })
+    }
+}
+
+/// Every threshold of the selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspParams {
+    /// Mask threshold for probabilistic masks.
+    pub mask_threshold: f32,
+    /// Objects lower than this try top first in the shelf, m.
+    pub low_object_m: f64,
+    /// Suction cup radius, m (3 cm cup).
+    pub cup_radius_m: f64,
+    /// Minimum fraction of the cup disc supported by the object.
+    pub min_support: f64,
+    /// Maximum RMS distance of the disc points from their plane, m.
+    pub max_plane_rms_m: f64,
+    /// Points within this distance of the disc plane count as support, m.
+    pub support_band_m: f64,
+    /// Radius of the swept end-effector cylinder for clearance, m.
+    pub sweep_radius_m: f64,
+    /// Length of the swept cylinder behind the contact, m.
+    pub sweep_length_m: f64,
+    /// Points of other objects inside the sweep that block it.
+    pub max_blocking_points: usize,
+    /// Surface points sampled by [`Heuristic::SealSearch`].
+    pub seal_search_samples: usize,
+    /// At most this many (clear, sealing) candidates are returned.
+    pub max_candidates: usize,
+    /// Score the candidates and reject those that do not seal or are
+    /// blocked (`false` = the plain robot heuristics: first candidate wins).
+    pub use_seal_score: bool,
+}
+
+impl Default for GraspParams {
+    fn default() -> Self {
+        GraspParams {
+            mask_threshold: 0.5,
+            low_object_m: 0.08,
+            cup_radius_m: 0.015,
+            min_support: 0.9,
+            max_plane_rms_m: 0.003,
+            support_band_m: 0.006,
+            sweep_radius_m: 0.02,
+            sweep_length_m: 0.3,
+            max_blocking_points: 10,
+            seal_search_samples: 48,
+            max_candidates: 5,
+            use_seal_score: true,
+        }
+    }
+}

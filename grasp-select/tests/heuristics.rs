@@ -1,0 +1,165 @@
+//! Behaviour of the selection on rendered scenes with known geometry.
+
+use std::sync::Arc;
+
+use grasp_select::{
+    Container, ContainerKind, GraspError, GraspInput, GraspParams, Heuristic, ObjectSettings, select_grasps,
+};
+use nalgebra::{Isometry3, Point3, Vector3};
+use rgbd_fusion::DepthImage;
+use scene_sim::mesh::Mesh;
+use scene_sim::objects::Material;
+use scene_sim::render::{Rig, UnitFrame, look_at, render};
+use scene_sim::scene::{Scene, SceneKind, SceneObject};
+use scene_sim::sensor::SensorParams;
+
+fn object(mesh: Mesh, pose: Isometry3<f64>, half: Vector3<f64>) -> SceneObject {
+    SceneObject {
+        instance_id: 1,
+        class_id: 1,
+        class_name: "test",
+        material: Material::Matte,
+        color: [0.6, 0.5, 0.4],
+        texture_seed: 3,
+        world_from_object: pose,
+        mesh: Arc::new(mesh),
+        half_extents_m: half,
+    }
+}
+
+/// Renders `obj` alone in a container of `kind`, camera at `eye` looking at `target`.
+fn setup(kind: SceneKind, obj: SceneObject, eye: Point3<f64>, target: Point3<f64>) -> (UnitFrame, Container, Rig) {
+    let mut scene = Scene::generate(kind, 1);
+    scene.objects = vec![obj];
+    let rig = Rig::dual_sr300(SensorParams::ideal());
+    let up = if kind == SceneKind::Tote { Vector3::y() } else { Vector3::z() };
+    let frame = render(&scene, &rig, &look_at(eye, target, up), 0);
+    let container = Container {
+        world_from_container: scene.container.world_from_container,
+        size_m: scene.container.size_m,
+        kind: if kind == SceneKind::Shelf { ContainerKind::Shelf } else { ContainerKind::Tote },
+    };
+    (frame.units.into_iter().next().unwrap(), container, rig)
+}
+
+fn mask_of(u: &UnitFrame) -> Vec<f32> {
+    u.instance.iter().map(|&i| (i == 1) as u8 as f32).collect()
+}
+
+#[test]
+fn flat_box_gets_a_top_grasp_at_its_top_face_centre() {
+    // Tote floor at z = 0.3; a 12 × 8 × 3 cm box lying flat.
+    let centre = Point3::new(0.05, -0.03, 0.3 + 0.015);
+    let obj = object(
+        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
+        Isometry3::translation(centre.x, centre.y, centre.z),
+        Vector3::new(0.06, 0.04, 0.015),
+    );
+    let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3));
+    let mask = mask_of(&u);
+    let input = GraspInput {
+        mask: &mask,
+        depth: &u.depth_exact_color,
+        intrinsics: &rig.units[0].color,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    let settings = ObjectSettings { heuristics: Some(vec![Heuristic::Top]), ..Default::default() };
+    let c = select_grasps(&input, &settings, &GraspParams { use_seal_score: false, ..Default::default() }).unwrap();
+    assert_eq!(c[0].heuristic, Heuristic::Top);
+    let top_centre = Point3::new(centre.x, centre.y, centre.z + 0.015);
+    assert!((c[0].contact_world - top_centre).norm() < 0.005, "{} vs {top_centre}", c[0].contact_world);
+    assert!((c[0].approach_world.into_inner() - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-9);
+    // With the seal score it is also accepted as sealing and clear.
+    let best = select_grasps(&input, &settings, &GraspParams::default()).unwrap();
+    assert!(best[0].seals && best[0].clear && best[0].parts.support > 0.95);
+}
+
+#[test]
+fn tall_cylinder_in_the_shelf_gets_a_centre_grasp_from_the_open_side() {
+    // Shelf bin floor at z = 1.0, opening at x = −0.215; a 14 cm tall can.
+    let pose = Isometry3::translation(0.0, 0.0, 1.0 + 0.07);
+    let obj = object(Mesh::cylinder(0.05, 0.14, 32), pose, Vector3::new(0.05, 0.05, 0.07));
+    let (u, container, rig) = setup(SceneKind::Shelf, obj, Point3::new(-0.5, 0.0, 1.12), Point3::new(0.0, 0.0, 1.07));
+    let mask = mask_of(&u);
+    let input = GraspInput {
+        mask: &mask,
+        depth: &u.depth_exact_color,
+        intrinsics: &rig.units[0].color,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    let plain =
+        select_grasps(&input, &ObjectSettings::default(), &GraspParams { use_seal_score: false, ..Default::default() })
+            .unwrap();
+    assert_eq!(plain[0].heuristic, Heuristic::Center, "objects ≥ 8 cm try the centre first in the shelf");
+    let c = select_grasps(&input, &ObjectSettings::default(), &GraspParams::default()).unwrap();
+    let a = c[0].approach_world.into_inner();
+    assert!(a.x > 0.8, "approach {a} should point into the shelf");
+    let l = container.world_from_container.inverse() * c[0].contact_world;
+    assert!((l.coords.xy().norm() - 0.05).abs() < 0.005, "contact {l} should be on the can's side");
+}
+
+#[test]
+fn object_narrower_than_the_cup_is_no_seal() {
+    // A 1 cm wide, 20 cm long stick lying in the tote.
+    let obj = object(
+        Mesh::cuboid(Vector3::new(0.1, 0.005, 0.005)),
+        Isometry3::translation(0.0, 0.0, 0.305),
+        Vector3::new(0.1, 0.005, 0.005),
+    );
+    let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 0.9), Point3::new(0.0, 0.0, 0.3));
+    let mask = mask_of(&u);
+    let input = GraspInput {
+        mask: &mask,
+        depth: &u.depth_exact_color,
+        intrinsics: &rig.units[0].color,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    match select_grasps(&input, &ObjectSettings::default(), &GraspParams::default()) {
+        Err(GraspError::NoSeal { best_support, .. }) => assert!(best_support < 0.9),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let cam = rgbd_fusion::CameraIntrinsics::new(500.0, 500.0, 31.5, 23.5, 64, 48).unwrap();
+    let depth = DepthImage::from_fn(64, 48, |_, _| 0.5);
+    let container = Container {
+        world_from_container: Isometry3::identity(),
+        size_m: Vector3::new(0.6, 0.4, 0.2),
+        kind: ContainerKind::Tote,
+    };
+    let p = GraspParams::default();
+    let s = ObjectSettings::default();
+    let empty = vec![0.0f32; 64 * 48];
+    let input = GraspInput {
+        mask: &empty,
+        depth: &depth,
+        intrinsics: &cam,
+        world_from_camera: Isometry3::identity(),
+        container: &container,
+    };
+    assert_eq!(select_grasps(&input, &s, &p).unwrap_err(), GraspError::EmptyMask);
+    let full = vec![1.0f32; 64 * 48];
+    let no_depth = DepthImage::zeros(64, 48);
+    let input = GraspInput { mask: &full, depth: &no_depth, ..input };
+    assert_eq!(select_grasps(&input, &s, &p).unwrap_err(), GraspError::NoValidDepth);
+    let short = vec![1.0f32; 10];
+    let input = GraspInput { mask: &short, depth: &depth, ..input };
+    assert!(matches!(select_grasps(&input, &s, &p), Err(GraspError::SizeMismatch(_))));
+    let mut nan = full.clone();
+    nan[5] = f32::NAN;
+    let input = GraspInput { mask: &nan, ..input };
+    assert!(matches!(select_grasps(&input, &s, &p), Err(GraspError::NonFinite(_))));
+}
+
+#[test]
+fn shipped_object_hints_follow_the_release() {
+    assert_eq!(ObjectSettings::apc2016("kleenex_paper_towels").heuristics, Some(vec![Heuristic::Top]));
+    assert_eq!(ObjectSettings::apc2016("kleenex_paper_towels").erode_px, 15);
+    assert!(ObjectSettings::apc2016("crayola_24_ct").top_grasp_high);
+    assert_eq!(ObjectSettings::apc2016("unknown"), ObjectSettings::default());
+}
