@@ -177,7 +177,7 @@ fn main() {
                 Ok(c) => ok_ideal += truth.success(&c[0], seal.cup_radius_m) as usize,
                 Err(e) => {
                     if std::env::var_os("EVAL_DEBUG").is_some() {
-                        let p = GraspParams { use_seal_score: false, ..seal.clone() };
+                        let p = GraspParams { use_seal_score: false, seal_search_samples: 48, ..seal.clone() };
                         let input = GraspInput {
                             mask: &mask,
                             depth: &u.depth_exact_color,
@@ -186,7 +186,7 @@ fn main() {
                             container: &container,
                         };
                         if let Ok(c) = select_grasps(&input, &settings, &p) {
-                            for c in &c {
+                            for c in c.iter().filter(|c| c.seals).take(3) {
                                 let l = container.world_from_container.inverse() * c.contact_world;
                                 eprintln!(
                                     "{kind:?} {e:?}: {:?} at {:.3},{:.3},{:.3} approach {:.2?} parts {:?}",

@@ -496,10 +496,24 @@ pub fn select_grasps(
     if params.use_seal_score {
         let n = ctx.cloud.target.len();
         let step = (n / params.seal_search_samples.max(1)).max(1);
+        // The end effector's preferred approach axes (container frame):
+        // straight down, and into the shelf through its opening.
+        let mut axes = vec![-Vector3::z_axis()];
+        if input.container.kind == ContainerKind::Shelf {
+            axes.push(Vector3::x_axis());
+        }
+        let max_tilt = params.max_axis_tilt_rad.cos();
         for k in (step / 2..n).step_by(step) {
             let t = &ctx.cloud.target[k];
             if let Some(a) = ctx.normal_cont(t.0).and_then(|nn| ctx.approach_from_normal(nn)) {
                 raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, a));
+                // A suction cup complies with a tilted surface: also try the
+                // preferred axes when the surface faces one of them.
+                for ax in &axes {
+                    if a.dot(ax) >= max_tilt && a.dot(ax) < 1.0 - 1e-9 {
+                        raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, *ax));
+                    }
+                }
             }
         }
     }

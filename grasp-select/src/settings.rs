@@ -79,6 +79,9 @@ pub struct GraspParams {
     pub seal_search_samples: usize,
     /// At most this many (clear, sealing) candidates are returned.
     pub max_candidates: usize,
+    /// Seal search also tries the end effector's preferred axes (down; into
+    /// the shelf) when the surface normal is within this angle of them, rad.
+    pub max_axis_tilt_rad: f64,
     /// Score the candidates and reject those that do not seal or are
     /// blocked (`false` = the plain robot heuristics: first candidate wins).
     pub use_seal_score: bool,
@@ -98,6 +101,7 @@ impl Default for GraspParams {
             max_blocking_points: 10,
             seal_search_samples: 48,
             max_candidates: 5,
+            max_axis_tilt_rad: 0.6,
             use_seal_score: true,
         }
     }
