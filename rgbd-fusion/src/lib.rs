@@ -51,9 +51,11 @@
 pub mod camera;
 pub mod datasets;
 mod error;
+pub mod hha;
 mod image;
 pub mod io;
 pub mod metrics;
+pub mod normals;
 mod pointcloud;
 mod reproject;
 pub mod transform;
