@@ -83,6 +83,10 @@ fn main() -> anyhow::Result<()> {
     let mae = sum.map(|s| s as f64 / n);
     let within = ok.map(|k| k as f64 / n);
     let json = serde_json::json!({"mae": mae, "within1": within, "ms": times[2]});
-    if a.json { println!("{json}") } else { println!("{}", serde_json::to_string_pretty(&json)?) }
+    if a.json {
+        println!("{json}")
+    } else {
+        println!("{}", serde_json::to_string_pretty(&json)?)
+    }
     Ok(())
 }

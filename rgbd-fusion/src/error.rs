@@ -138,6 +138,9 @@ pub enum RgbdError {
     /// An argument is outside its documented range.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// No input pixel has valid depth.
+    #[error("no valid depth in {0}")]
+    NoValidDepth(String),
 }
 
 /// Shorthand for `Result<T, RgbdError>`.

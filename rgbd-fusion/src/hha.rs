@@ -123,7 +123,12 @@ pub fn hha_gupta(depth: &DepthImage, raw: Option<&DepthImage>, cam: &CameraIntri
 /// # Errors
 /// [`RgbdError::SizeMismatch`], [`RgbdError::NonFinite`] for a NaN pose or
 /// floor height.
-pub fn hha_known_gravity(depth: &DepthImage, cam: &CameraIntrinsics, world_from_camera: &Isometry3<f64>, floor_z_m: f64) -> Result<RgbImage> {
+pub fn hha_known_gravity(
+    depth: &DepthImage,
+    cam: &CameraIntrinsics,
+    world_from_camera: &Isometry3<f64>,
+    floor_z_m: f64,
+) -> Result<RgbImage> {
     depth.check_size(cam.width(), cam.height(), "depth vs intrinsics")?;
     check_isometry(world_from_camera, "world_from_camera")?;
     if !floor_z_m.is_finite() {
@@ -171,7 +176,10 @@ mod tests {
     fn known_gravity_encoding_of_a_floor() {
         // Camera 1 m above a floor looking straight down.
         let cam = CameraIntrinsics::new(300.0, 300.0, 31.5, 23.5, 64, 48).unwrap();
-        let world_from_camera = Isometry3::from_parts(nalgebra::Translation3::new(0.0, 0.0, 1.0), nalgebra::UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0));
+        let world_from_camera = Isometry3::from_parts(
+            nalgebra::Translation3::new(0.0, 0.0, 1.0),
+            nalgebra::UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0),
+        );
         let depth = DepthImage::from_fn(64, 48, |_, _| 1.0);
         let hha = hha_known_gravity(&depth, &cam, &world_from_camera, 0.0).unwrap();
         let px = hha.pixel(32, 24).unwrap();

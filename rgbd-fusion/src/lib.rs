@@ -18,6 +18,13 @@
 //!   `CameraInfo` YAML, Open3D intrinsic JSON, PLY point clouds.
 //! - [`reproject_depth`]: z-buffered forward splatting into another camera,
 //!   nearest surface wins, optional one-pixel crack prefill.
+//! - [`fusion`]: several depth sources (RGB-D units, stereo) fused into one
+//!   camera with the paper's weighted rule or the robot's released inlier
+//!   voting, per-source calibration and per-pixel source weights; outputs
+//!   depth, a confidence weight (for `tgv-upsample`) and a source mask.
+//! - [`normals`]: least-squares (Gupta, inverse depth) and integral-image
+//!   covariance normals; [`hha`]: the HHA encoding (faithful Gupta port and
+//!   a known-gravity variant); [`proposals`]: RGB-D segment proposals.
 //! - [`datasets::apc`]: APC toolbox scene folders; [`metrics`]: depth error
 //!   statistics; [`viz`]: false-colour depth.
 //!
@@ -51,12 +58,14 @@
 pub mod camera;
 pub mod datasets;
 mod error;
+pub mod fusion;
 pub mod hha;
 mod image;
 pub mod io;
 pub mod metrics;
 pub mod normals;
 mod pointcloud;
+pub mod proposals;
 mod reproject;
 pub mod transform;
 pub mod viz;

@@ -49,7 +49,8 @@ pub(crate) fn box_sums(channels: &[Vec<f64>], w: usize, h: usize, r: usize) -> V
                 let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
                 for x in 0..w {
                     let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
-                    out[y * w + x] = sat[y1 * (w + 1) + x1] - sat[y0 * (w + 1) + x1] - sat[y1 * (w + 1) + x0] + sat[y0 * (w + 1) + x0];
+                    out[y * w + x] = sat[y1 * (w + 1) + x1] - sat[y0 * (w + 1) + x1] - sat[y1 * (w + 1) + x0]
+                        + sat[y0 * (w + 1) + x0];
                 }
             }
             out
@@ -62,10 +63,14 @@ pub(crate) fn box_sums(channels: &[Vec<f64>], w: usize, h: usize, r: usize) -> V
 fn points(depth: &DepthImage, cam: &CameraIntrinsics, missing: Option<&[bool]>) -> Result<Vec<Option<Vector3<f64>>>> {
     depth.check_size(cam.width(), cam.height(), "depth image vs intrinsics")?;
     let w = depth.width() as usize;
-    if let Some(m) = missing {
-        if m.len() != depth.as_slice().len() {
-            return Err(RgbdError::BufferLength { what: "missing-data mask".into(), expected: depth.as_slice().len(), found: m.len() });
-        }
+    if let Some(m) = missing
+        && m.len() != depth.as_slice().len()
+    {
+        return Err(RgbdError::BufferLength {
+            what: "missing-data mask".into(),
+            expected: depth.as_slice().len(),
+            found: m.len(),
+        });
     }
     Ok(depth
         .as_slice()
@@ -85,7 +90,13 @@ fn points(depth: &DepthImage, cam: &CameraIntrinsics, missing: Option<&[bool]>) 
 /// # Errors
 /// [`RgbdError::SizeMismatch`] / [`RgbdError::BufferLength`] for
 /// inconsistent inputs.
-pub fn normals_least_squares(depth: &DepthImage, cam: &CameraIntrinsics, radius: usize, missing: Option<&[bool]>, min_points: usize) -> Result<NormalMap> {
+pub fn normals_least_squares(
+    depth: &DepthImage,
+    cam: &CameraIntrinsics,
+    radius: usize,
+    missing: Option<&[bool]>,
+    min_points: usize,
+) -> Result<NormalMap> {
     let (w, h) = (depth.width() as usize, depth.height() as usize);
     let pts = points(depth, cam, missing)?;
     // Channels: AtA (xx, xy, x, yy, y, 1) and Atb (x/z, y/z, 1/z) with
@@ -118,7 +129,14 @@ pub fn normals_least_squares(depth: &DepthImage, cam: &CameraIntrinsics, radius:
 
 /// Orients a normal towards the camera (`n · p < 0`); uses the pixel's ray
 /// when the pixel itself has no point.
-fn orient(n: Vector3<f64>, p: &Option<Vector3<f64>>, _depth: &DepthImage, cam: &CameraIntrinsics, i: usize, w: usize) -> Option<Vector3<f64>> {
+fn orient(
+    n: Vector3<f64>,
+    p: &Option<Vector3<f64>>,
+    _depth: &DepthImage,
+    cam: &CameraIntrinsics,
+    i: usize,
+    w: usize,
+) -> Option<Vector3<f64>> {
     let ray = match p {
         Some(p) => *p,
         None => cam.ray(Point2::new((i % w) as f64, (i / w) as f64))?,
@@ -131,7 +149,13 @@ fn orient(n: Vector3<f64>, p: &Option<Vector3<f64>>, _depth: &DepthImage, cam: &
 ///
 /// # Errors
 /// As [`normals_least_squares`].
-pub fn normals_covariance(depth: &DepthImage, cam: &CameraIntrinsics, radius: usize, missing: Option<&[bool]>, min_points: usize) -> Result<NormalMap> {
+pub fn normals_covariance(
+    depth: &DepthImage,
+    cam: &CameraIntrinsics,
+    radius: usize,
+    missing: Option<&[bool]>,
+    min_points: usize,
+) -> Result<NormalMap> {
     let (w, h) = (depth.width() as usize, depth.height() as usize);
     let pts = points(depth, cam, missing)?;
     let mut ch = vec![vec![0.0f64; w * h]; 10];
@@ -151,7 +175,8 @@ pub fn normals_covariance(depth: &DepthImage, cam: &CameraIntrinsics, radius: us
                 return None;
             }
             let m = Vector3::new(s[1][i], s[2][i], s[3][i]) / n;
-            let c = Matrix3::new(s[4][i], s[5][i], s[6][i], s[5][i], s[7][i], s[8][i], s[6][i], s[8][i], s[9][i]) / n - m * m.transpose();
+            let c = Matrix3::new(s[4][i], s[5][i], s[6][i], s[5][i], s[7][i], s[8][i], s[6][i], s[8][i], s[9][i]) / n
+                - m * m.transpose();
             let e = c.symmetric_eigen();
             let k = e.eigenvalues.imin();
             let nrm = e.eigenvectors.column(k).into_owned().try_normalize(1e-300)?;
@@ -191,7 +216,10 @@ mod tests {
             let r = c.ray(Point2::new(x as f64, y as f64)).unwrap();
             (-d / n_true.dot(&r)) as f32
         });
-        for map in [normals_least_squares(&depth, &c, 3, None, 5).unwrap(), normals_covariance(&depth, &c, 3, None, 5).unwrap()] {
+        for map in [
+            normals_least_squares(&depth, &c, 3, None, 5).unwrap(),
+            normals_covariance(&depth, &c, 3, None, 5).unwrap(),
+        ] {
             let med = median_angle_deg(&map, |_| Some(n_true));
             assert!(med < 0.1, "median {med}°");
         }
@@ -209,8 +237,12 @@ mod tests {
             (disc > 0.0).then(|| d * ((-b - disc.sqrt()) / (2.0 * a)))
         };
         let depth = DepthImage::from_fn(320, 240, |x, y| hit(x, y).map_or(0.0, |p| p.z as f32));
-        for map in [normals_least_squares(&depth, &c, 3, None, 20).unwrap(), normals_covariance(&depth, &c, 3, None, 20).unwrap()] {
-            let med = median_angle_deg(&map, |i| hit((i % 320) as u32, (i / 320) as u32).map(|p| (p - centre).normalize()));
+        for map in [
+            normals_least_squares(&depth, &c, 3, None, 20).unwrap(),
+            normals_covariance(&depth, &c, 3, None, 20).unwrap(),
+        ] {
+            let med =
+                median_angle_deg(&map, |i| hit((i % 320) as u32, (i / 320) as u32).map(|p| (p - centre).normalize()));
             assert!(med < 1.0, "median {med}°");
         }
     }

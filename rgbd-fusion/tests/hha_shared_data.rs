@@ -26,12 +26,19 @@ fn hha_matches_the_matlab_reference() {
     let depth = read_depth_png(dir.join("0.png"), enc).unwrap();
     // The reference used 0.png as both depth and raw depth; camera on a
     // 1-based pixel grid.
-    let cam = CameraIntrinsics::new(518.8579, 519.4696, 325.5824 - 1.0, 253.7362 - 1.0, depth.width(), depth.height()).unwrap();
+    let cam = CameraIntrinsics::new(518.8579, 519.4696, 325.5824 - 1.0, 253.7362 - 1.0, depth.width(), depth.height())
+        .unwrap();
     let hha = hha_gupta(&depth, Some(&depth), &cam).unwrap();
     let reference = read_rgb_png(dir.join("matlab_hha.png")).unwrap();
     let n = (hha.width() * hha.height()) as f64;
     for c in 0..3 {
-        let within = hha.as_raw().chunks_exact(3).zip(reference.as_raw().chunks_exact(3)).filter(|(p, q)| p[c].abs_diff(q[c]) <= 1).count() as f64 / n;
+        let within = hha
+            .as_raw()
+            .chunks_exact(3)
+            .zip(reference.as_raw().chunks_exact(3))
+            .filter(|(p, q)| p[c].abs_diff(q[c]) <= 1)
+            .count() as f64
+            / n;
         assert!(within >= 0.99, "channel {c}: {within}");
     }
 }
