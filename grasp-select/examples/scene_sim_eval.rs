@@ -43,35 +43,16 @@ struct Args {
     sweep_radius: Option<f64>,
 }
 
-fn point_triangle_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>, c: Point3<f64>) -> f64 {
-    let n = (b - a).cross(&(c - a));
-    let nn = n.norm();
-    if nn > 1e-15 {
-        let n = n / nn;
-        let q = p - n * n.dot(&(p - a));
-        if [(a, b), (b, c), (c, a)].iter().all(|(u, v)| (v - u).cross(&(q - u)).dot(&n) >= -1e-12) {
-            return (p - q).norm();
-        }
-    }
-    let seg = |u: Point3<f64>, v: Point3<f64>| {
-        let d = v - u;
-        let t = ((p - u).dot(&d) / d.norm_squared().max(1e-30)).clamp(0.0, 1.0);
-        (p - (u + d * t)).norm()
-    };
-    seg(a, b).min(seg(b, c)).min(seg(c, a))
+struct TrueSurface<'a> {
+    object: &'a SceneObject,
 }
 
-struct TrueSurface {
-    tris: Vec<[Point3<f64>; 3]>,
-}
-
-impl TrueSurface {
-    fn new(o: &SceneObject) -> Self {
-        let v: Vec<Point3<f64>> = o.mesh.positions.iter().map(|p| o.world_from_object * p.cast::<f64>()).collect();
-        TrueSurface { tris: o.mesh.triangles.iter().map(|t| t.map(|i| v[i as usize])).collect() }
+impl<'a> TrueSurface<'a> {
+    fn new(object: &'a SceneObject) -> Self {
+        TrueSurface { object }
     }
     fn distance(&self, p: Point3<f64>) -> f64 {
-        self.tris.iter().map(|t| point_triangle_distance(p, t[0], t[1], t[2])).fold(f64::INFINITY, f64::min)
+        self.object.mesh.distance_to(&self.object.world_from_object, p)
     }
     /// Ground-truth success of a candidate.
     fn success(&self, c: &GraspCandidate, cup_radius: f64) -> bool {

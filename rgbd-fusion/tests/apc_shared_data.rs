@@ -4,22 +4,15 @@
 //! `<workspace>/../shared/data`. When it is missing the tests say so and
 //! pass, except under CI (`CI` set), where missing data is a failure.
 
+mod support;
+
 use std::path::PathBuf;
 
 use rgbd_fusion::ReprojectOptions;
 use rgbd_fusion::datasets::apc::{ApcScene, reprojection_check};
 
 fn scene_dir() -> Option<PathBuf> {
-    let base = std::env::var_os("CLUTTER_SHARED_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
-    let dir = base.join("apc2016-shelf-bin-b");
-    if dir.join("cam.info.txt").is_file() {
-        return Some(dir);
-    }
-    assert!(std::env::var_os("CI").is_none(), "shared data missing at {} under CI", dir.display());
-    eprintln!("SKIPPED: shared data not found at {} (set CLUTTER_SHARED_DATA)", dir.display());
-    None
+    support::shared_data("apc2016-shelf-bin-b", "cam.info.txt")
 }
 
 #[test]

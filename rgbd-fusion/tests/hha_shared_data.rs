@@ -1,5 +1,7 @@
 //! The HHA golden vector of `../shared/data/hha-nyu` (MATLAB reference).
 
+mod support;
+
 use std::path::PathBuf;
 
 use rgbd_fusion::CameraIntrinsics;
@@ -7,16 +9,7 @@ use rgbd_fusion::hha::hha_gupta;
 use rgbd_fusion::io::{DepthEncoding, read_depth_png, read_rgb_png};
 
 fn data_dir() -> Option<PathBuf> {
-    let base = std::env::var_os("CLUTTER_SHARED_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
-    let dir = base.join("hha-nyu");
-    if dir.join("matlab_hha.png").is_file() {
-        return Some(dir);
-    }
-    assert!(std::env::var_os("CI").is_none(), "shared data missing at {} under CI", dir.display());
-    eprintln!("SKIPPED: shared data not found at {} (set CLUTTER_SHARED_DATA)", dir.display());
-    None
+    support::shared_data("hha-nyu", "matlab_hha.png")
 }
 
 #[test]

@@ -252,6 +252,40 @@ impl Mesh {
     }
 }
 
+/// Distance from `p` to the triangle `abc`.
+pub fn point_triangle_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>, c: Point3<f64>) -> f64 {
+    let n = (b - a).cross(&(c - a));
+    let nn = n.norm();
+    if nn > 1e-15 {
+        let n = n / nn;
+        let q = p - n * n.dot(&(p - a));
+        if [(a, b), (b, c), (c, a)].iter().all(|(u, v)| (v - u).cross(&(q - u)).dot(&n) >= -1e-12) {
+            return (p - q).norm();
+        }
+    }
+    let seg = |u: Point3<f64>, v: Point3<f64>| {
+        let d = v - u;
+        let t = ((p - u).dot(&d) / d.norm_squared().max(1e-30)).clamp(0.0, 1.0);
+        (p - (u + d * t)).norm()
+    };
+    seg(a, b).min(seg(b, c)).min(seg(c, a))
+}
+
+impl Mesh {
+    /// Distance from a world point to the mesh surface placed at
+    /// `world_from_object` (brute force over the triangles).
+    pub fn distance_to(&self, world_from_object: &nalgebra::Isometry3<f64>, p_world: Point3<f64>) -> f64 {
+        let p = world_from_object.inverse() * p_world;
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.positions[i as usize].cast::<f64>());
+                point_triangle_distance(p, a, b, c)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
 /// Rotates a mesh built around z so that its axis becomes `axis` (0 = x, 1 = y).
 fn rotate_axis_z_to(mut m: Mesh, axis: usize) -> Mesh {
     let map = |v: [f32; 3]| match axis {

@@ -9,37 +9,6 @@ use scene_sim::render::{Rig, look_at, render, sample_view};
 use scene_sim::scene::{Scene, SceneKind, SceneObject};
 use scene_sim::sensor::SensorParams;
 
-/// Distance from `p` to triangle `abc`.
-fn point_triangle_distance(p: Point3<f64>, a: Point3<f64>, b: Point3<f64>, c: Point3<f64>) -> f64 {
-    let n = (b - a).cross(&(c - a));
-    let nn = n.norm();
-    if nn > 1e-15 {
-        let n = n / nn;
-        let q = p - n * n.dot(&(p - a));
-        let inside = [(a, b), (b, c), (c, a)].iter().all(|(u, v)| (v - u).cross(&(q - u)).dot(&n) >= -1e-12);
-        if inside {
-            return (p - q).norm();
-        }
-    }
-    let seg = |u: Point3<f64>, v: Point3<f64>| {
-        let d = v - u;
-        let t = ((p - u).dot(&d) / d.norm_squared().max(1e-30)).clamp(0.0, 1.0);
-        (p - (u + d * t)).norm()
-    };
-    seg(a, b).min(seg(b, c)).min(seg(c, a))
-}
-
-fn mesh_distance(mesh: &Mesh, world_from_object: &Isometry3<f64>, p_world: Point3<f64>) -> f64 {
-    let p = world_from_object.inverse() * p_world;
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| mesh.positions[i as usize].cast::<f64>());
-            point_triangle_distance(p, a, b, c)
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 #[test]
 fn exact_depth_back_projects_onto_the_meshes() {
     let rig = Rig::dual_sr300(SensorParams::ideal());
@@ -57,7 +26,7 @@ fn exact_depth_back_projects_onto_the_meshes() {
             let z = u.depth_exact_color.get(x, y).expect("objects have depth");
             let p = u.world_from_color * cam.back_project(Point2::new(x as f64, y as f64), z as f64);
             let o = scene.objects.iter().find(|o| o.instance_id == id).unwrap();
-            let d = mesh_distance(&o.mesh, &o.world_from_object, p);
+            let d = o.mesh.distance_to(&o.world_from_object, p);
             assert!(d <= 1e-3, "{kind:?}: pixel ({x},{y}) is {d} m from instance {id}");
             checked += 1;
         }
