@@ -75,3 +75,136 @@ pub fn run_reach_demo() -> anyhow::Result<ReachReport> {
         max_depth_in_bin_m: depth,
     })
 }
+
+/// Result of [`run_perception_demo`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PerceptionReport {
+    /// Coverage of the fused depth (fraction of pixels with exact depth).
+    pub fused_coverage: f64,
+    /// Mean absolute error of the fused depth, m.
+    pub fused_mean_abs_m: f64,
+    /// Mean absolute error after TGV filling, m (all pixels with exact depth).
+    pub filled_mean_abs_m: f64,
+    /// TGV iterations (full resolution).
+    pub tgv_iterations: usize,
+    /// Target object of the grasp.
+    pub target: String,
+    /// Distance of the chosen suction contact from the true object surface, m.
+    pub grasp_contact_error_m: f64,
+    /// Cup-disc support of the chosen grasp.
+    pub grasp_support: f64,
+}
+
+/// The perception chain on a synthetic shelf frame with ground truth: dual
+/// SR300 depth fused into the upper colour camera (paper rule with the
+/// wall-artefact weights), filled with guided TGV using the fusion
+/// confidence as data weight, HHA-encoded with known gravity, and a suction
+/// grasp chosen on the ground-truth mask of the largest visible object
+/// (detection and segmentation are not in the workspace yet).
+///
+/// # Errors
+/// When a stage fails (a bug for this fixed scene).
+pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
+    use rgbd_fusion::fusion::{
+        DepthSource, FusionRule, LinearCalibration, SourceRole, fuse_depth, one_sided_artifact_weights,
+    };
+    use rgbd_fusion::metrics::DepthErrorAccumulator;
+    use scene_sim::render::{Rig, render, sample_view};
+    use scene_sim::scene::{Scene, SceneKind};
+    use scene_sim::sensor::SensorParams;
+
+    let scene = Scene::generate(SceneKind::Shelf, seed);
+    let rig = Rig::dual_sr300(SensorParams::default());
+    let frame = render(&scene, &rig, &sample_view(&scene, seed), seed);
+    let (up, lo) = (&frame.units[0], &frame.units[1]);
+    let (su, sl) = (&rig.units[0], &rig.units[1]);
+    let band = one_sided_artifact_weights(
+        su.depth.width(),
+        su.depth.height(),
+        rig.sensor.sr300.wall_artifact_side_fraction,
+        0.05,
+    );
+    let sources = [
+        DepthSource {
+            depth: &up.depth_sensor,
+            intrinsics: &su.depth,
+            reference_from_source: su.color_from_depth,
+            role: SourceRole::Upper,
+            calibration: LinearCalibration::default(),
+            pixel_weight: Some(&band),
+        },
+        DepthSource {
+            depth: &lo.depth_sensor,
+            intrinsics: &sl.depth,
+            reference_from_source: sl.reference_from_color * sl.color_from_depth,
+            role: SourceRole::Lower,
+            calibration: LinearCalibration::default(),
+            pixel_weight: Some(&band),
+        },
+    ];
+    let fused = fuse_depth(&sources, &su.color, &FusionRule::paper())?;
+    let gt = &up.depth_exact_color;
+    let mut acc = DepthErrorAccumulator::default();
+    acc.add(&fused.depth, gt)?;
+    let fs = acc.finish();
+    // TGV fill guided by the colour image.
+    let (w, h) = (gt.width() as usize, gt.height() as usize);
+    let grey: Vec<f32> = up
+        .color
+        .as_raw()
+        .chunks_exact(3)
+        .map(|c| (0.299 * c[0] as f32 + 0.587 * c[1] as f32 + 0.114 * c[2] as f32) / 255.0)
+        .collect();
+    let plane = |v: Vec<f32>| tgv_upsample::Plane::new(w, h, v);
+    let (filled, rep) = tgv_upsample::tgv_upsample(
+        &plane(fused.depth.as_slice().to_vec())?,
+        &plane(fused.weight.clone())?,
+        &plane(grey)?,
+        &tgv_upsample::TgvParams::default(),
+    )?;
+    let (filled, _) = rgbd_fusion::DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?;
+    let mut acc = DepthErrorAccumulator::default();
+    acc.add(&filled, gt)?;
+    let filled_stats = acc.finish();
+    let _hha = rgbd_fusion::hha::hha_known_gravity(
+        &filled,
+        &su.color,
+        &up.world_from_color,
+        scene.container.world_from_container.translation.vector.z,
+    )?;
+    // Grasp the largest visible object.
+    let (obj, _) = scene
+        .objects
+        .iter()
+        .zip(&up.objects)
+        .max_by_key(|(_, t)| t.visible_pixels)
+        .ok_or_else(|| anyhow::anyhow!("empty scene"))?;
+    let mask: Vec<f32> = up.instance.iter().map(|&i| (i == obj.instance_id) as u8 as f32).collect();
+    let container = grasp_select::Container {
+        world_from_container: scene.container.world_from_container,
+        size_m: scene.container.size_m,
+        kind: grasp_select::ContainerKind::Shelf,
+    };
+    let input = grasp_select::GraspInput {
+        mask: &mask,
+        depth: &filled,
+        intrinsics: &su.color,
+        world_from_camera: up.world_from_color,
+        container: &container,
+    };
+    let grasps = grasp_select::select_grasps(
+        &input,
+        &grasp_select::ObjectSettings::apc2016(obj.class_name),
+        &grasp_select::GraspParams::default(),
+    )?;
+    let best = grasps[0];
+    Ok(PerceptionReport {
+        fused_coverage: fs.coverage,
+        fused_mean_abs_m: fs.mean_abs_m,
+        filled_mean_abs_m: filled_stats.mean_abs_m,
+        tgv_iterations: rep.iterations,
+        target: obj.class_name.to_owned(),
+        grasp_contact_error_m: obj.mesh.distance_to(&obj.world_from_object, best.contact_world),
+        grasp_support: best.parts.support,
+    })
+}

@@ -34,8 +34,9 @@ fn main() -> anyhow::Result<()> {
             let scene = scene.unwrap_or_else(|| clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b"));
             let r = clutter_pipeline::demo::run_reprojection_demo(&scene)?;
             let reach = clutter_pipeline::demo::run_reach_demo()?;
+            let perception = clutter_pipeline::demo::run_perception_demo(3)?;
             if json {
-                println!("{}", serde_json::json!({"reprojection": r, "reach": reach}));
+                println!("{}", serde_json::json!({"reprojection": r, "reach": reach, "perception": perception}));
             } else {
                 let s = &r.stats;
                 println!("clutter demo: depth-to-colour reprojection on {}", scene.display());
@@ -48,7 +49,27 @@ fn main() -> anyhow::Result<()> {
                 println!("  duration:             {:.2} s, {} samples", reach.duration_s, reach.samples);
                 println!("  collision free:       {}", reach.collision_free);
                 println!("  TCP depth in bin:     {:.3} m", reach.max_depth_in_bin_m);
-                println!("(Calibration and arm motion exist so far; detection, segmentation and grasping follow.)");
+                let p = &perception;
+                println!("clutter demo: synthetic shelf frame, dual SR300 fusion -> TGV fill -> HHA -> suction grasp");
+                println!(
+                    "  fused depth:          coverage {:.3}, mean |error| {:.2} mm",
+                    p.fused_coverage,
+                    p.fused_mean_abs_m * 1e3
+                );
+                println!(
+                    "  after TGV fill:       mean |error| {:.2} mm over every pixel ({} iterations)",
+                    p.filled_mean_abs_m * 1e3,
+                    p.tgv_iterations
+                );
+                println!(
+                    "  grasp on {}: contact {:.1} mm from the true surface, cup support {:.2}",
+                    p.target,
+                    p.grasp_contact_error_m * 1e3,
+                    p.grasp_support
+                );
+                println!(
+                    "(Detection and segmentation are not in the workspace yet: the grasp uses the ground-truth mask.)"
+                );
             }
         }
     }

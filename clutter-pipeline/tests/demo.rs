@@ -21,3 +21,11 @@ fn reprojection_demo_on_shared_scene() {
     assert_eq!(r.frames, 10);
     assert!(r.stats.median_abs_m <= 0.005 && r.stats.coverage >= 0.8, "{:?}", r.stats);
 }
+
+#[test]
+fn perception_demo_fuses_fills_and_grasps() {
+    let r = clutter_pipeline::demo::run_perception_demo(3).unwrap();
+    assert!(r.fused_coverage > 0.8, "{r:?}");
+    assert!(r.filled_mean_abs_m < 0.02, "{r:?}");
+    assert!(r.grasp_contact_error_m < 0.005 && r.grasp_support >= 0.9, "{r:?}");
+}
