@@ -13,6 +13,8 @@
 //! the SR300 sensor depth registered into the colour camera;
 //! "heuristics_only_ideal" the robot's plain heuristics (first candidate,
 //! no seal score) on exact depth.
+//!
+//! `EVAL_DEBUG=1` prints the candidates of failed targets to stderr.
 
 use std::time::Instant;
 
@@ -128,18 +130,6 @@ fn main() {
             n += 1;
             let mask: Vec<f32> = u.instance.iter().map(|&i| (i == o.instance_id) as u8 as f32).collect();
             let settings = ObjectSettings::apc2016(o.class_name);
-            if std::env::var_os("EVAL_DEBUG").is_some() {
-                let mut d: Vec<f64> = mask
-                    .iter()
-                    .enumerate()
-                    .filter(|(i, m)| {
-                        **m > 0.0 && registered.as_slice()[*i] > 0.0 && u.depth_exact_color.as_slice()[*i] > 0.0
-                    })
-                    .map(|(i, _)| (registered.as_slice()[i] - u.depth_exact_color.as_slice()[i]) as f64)
-                    .collect();
-                eprintln!("depth diff median {:.4} (n {})", median(d.clone()), d.len());
-                d.clear();
-            }
             let truth = TrueSurface::new(o);
             let run = |depth: &rgbd_fusion::DepthImage, params: &GraspParams| {
                 let input = GraspInput {
