@@ -105,9 +105,7 @@ pub struct PerceptionReport {
 /// # Errors
 /// When a stage fails (a bug for this fixed scene).
 pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
-    use rgbd_fusion::fusion::{
-        DepthSource, FusionRule, LinearCalibration, SourceRole, fuse_depth, one_sided_artifact_weights,
-    };
+    use rgbd_fusion::fusion::{FusionRule, fuse_depth};
     use rgbd_fusion::metrics::DepthErrorAccumulator;
     use scene_sim::render::{Rig, render, sample_view};
     use scene_sim::scene::{Scene, SceneKind};
@@ -116,32 +114,10 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
     let scene = Scene::generate(SceneKind::Shelf, seed);
     let rig = Rig::dual_sr300(SensorParams::default());
     let frame = render(&scene, &rig, &sample_view(&scene, seed), seed);
-    let (up, lo) = (&frame.units[0], &frame.units[1]);
-    let (su, sl) = (&rig.units[0], &rig.units[1]);
-    let band = one_sided_artifact_weights(
-        su.depth.width(),
-        su.depth.height(),
-        rig.sensor.sr300.wall_artifact_side_fraction,
-        0.05,
-    );
-    let sources = [
-        DepthSource {
-            depth: &up.depth_sensor,
-            intrinsics: &su.depth,
-            reference_from_source: su.color_from_depth,
-            role: SourceRole::Upper,
-            calibration: LinearCalibration::default(),
-            pixel_weight: Some(&band),
-        },
-        DepthSource {
-            depth: &lo.depth_sensor,
-            intrinsics: &sl.depth,
-            reference_from_source: sl.reference_from_color * sl.color_from_depth,
-            role: SourceRole::Lower,
-            calibration: LinearCalibration::default(),
-            pixel_weight: Some(&band),
-        },
-    ];
+    let (up, su) = (&frame.units[0], &rig.units[0]);
+    // Trust each unit less where it has its wall artefact.
+    let band = rig.wall_artifact_weights(0, 0.05);
+    let sources = scene_sim::render::fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
     let fused = fuse_depth(&sources, &su.color, &FusionRule::paper())?;
     let gt = &up.depth_exact_color;
     let mut acc = DepthErrorAccumulator::default();

@@ -12,13 +12,11 @@
 //! ≥ 0.3 at IoU ≥ 0.5, on the ideal sensor preset.
 
 use clap::Parser;
-use rgbd_fusion::fusion::{
-    DepthSource, FusionRule, LinearCalibration, SourceRole, fuse_depth, one_sided_artifact_weights,
-};
+use rgbd_fusion::fusion::{DepthSource, FusionRule, fuse_depth};
 use rgbd_fusion::metrics::DepthErrorAccumulator;
 use rgbd_fusion::proposals::{ProposalParams, box_iou, rgbd_proposals};
 use rgbd_fusion::{DepthImage, ReprojectOptions, reproject_depth};
-use scene_sim::render::{Rig, render, sample_view};
+use scene_sim::render::{Rig, fusion_sources, render, sample_view};
 use scene_sim::scene::{Scene, SceneKind};
 use scene_sim::sensor::SensorParams;
 
@@ -44,41 +42,21 @@ fn main() -> anyhow::Result<()> {
     // Pairwise: fused vs each unit on pixels both have.
     let mut pair = [(0.0f64, 0.0f64, 0usize); 8];
     let (mut found, mut total) = (0usize, 0usize);
+    let band = rig.wall_artifact_weights(0, 0.05);
     for k in 0..a.frames {
         let scene = Scene::generate(SceneKind::Shelf, a.seed * 1000 + k);
         let view = sample_view(&scene, a.seed + k);
         let frame = render(&scene, &rig, &view, k);
-        let (up, lo) = (&frame.units[0], &frame.units[1]);
-        let (su, sl) = (&rig.units[0], &rig.units[1]);
-        let reference = su.color;
-        let upper = DepthSource {
-            depth: &up.depth_sensor,
-            intrinsics: &su.depth,
-            reference_from_source: su.color_from_depth,
-            role: SourceRole::Upper,
-            calibration: LinearCalibration::default(),
-            pixel_weight: None,
-        };
-        let lower = DepthSource {
-            depth: &lo.depth_sensor,
-            intrinsics: &sl.depth,
-            reference_from_source: sl.reference_from_color * sl.color_from_depth,
-            role: SourceRole::Lower,
-            calibration: LinearCalibration::default(),
-            pixel_weight: None,
-        };
+        let up = &frame.units[0];
+        let reference = rig.units[0].color;
+        let plain = fusion_sources(&rig, &frame, &[]);
+        let (upper, lower) = (plain[0], plain[1]);
         let opts = ReprojectOptions::default();
         let single =
             |s: &DepthSource| reproject_depth(s.depth, s.intrinsics, &reference, &s.reference_from_source, &opts);
         // Sensor-aware variant: trust each unit less where it has its wall artefact.
-        let band = one_sided_artifact_weights(
-            su.depth.width(),
-            su.depth.height(),
-            rig.sensor.sr300.wall_artifact_side_fraction,
-            0.05,
-        );
-        let upper_w = DepthSource { pixel_weight: Some(&band), ..upper };
-        let lower_w = DepthSource { pixel_weight: Some(&band), ..lower };
+        let aware = fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
+        let (upper_w, lower_w) = (aware[0], aware[1]);
         let outs: Vec<DepthImage> = vec![
             single(&upper)?,
             single(&lower)?,

@@ -1,25 +1,18 @@
 //! Fusion and proposals on scene-sim frames (exact ground truth).
 
-use rgbd_fusion::fusion::{
-    DepthSource, FusionRule, LinearCalibration, SourceRole, fuse_depth, one_sided_artifact_weights,
-};
+use rgbd_fusion::fusion::{FusionRule, fuse_depth};
 use rgbd_fusion::metrics::DepthErrorAccumulator;
 use rgbd_fusion::proposals::{ProposalParams, box_iou, rgbd_proposals};
 use rgbd_fusion::{ReprojectOptions, reproject_depth};
-use scene_sim::render::{Rig, render, sample_view};
+use scene_sim::render::{Rig, fusion_sources, render, sample_view};
 use scene_sim::scene::{Scene, SceneKind};
 use scene_sim::sensor::SensorParams;
 
 #[test]
 fn artifact_aware_fusion_beats_each_unit_and_covers_more() {
     let rig = Rig::dual_sr300(SensorParams::default());
-    let (su, sl) = (&rig.units[0], &rig.units[1]);
-    let band = one_sided_artifact_weights(
-        su.depth.width(),
-        su.depth.height(),
-        rig.sensor.sr300.wall_artifact_side_fraction,
-        0.05,
-    );
+    let su = &rig.units[0];
+    let band = rig.wall_artifact_weights(0, 0.05);
     // Errors on pixels both fused and unit have: (fused, unit) sums.
     let mut vs = [(0.0f64, 0.0f64); 2];
     let mut cov =
@@ -27,23 +20,8 @@ fn artifact_aware_fusion_beats_each_unit_and_covers_more() {
     for k in 0..6 {
         let scene = Scene::generate(SceneKind::Shelf, 500 + k);
         let frame = render(&scene, &rig, &sample_view(&scene, k), k);
-        let (up, lo) = (&frame.units[0], &frame.units[1]);
-        let upper = DepthSource {
-            depth: &up.depth_sensor,
-            intrinsics: &su.depth,
-            reference_from_source: su.color_from_depth,
-            role: SourceRole::Upper,
-            calibration: LinearCalibration::default(),
-            pixel_weight: Some(&band),
-        };
-        let lower = DepthSource {
-            depth: &lo.depth_sensor,
-            intrinsics: &sl.depth,
-            reference_from_source: sl.reference_from_color * sl.color_from_depth,
-            role: SourceRole::Lower,
-            calibration: LinearCalibration::default(),
-            pixel_weight: Some(&band),
-        };
+        let sources = fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
+        let (up, upper, lower) = (&frame.units[0], sources[0], sources[1]);
         let fused = fuse_depth(&[upper, lower], &su.color, &FusionRule::paper()).unwrap();
         let singles = [upper, lower].map(|s| {
             reproject_depth(s.depth, s.intrinsics, &su.color, &s.reference_from_source, &ReprojectOptions::default())

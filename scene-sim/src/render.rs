@@ -355,3 +355,45 @@ pub fn render(scene: &Scene, rig: &Rig, world_from_reference: &Isometry3<f64>, n
     }
     Frame { units, world_from_reference: *world_from_reference }
 }
+
+impl Rig {
+    /// Per-pixel depth-camera weights that trust each SR300 unit less
+    /// (`weight`) in the image band where the sensor model puts its wall
+    /// artefact, for `rgbd_fusion::fusion::DepthSource::pixel_weight`.
+    pub fn wall_artifact_weights(&self, unit: usize, weight: f32) -> Vec<f32> {
+        let d = &self.units[unit].depth;
+        rgbd_fusion::fusion::one_sided_artifact_weights(
+            d.width(),
+            d.height(),
+            self.sensor.sr300.wall_artifact_side_fraction,
+            weight,
+        )
+    }
+}
+
+/// The depth sources of a rendered frame, for fusing into the reference
+/// (unit 0's colour) camera: unit 0 is [`SourceRole::Upper`], the others
+/// [`SourceRole::Lower`]; `pixel_weight[k]` is unit `k`'s per-pixel weight.
+///
+/// [`SourceRole::Upper`]: rgbd_fusion::fusion::SourceRole::Upper
+/// [`SourceRole::Lower`]: rgbd_fusion::fusion::SourceRole::Lower
+pub fn fusion_sources<'a>(
+    rig: &'a Rig,
+    frame: &'a Frame,
+    pixel_weight: &[Option<&'a [f32]>],
+) -> Vec<rgbd_fusion::fusion::DepthSource<'a>> {
+    use rgbd_fusion::fusion::{DepthSource, LinearCalibration, SourceRole};
+    rig.units
+        .iter()
+        .zip(&frame.units)
+        .enumerate()
+        .map(|(k, (spec, unit))| DepthSource {
+            depth: &unit.depth_sensor,
+            intrinsics: &spec.depth,
+            reference_from_source: spec.reference_from_color * spec.color_from_depth,
+            role: if k == 0 { SourceRole::Upper } else { SourceRole::Lower },
+            calibration: LinearCalibration::default(),
+            pixel_weight: pixel_weight.get(k).copied().flatten(),
+        })
+        .collect()
+}
