@@ -1,0 +1,319 @@
+//! EfficientNet-Lite0 (Tan & Le 2019, the "Lite" variant: no squeeze-excite,
+//! ReLU6, fixed stem and head) in the layout of the PyTorch port
+//! `efficientnet-lite0-57934424.pth` (keys `_conv_stem`, `_blocks.N.*`,
+//! `_conv_head`, `_fc`), with TensorFlow "SAME" padding and BatchNorm eps 1e-3.
+
+use std::path::Path;
+
+use burn::module::{Module, Param};
+use burn::nn::Linear;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization, check_input, last_level};
+use crate::error::{BackboneError, WeightsError};
+use crate::layers::{BatchNormMode, ConvBn, ConvSpec, Pad, receptive_field, relu6, take_conv_bn, tensor1};
+use crate::weights::{StateDict, load_state_dict};
+
+/// BatchNorm epsilon of the TF-trained weights.
+pub const BN_EPS: f32 = 1e-3;
+
+/// Stages as `(repeats, kernel, stride, expand ratio, in channels, out channels)`.
+pub const STAGES: [(usize, usize, usize, usize, usize, usize); 7] = [
+    (1, 3, 1, 1, 32, 16),
+    (2, 3, 2, 6, 16, 24),
+    (2, 5, 2, 6, 24, 40),
+    (3, 3, 2, 6, 40, 80),
+    (3, 5, 1, 6, 80, 112),
+    (4, 5, 2, 6, 112, 192),
+    (1, 3, 1, 6, 192, 320),
+];
+
+const STEM_CHANNELS: usize = 32;
+const HEAD_CHANNELS: usize = 1280;
+/// ImageNet classes of the classifier.
+pub const NUM_CLASSES: usize = 1000;
+
+/// One inverted-residual (MBConv) block without squeeze-excite.
+#[derive(Module, Debug)]
+pub struct MbConvBlock {
+    /// 1×1 expansion (absent for expand ratio 1).
+    pub expand: Option<ConvBn>,
+    /// k×k depthwise convolution.
+    pub depthwise: ConvBn,
+    /// 1×1 linear projection.
+    pub project: ConvBn,
+    /// Identity shortcut (stride 1 and equal channels).
+    pub residual: bool,
+}
+
+impl MbConvBlock {
+    /// Forward pass.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let mut y = match &self.expand {
+            Some(e) => relu6(e.forward(x.clone())),
+            None => x.clone(),
+        };
+        y = relu6(self.depthwise.forward(y));
+        y = self.project.forward(y);
+        if self.residual { y + x } else { y }
+    }
+}
+
+/// Options for loading EfficientNet-Lite0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EfficientNetConfig {
+    /// Fold BatchNorm (inference) or keep it frozen (fine-tuning).
+    pub batch_norm: BatchNormMode,
+    /// Load the 1000-class ImageNet classifier (`_fc`); without it the
+    /// `_fc.*` keys are ignored.
+    pub classifier: bool,
+}
+
+impl Default for EfficientNetConfig {
+    fn default() -> Self {
+        Self { batch_norm: BatchNormMode::Fold, classifier: true }
+    }
+}
+
+/// EfficientNet-Lite0 with ImageNet weights.
+#[derive(Module, Debug)]
+pub struct EfficientNetLite0 {
+    /// 3×3 stride-2 stem.
+    pub stem: ConvBn,
+    /// The 16 MBConv blocks.
+    pub blocks: Vec<MbConvBlock>,
+    /// 1×1 head to 1280 channels.
+    pub head: ConvBn,
+    /// ImageNet classifier (1280 → 1000), if loaded.
+    pub fc: Option<Linear>,
+    /// Number of leading units frozen: 0 none, 1 the stem, 1 + s the stem and stages `0..s`.
+    pub frozen_units: usize,
+}
+
+/// Block index range of each stage.
+fn stage_ranges() -> Vec<std::ops::Range<usize>> {
+    let mut start = 0;
+    STAGES
+        .iter()
+        .map(|s| {
+            let r = start..start + s.0;
+            start += s.0;
+            r
+        })
+        .collect()
+}
+
+impl EfficientNetLite0 {
+    /// Loads the weights from any supported file (the legacy `.pth` of the
+    /// PyPI package, a zip `.pth`, safetensors).
+    ///
+    /// # Errors
+    /// Any [`WeightsError`]; a file for another network is a
+    /// [`WeightsError::Mismatch`] listing the differing keys.
+    pub fn load(path: impl AsRef<Path>, config: EfficientNetConfig, device: &Device) -> Result<Self, WeightsError> {
+        Self::from_state_dict(load_state_dict(path)?, config, device)
+    }
+
+    /// Builds the network from a state dict (consumed; every key must be used).
+    ///
+    /// # Errors
+    /// [`WeightsError::Mismatch`] with every missing, unexpected or mis-shaped key.
+    pub fn from_state_dict(
+        mut sd: StateDict,
+        config: EfficientNetConfig,
+        device: &Device,
+    ) -> Result<Self, WeightsError> {
+        sd.ignore(|k| k.ends_with(".num_batches_tracked"));
+        if !config.classifier {
+            sd.ignore(|k| k.starts_with("_fc."));
+        }
+        let mode = config.batch_norm;
+        let spec = |c_in, c_out, kernel, stride, groups| ConvSpec {
+            c_in,
+            c_out,
+            kernel,
+            stride,
+            groups,
+            padding: Pad::TfSame,
+        };
+        let stem =
+            take_conv_bn(&mut sd, spec(3, STEM_CHANNELS, 3, 2, 1), "_conv_stem.weight", "_bn0", BN_EPS, mode, device);
+        let mut blocks = Vec::new();
+        let mut complete = stem.is_some();
+        let mut idx = 0;
+        for &(repeats, k, stride, expand, c_in, c_out) in &STAGES {
+            for r in 0..repeats {
+                let (cin, s) = if r == 0 { (c_in, stride) } else { (c_out, 1) };
+                let mid = cin * expand;
+                let p = format!("_blocks.{idx}");
+                let expand_layer = if expand != 1 {
+                    let e = take_conv_bn(
+                        &mut sd,
+                        spec(cin, mid, 1, 1, 1),
+                        &format!("{p}._expand_conv.weight"),
+                        &format!("{p}._bn0"),
+                        BN_EPS,
+                        mode,
+                        device,
+                    );
+                    complete &= e.is_some();
+                    e
+                } else {
+                    None
+                };
+                let dw = take_conv_bn(
+                    &mut sd,
+                    spec(mid, mid, k, s, mid),
+                    &format!("{p}._depthwise_conv.weight"),
+                    &format!("{p}._bn1"),
+                    BN_EPS,
+                    mode,
+                    device,
+                );
+                let pr = take_conv_bn(
+                    &mut sd,
+                    spec(mid, c_out, 1, 1, 1),
+                    &format!("{p}._project_conv.weight"),
+                    &format!("{p}._bn2"),
+                    BN_EPS,
+                    mode,
+                    device,
+                );
+                if let (Some(depthwise), Some(project)) = (dw, pr) {
+                    blocks.push(MbConvBlock {
+                        expand: expand_layer,
+                        depthwise,
+                        project,
+                        residual: s == 1 && cin == c_out,
+                    });
+                } else {
+                    complete = false;
+                }
+                idx += 1;
+            }
+        }
+        let head =
+            take_conv_bn(&mut sd, spec(320, HEAD_CHANNELS, 1, 1, 1), "_conv_head.weight", "_bn1", BN_EPS, mode, device);
+        let fc = if config.classifier {
+            let w = sd.take("_fc.weight", &[NUM_CLASSES, HEAD_CHANNELS]);
+            let b = sd.take("_fc.bias", &[NUM_CLASSES]);
+            match (w, b) {
+                (Some(w), Some(b)) => {
+                    // PyTorch stores [out, in]; burn's Linear wants [in, out].
+                    let wt = Tensor::<2>::from_data(TensorData::new(w.data, [NUM_CLASSES, HEAD_CHANNELS]), device)
+                        .transpose();
+                    Some(Linear { weight: Param::from_tensor(wt), bias: Some(Param::from_tensor(tensor1(b, device))) })
+                }
+                _ => {
+                    complete = false;
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        sd.finish()?;
+        match (stem, head, complete) {
+            (Some(stem), Some(head), true) => Ok(Self { stem, blocks, head, fc, frozen_units: 0 }),
+            _ => Err(WeightsError::Corrupt { offset: 0, message: "incomplete EfficientNet-Lite0 weights".into() }),
+        }
+    }
+
+    /// Freezes the stem and the first `stages` stages (0–7; 8 also freezes
+    /// the head), so an optimiser leaves them untouched. The frozen levels
+    /// report `frozen: true` in [`Backbone::levels`].
+    pub fn freeze_stages(mut self, stages: usize) -> Self {
+        let stages = stages.min(STAGES.len() + 1);
+        let frozen_blocks: usize = STAGES.iter().take(stages).map(|s| s.0).sum();
+        self.stem = self.stem.no_grad();
+        self.blocks =
+            self.blocks.into_iter().enumerate().map(|(i, b)| if i < frozen_blocks { b.no_grad() } else { b }).collect();
+        if stages > STAGES.len() {
+            self.head = self.head.no_grad();
+        }
+        self.frozen_units = 1 + stages;
+        self
+    }
+
+    /// ImageNet logits `[n, 1000]`.
+    ///
+    /// # Errors
+    /// [`BackboneError::InvalidInput`] for a bad input or when the classifier was not loaded.
+    pub fn logits(&self, input: Tensor<4>) -> Result<Tensor<2>, BackboneError> {
+        let fc =
+            self.fc.as_ref().ok_or_else(|| BackboneError::InvalidInput("classifier (_fc) was not loaded".into()))?;
+        let feats = self.forward_features(input, usize::MAX)?;
+        let head = feats
+            .into_iter()
+            .last()
+            .map(|f| f.tensor)
+            .ok_or_else(|| BackboneError::InvalidInput("no features".into()))?;
+        let [n, c, _, _] = head.dims();
+        let pooled = head.mean_dims(&[2, 3]).reshape([n, c]);
+        Ok(fc.forward(pooled))
+    }
+}
+
+/// `(kernel, stride)` of every layer up to the end of each level.
+fn level_table() -> Vec<(&'static str, usize, usize, Vec<(usize, usize)>)> {
+    const NAMES: [&str; 7] = ["stage0", "stage1", "stage2", "stage3", "stage4", "stage5", "stage6"];
+    let mut layers = vec![(3, 2)];
+    let mut stride = 2;
+    let mut out = vec![("stem", stride, STEM_CHANNELS, layers.clone())];
+    for (i, &(repeats, k, s, _, _, c_out)) in STAGES.iter().enumerate() {
+        for r in 0..repeats {
+            layers.push((k, if r == 0 { s } else { 1 }));
+        }
+        stride *= s;
+        out.push((NAMES[i], stride, c_out, layers.clone()));
+    }
+    out.push(("head", stride, HEAD_CHANNELS, layers));
+    out
+}
+
+impl Backbone for EfficientNetLite0 {
+    fn name(&self) -> &'static str {
+        "efficientnet-lite0"
+    }
+
+    fn normalization(&self) -> InputNormalization {
+        InputNormalization::EFFICIENTNET_LITE
+    }
+
+    fn levels(&self) -> Vec<FeatureLevel> {
+        level_table()
+            .into_iter()
+            .enumerate()
+            .map(|(i, (name, stride, channels, layers))| FeatureLevel {
+                name: name.to_owned(),
+                stride,
+                channels,
+                receptive_field_px: receptive_field(&layers),
+                frozen: i < self.frozen_units,
+            })
+            .collect()
+    }
+
+    fn forward_features(&self, input: Tensor<4>, max_stride: usize) -> Result<Vec<FeatureMap>, BackboneError> {
+        check_input(&input)?;
+        let levels = self.levels();
+        let last = last_level(&levels, max_stride)?;
+        let mut out = Vec::with_capacity(last + 1);
+        let mut x = relu6(self.stem.forward(input));
+        out.push(FeatureMap { level: levels[0].clone(), tensor: x.clone() });
+        for (s, range) in stage_ranges().into_iter().enumerate() {
+            if s + 1 > last {
+                return Ok(out);
+            }
+            for b in &self.blocks[range] {
+                x = b.forward(x);
+            }
+            out.push(FeatureMap { level: levels[s + 1].clone(), tensor: x.clone() });
+        }
+        if last == levels.len() - 1 {
+            let y = relu6(self.head.forward(x));
+            out.push(FeatureMap { level: levels[last].clone(), tensor: y });
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,225 @@
+//! Building blocks shared by the backbones: convolutions built from host
+//! weights, frozen BatchNorm and its folding into a convolution.
+
+use burn::module::{Module, Param};
+use burn::nn::PaddingConfig2d;
+use burn::nn::conv::Conv2d;
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::weights::{HostTensor, StateDict};
+
+/// A host tensor on `device`.
+pub(crate) fn tensor1(t: HostTensor, device: &Device) -> Tensor<1> {
+    let n = t.data.len();
+    Tensor::from_data(TensorData::new(t.data, [n]), device)
+}
+
+/// A 4-D host tensor on `device`.
+pub(crate) fn tensor4(t: HostTensor, device: &Device) -> Tensor<4> {
+    let s = [t.shape[0], t.shape[1], t.shape[2], t.shape[3]];
+    Tensor::from_data(TensorData::new(t.data, s), device)
+}
+
+/// How BatchNorm layers of a pretrained network are kept.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BatchNormMode {
+    /// Folded into the preceding convolution's weight and bias (inference:
+    /// one op less per layer, same numbers up to rounding).
+    #[default]
+    Fold,
+    /// Kept as separate frozen BatchNorm (running statistics and affine
+    /// parameters never updated), for fine-tuning the convolutions.
+    Frozen,
+}
+
+/// BatchNorm with fixed statistics: `y = (x − mean) / √(var + eps) · γ + β`,
+/// stored as the per-channel `scale` and `shift` it reduces to. Neither is
+/// trainable.
+#[derive(Module, Debug)]
+pub struct FrozenBatchNorm {
+    /// `γ / √(var + eps)`, per channel.
+    pub scale: Param<Tensor<1>>,
+    /// `β − mean · scale`, per channel.
+    pub shift: Param<Tensor<1>>,
+}
+
+impl FrozenBatchNorm {
+    /// Applies the per-channel affine map to `[n, c, h, w]`.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let c = self.scale.dims()[0];
+        x * self.scale.val().reshape([1, c, 1, 1]) + self.shift.val().reshape([1, c, 1, 1])
+    }
+}
+
+/// Per-channel `(scale, shift)` of a BatchNorm read from `prefix.{weight,
+/// bias, running_mean, running_var}`.
+pub(crate) fn take_bn(sd: &mut StateDict, prefix: &str, channels: usize, eps: f32) -> Option<(Vec<f32>, Vec<f32>)> {
+    let g = sd.take(&format!("{prefix}.weight"), &[channels]);
+    let b = sd.take(&format!("{prefix}.bias"), &[channels]);
+    let m = sd.take(&format!("{prefix}.running_mean"), &[channels]);
+    let v = sd.take(&format!("{prefix}.running_var"), &[channels]);
+    let (g, b, m, v) = (g?, b?, m?, v?);
+    let scale: Vec<f32> = g.data.iter().zip(&v.data).map(|(g, v)| g / (v + eps).sqrt()).collect();
+    let shift = b.data.iter().zip(&m.data).zip(&scale).map(|((b, m), s)| b - m * s).collect();
+    Some((scale, shift))
+}
+
+/// A convolution followed by an optional frozen BatchNorm (absent when folded).
+#[derive(Module, Debug)]
+pub struct ConvBn {
+    /// The convolution (with the folded BatchNorm as bias in `Fold` mode).
+    pub conv: Conv2d,
+    /// The BatchNorm in `Frozen` mode.
+    pub bn: Option<FrozenBatchNorm>,
+}
+
+impl ConvBn {
+    /// Convolution then BatchNorm.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let y = self.conv.forward(x);
+        match &self.bn {
+            Some(bn) => bn.forward(y),
+            None => y,
+        }
+    }
+}
+
+/// Geometry of one convolution.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ConvSpec {
+    pub c_in: usize,
+    pub c_out: usize,
+    pub kernel: usize,
+    pub stride: usize,
+    pub groups: usize,
+    pub padding: Pad,
+}
+
+/// Padding rule.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Pad {
+    /// TensorFlow "SAME": total `max((⌈n/s⌉ − 1)·s + k − n, 0)`, smaller half first.
+    TfSame,
+    /// Symmetric explicit padding.
+    Explicit(usize),
+}
+
+fn make_conv(spec: ConvSpec, weight: Tensor<4>, bias: Option<Tensor<1>>) -> Conv2d {
+    let padding = match spec.padding {
+        Pad::TfSame => PaddingConfig2d::Same,
+        Pad::Explicit(p) => PaddingConfig2d::Explicit(p, p, p, p),
+    };
+    Conv2d {
+        weight: Param::from_tensor(weight),
+        bias: bias.map(Param::from_tensor),
+        stride: [spec.stride; 2],
+        kernel_size: [spec.kernel; 2],
+        dilation: [1, 1],
+        groups: spec.groups,
+        padding,
+    }
+}
+
+fn weight_shape(spec: ConvSpec) -> [usize; 4] {
+    [spec.c_out, spec.c_in / spec.groups, spec.kernel, spec.kernel]
+}
+
+/// Reads `conv_key` (+ optional `bias_key`) as a plain convolution.
+pub(crate) fn take_conv(
+    sd: &mut StateDict,
+    spec: ConvSpec,
+    conv_key: &str,
+    bias_key: Option<&str>,
+    device: &Device,
+) -> Option<Conv2d> {
+    let w = sd.take(conv_key, &weight_shape(spec));
+    let b = bias_key.map(|k| sd.take(k, &[spec.c_out]));
+    let w = w?;
+    let bias = match b {
+        Some(b) => Some(tensor1(b?, device)),
+        None => None,
+    };
+    Some(make_conv(spec, tensor4(w, device), bias))
+}
+
+/// Reads a bias-free convolution and its BatchNorm, folded or frozen.
+pub(crate) fn take_conv_bn(
+    sd: &mut StateDict,
+    spec: ConvSpec,
+    conv_key: &str,
+    bn_prefix: &str,
+    eps: f32,
+    mode: BatchNormMode,
+    device: &Device,
+) -> Option<ConvBn> {
+    let w = sd.take(conv_key, &weight_shape(spec));
+    let bn = take_bn(sd, bn_prefix, spec.c_out, eps);
+    let (mut w, (scale, shift)) = (w?, bn?);
+    let n = spec.c_out;
+    match mode {
+        BatchNormMode::Fold => {
+            let per_out = w.data.len() / spec.c_out;
+            for (o, chunk) in w.data.chunks_mut(per_out).enumerate() {
+                chunk.iter_mut().for_each(|v| *v *= scale[o]);
+            }
+            let bias = Tensor::from_data(TensorData::new(shift, [n]), device);
+            Some(ConvBn { conv: make_conv(spec, tensor4(w, device), Some(bias)), bn: None })
+        }
+        BatchNormMode::Frozen => {
+            let scale =
+                Param::from_tensor(Tensor::from_data(TensorData::new(scale, [n]), device)).set_require_grad(false);
+            let shift =
+                Param::from_tensor(Tensor::from_data(TensorData::new(shift, [n]), device)).set_require_grad(false);
+            Some(ConvBn { conv: make_conv(spec, tensor4(w, device), None), bn: Some(FrozenBatchNorm { scale, shift }) })
+        }
+    }
+}
+
+/// A randomly initialised convolution (He-normal weights, zero bias), for
+/// layers trained from scratch.
+pub(crate) fn random_conv(spec: ConvSpec, seed: u64, device: &Device) -> Conv2d {
+    let shape = weight_shape(spec);
+    let fan_in = (shape[1] * shape[2] * shape[3]) as f32;
+    let std = (2.0 / fan_in).sqrt();
+    let n: usize = shape.iter().product();
+    let mut rng = SplitMix(seed);
+    let data: Vec<f32> = (0..n).map(|_| rng.normal() * std).collect();
+    let w = Tensor::from_data(TensorData::new(data, shape), device);
+    let b = Tensor::zeros([spec.c_out], device);
+    make_conv(spec, w, Some(b))
+}
+
+/// Deterministic generator for initialisation (SplitMix64 + Box–Muller).
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f32 {
+        ((self.next_u64() >> 40) as f32 + 0.5) / (1u64 << 24) as f32
+    }
+    fn normal(&mut self) -> f32 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+    }
+}
+
+/// ReLU6.
+pub(crate) fn relu6(x: Tensor<4>) -> Tensor<4> {
+    x.clamp(0.0, 6.0)
+}
+
+/// Receptive field (pixels) of a stack of `(kernel, stride)` layers.
+pub(crate) fn receptive_field(layers: &[(usize, usize)]) -> usize {
+    let (mut rf, mut jump) = (1usize, 1usize);
+    for &(k, s) in layers {
+        rf += (k - 1) * jump;
+        jump *= s;
+    }
+    rf
+}
