@@ -5,7 +5,8 @@
 //! - legacy PyTorch (≤ 1.5, non-zip): read by this crate's own pickle reader
 //!   ([`legacy`]), which honours non-contiguous strides;
 //! - zip PyTorch (≥ 1.6, torchvision's downloads): read with `pytorch-reader`;
-//! - safetensors: read with `safetensors`.
+//! - safetensors: read with `safetensors`;
+//! - burn's own burnpack records for caching a (fine-tuned) network: [`record`].
 //!
 //! Networks take a [`StateDict`] and check it against their parameter list
 //! ([`StateDict::take`] and [`StateDict::finish`]), so a wrong file is a
@@ -14,6 +15,7 @@
 
 pub mod legacy;
 pub mod pickle;
+pub mod record;
 
 use std::collections::BTreeMap;
 use std::path::Path;
