@@ -133,6 +133,22 @@ impl Vgg16 {
         Ok(Self { convs, fc, widths: config.widths, frozen_blocks: 0 })
     }
 
+    /// He-initialised convolutions (no fc6/fc7), for benchmarks and for
+    /// training from scratch.
+    pub fn random(widths: [usize; 5], seed: u64, device: &Device) -> Self {
+        let mut convs = Vec::new();
+        let mut c_in = 3;
+        for (block, &n) in BLOCK_CONVS.iter().enumerate() {
+            for _ in 0..n {
+                let spec =
+                    ConvSpec { c_in, c_out: widths[block], kernel: 3, stride: 1, groups: 1, padding: Pad::Explicit(1) };
+                convs.push(random_conv(spec, seed.wrapping_add(convs.len() as u64), device));
+                c_in = widths[block];
+            }
+        }
+        Self { convs, fc: None, widths, frozen_blocks: 0 }
+    }
+
     /// Freezes the first `blocks` conv blocks (0–5).
     pub fn freeze_blocks(mut self, blocks: usize) -> Self {
         let blocks = blocks.min(5);
