@@ -67,6 +67,7 @@ pub mod normals;
 mod pointcloud;
 pub mod proposals;
 mod reproject;
+pub mod stereo;
 pub mod transform;
 pub mod viz;
 

@@ -1,0 +1,199 @@
+//! Post-processing of ELAS disparity maps: left/right check, speckle
+//! removal, gap interpolation, adaptive mean and median filtering.
+//! Invalid pixels hold [`NONE`] throughout.
+
+use rayon::prelude::*;
+
+use super::dense::NONE;
+
+#[inline]
+fn valid(d: f32) -> bool {
+    d >= 0.0
+}
+
+/// Keeps left disparities whose right-image match points back within
+/// `threshold` pixels.
+pub fn left_right_check(left: &mut [f32], right: &[f32], width: usize, threshold: f32) {
+    left.par_chunks_mut(width).zip(right.par_chunks(width)).for_each(|(l, r)| {
+        for u in 0..width {
+            let d = l[u];
+            if !valid(d) {
+                continue;
+            }
+            let ur = (u as f32 - d).round();
+            if ur < 0.0 || ur >= width as f32 {
+                l[u] = NONE;
+                continue;
+            }
+            let dr = r[ur as usize];
+            if !valid(dr) || (dr - d).abs() > threshold {
+                l[u] = NONE;
+            }
+        }
+    });
+}
+
+/// Invalidates 4-connected segments (neighbours within `similarity`) with
+/// fewer than `min_size` pixels.
+pub fn remove_speckles(d: &mut [f32], width: usize, height: usize, similarity: f32, min_size: usize) {
+    if min_size <= 1 {
+        return;
+    }
+    let mut label = vec![0u32; d.len()];
+    let mut stack = Vec::new();
+    let mut members = Vec::new();
+    let mut next = 1u32;
+    for start in 0..d.len() {
+        if label[start] != 0 || !valid(d[start]) {
+            continue;
+        }
+        label[start] = next;
+        stack.push(start);
+        members.clear();
+        while let Some(i) = stack.pop() {
+            members.push(i);
+            let (u, v) = (i % width, i / width);
+            let mut visit = |j: usize| {
+                if label[j] == 0 && valid(d[j]) && (d[j] - d[i]).abs() <= similarity {
+                    label[j] = next;
+                    stack.push(j);
+                }
+            };
+            if u > 0 {
+                visit(i - 1);
+            }
+            if u + 1 < width {
+                visit(i + 1);
+            }
+            if v > 0 {
+                visit(i - width);
+            }
+            if v + 1 < height {
+                visit(i + width);
+            }
+        }
+        if members.len() < min_size {
+            for &i in &members {
+                d[i] = NONE;
+            }
+        }
+        next += 1;
+    }
+}
+
+/// Fills invalid runs of at most `max_gap` pixels along rows, then columns:
+/// with the mean of the two ends if they differ by less than 3 px, else with
+/// the smaller (background) one. With `extrapolate_borders`, invalid runs
+/// touching the image border are filled with the nearest valid value too.
+pub fn interpolate_gaps(d: &mut [f32], width: usize, height: usize, max_gap: usize, extrapolate_borders: bool) {
+    if max_gap == 0 {
+        return;
+    }
+    let fill_line = |line: &mut [f32]| {
+        let n = line.len();
+        let mut last_valid: Option<usize> = None;
+        let mut u = 0;
+        while u < n {
+            if valid(line[u]) {
+                if let Some(a) = last_valid {
+                    let gap = u - a - 1;
+                    if gap > 0 && gap <= max_gap {
+                        let (d1, d2) = (line[a], line[u]);
+                        let fill = if (d1 - d2).abs() < 3.0 { 0.5 * (d1 + d2) } else { d1.min(d2) };
+                        line[a + 1..u].iter_mut().for_each(|x| *x = fill);
+                    }
+                } else if extrapolate_borders && u > 0 && u <= max_gap {
+                    let fill = line[u];
+                    line[..u].iter_mut().for_each(|x| *x = fill);
+                }
+                last_valid = Some(u);
+            }
+            u += 1;
+        }
+        if extrapolate_borders
+            && let Some(a) = last_valid
+            && n - a - 1 <= max_gap
+        {
+            let fill = line[a];
+            line[a + 1..].iter_mut().for_each(|x| *x = fill);
+        }
+    };
+    d.par_chunks_mut(width).for_each(fill_line);
+    // Columns: transpose, fill, transpose back.
+    let mut t = vec![NONE; d.len()];
+    for v in 0..height {
+        for u in 0..width {
+            t[u * height + v] = d[v * width + u];
+        }
+    }
+    t.par_chunks_mut(height).for_each(fill_line);
+    for v in 0..height {
+        for u in 0..width {
+            d[v * width + u] = t[u * height + v];
+        }
+    }
+}
+
+/// Edge-preserving smoothing: each valid disparity becomes the mean of the
+/// valid disparities in a 9-pixel row window, then a 9-pixel column window,
+/// weighted by `max(0, 1 − |ΔI| / 16)` on the guide image intensities.
+pub fn adaptive_mean(d: &mut [f32], gray: &[u8], width: usize, height: usize) {
+    let pass = |d: &[f32], horizontal: bool| -> Vec<f32> {
+        let mut out = d.to_vec();
+        out.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+            for u in 0..width {
+                let i = v * width + u;
+                if !valid(d[i]) {
+                    continue;
+                }
+                let (mut s, mut ws) = (0f32, 0f32);
+                for k in -4isize..=4 {
+                    let (uu, vv) = if horizontal { (u as isize + k, v as isize) } else { (u as isize, v as isize + k) };
+                    if uu < 0 || vv < 0 || uu >= width as isize || vv >= height as isize {
+                        continue;
+                    }
+                    let j = vv as usize * width + uu as usize;
+                    if !valid(d[j]) {
+                        continue;
+                    }
+                    let w = (1.0 - (gray[j] as f32 - gray[i] as f32).abs() / 16.0).max(0.0);
+                    s += w * d[j];
+                    ws += w;
+                }
+                if ws > 0.0 {
+                    row[u] = s / ws;
+                }
+            }
+        });
+        out
+    };
+    let h = pass(d, true);
+    let v = pass(&h, false);
+    d.copy_from_slice(&v);
+}
+
+/// 3 × 3 median over the valid disparities of each valid pixel.
+pub fn median3(d: &mut [f32], width: usize, height: usize) {
+    let src = d.to_vec();
+    d.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        let mut buf = [0f32; 9];
+        for u in 0..width {
+            if !valid(src[v * width + u]) {
+                continue;
+            }
+            let mut n = 0;
+            for vv in v.saturating_sub(1)..=(v + 1).min(height - 1) {
+                for uu in u.saturating_sub(1)..=(u + 1).min(width - 1) {
+                    let x = src[vv * width + uu];
+                    if valid(x) {
+                        buf[n] = x;
+                        n += 1;
+                    }
+                }
+            }
+            let s = &mut buf[..n];
+            s.sort_by(f32::total_cmp);
+            row[u] = s[n / 2];
+        }
+    });
+}
