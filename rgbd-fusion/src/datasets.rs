@@ -1,3 +1,4 @@
-//! Readers for on-disk RGB-D data sets.
+//! Readers for on-disk RGB-D and stereo data sets.
 
 pub mod apc;
+pub mod middlebury_stereo;

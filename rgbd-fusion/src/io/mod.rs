@@ -1,5 +1,5 @@
 //! File formats: depth/colour/label PNGs, the APC 2016 toolbox's
-//! `cam.info.txt`, ROS `CameraInfo` YAML, Open3D intrinsic JSON, and PLY.
+//! `cam.info.txt`, ROS `CameraInfo` YAML, Open3D intrinsic JSON, PFM float maps, and PLY.
 //!
 //! Every reader returns a typed [`RgbdError`](crate::RgbdError) for
 //! malformed input (truncated file, wrong bit depth, short matrix, NaN)
@@ -7,6 +7,7 @@
 
 mod apc_cam_info;
 mod camera_files;
+mod pfm;
 mod ply;
 mod png_io;
 
@@ -15,6 +16,7 @@ pub use camera_files::{
     open3d_intrinsic_json, parse_open3d_intrinsic, parse_ros_camera_info, read_open3d_intrinsic, read_ros_camera_info,
     ros_camera_info_yaml, write_open3d_intrinsic, write_ros_camera_info,
 };
+pub use pfm::{FloatImage, decode_pfm, read_pfm};
 pub use ply::{PlyFormat, write_ply, write_ply_to};
 pub use png_io::{
     DepthEncoding, GrayImage, decode_depth_png, decode_rgb_png, encode_depth_png, read_depth_png, read_gray8_png,

@@ -1,0 +1,105 @@
+//! Dense stereo on a Middlebury scene, scored against its ground truth.
+//!
+//! ```sh
+//! cargo run --release -p rgbd-fusion --example stereo_middlebury -- \
+//!     --scene ../shared/data/stereo/teddy --json
+//! ```
+//!
+//! DIR is Middlebury 2014 style (`im0.png`, `im1.png`, `disp0GT.pfm`,
+//! `calib.txt` with ndisp) or 2003 style (`im2.png`, `im6.png`, `disp2.png`;
+//! `--gt-scale S` for its encoding, default 4 = quarter size). Prints
+//! `{"bad1": %, "bad2": %, "mae_px": x, "invalid": %, "ms": t}` over all
+//! pixels with ground truth, missing output counted as bad; `ms` is the
+//! median matching time over `--runs` (images already decoded).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Parser, ValueEnum};
+use rgbd_fusion::datasets::middlebury_stereo::{evaluate_disparity, load_stereo_scene};
+use rgbd_fusion::stereo::{ElasParams, match_stereo};
+use rgbd_fusion::{DepthImage, io, viz};
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Preset {
+    Middlebury,
+    Robotics,
+    Robot2016,
+}
+
+#[derive(Parser)]
+#[command(about = "ELAS-class stereo on a Middlebury scene")]
+struct Args {
+    /// Scene folder.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Parameter preset.
+    #[arg(long, value_enum, default_value = "middlebury")]
+    preset: Preset,
+    /// Disparity levels (default: calib.txt's ndisp, else the preset's disp_max).
+    #[arg(long)]
+    ndisp: Option<i32>,
+    /// Divisor of the 2003-style PNG ground truth.
+    #[arg(long, default_value_t = 4.0)]
+    gt_scale: f32,
+    /// Timing runs (median reported).
+    #[arg(long, default_value_t = 5)]
+    runs: usize,
+    /// Disable sub-pixel refinement (LIBELAS behaviour).
+    #[arg(long)]
+    no_subpixel: bool,
+    /// Write a false-colour disparity PNG here.
+    #[arg(long)]
+    save_png: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let scene = load_stereo_scene(&args.scene, args.gt_scale)?;
+    let mut params = match args.preset {
+        Preset::Middlebury => ElasParams::middlebury(),
+        Preset::Robotics => ElasParams::robotics(),
+        Preset::Robot2016 => ElasParams::robot_2016(),
+    };
+    if let Some(n) = args.ndisp.or(scene.ndisp.map(|n| n as i32)) {
+        params.disp_max = n;
+    }
+    params.subpixel = !args.no_subpixel;
+    let mut disp = match_stereo(&scene.left, &scene.right, &params)?;
+    let mut ms = Vec::new();
+    for _ in 0..args.runs.max(1) {
+        let t = Instant::now();
+        disp = match_stereo(&scene.left, &scene.right, &params)?;
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    ms.sort_by(f64::total_cmp);
+    let median = ms[ms.len() / 2];
+    let m = evaluate_disparity(&disp, &scene.ground_truth)?;
+    if let Some(path) = &args.save_png {
+        let max = scene.ground_truth.iter().fold(1f32, |a, &b| a.max(b));
+        let as_depth = DepthImage::from_fn(disp.width(), disp.height(), |x, y| disp.get(x, y).map(|d| max - d + 1.0).unwrap_or(0.0));
+        io::write_rgb_png(path, &viz::colorize_depth(&as_depth, 1.0, max + 1.0))?;
+    }
+    if args.json {
+        println!(
+            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {:.3}, \"invalid\": {:.2}, \"ms\": {:.1}}}",
+            m.bad1_percent, m.bad2_percent, m.mae_px, m.invalid_percent, median
+        );
+    } else {
+        println!(
+            "{}: bad1 {:.2} %, bad2 {:.2} %, MAE {:.3} px, invalid {:.2} %, {:.1} ms (median of {}; disp_max {})",
+            args.scene.display(),
+            m.bad1_percent,
+            m.bad2_percent,
+            m.mae_px,
+            m.invalid_percent,
+            median,
+            ms.len(),
+            params.disp_max
+        );
+    }
+    Ok(())
+}
