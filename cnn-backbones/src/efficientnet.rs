@@ -254,8 +254,11 @@ impl EfficientNetLite0 {
     }
 }
 
-/// `(kernel, stride)` of every layer up to the end of each level.
-fn level_table() -> Vec<(&'static str, usize, usize, Vec<(usize, usize)>)> {
+/// `(name, stride, channels, (kernel, stride) of every layer up to the end of the level)`.
+type LevelRow = (&'static str, usize, usize, Vec<(usize, usize)>);
+
+/// One [`LevelRow`] per feature level.
+fn level_table() -> Vec<LevelRow> {
     const NAMES: [&str; 7] = ["stage0", "stage1", "stage2", "stage3", "stage4", "stage5", "stage6"];
     let mut layers = vec![(3, 2)];
     let mut stride = 2;

@@ -80,7 +80,9 @@ fn main() -> anyhow::Result<()> {
     let m = evaluate_disparity(&disp, &scene.ground_truth)?;
     if let Some(path) = &args.save_png {
         let max = scene.ground_truth.iter().fold(1f32, |a, &b| a.max(b));
-        let as_depth = DepthImage::from_fn(disp.width(), disp.height(), |x, y| disp.get(x, y).map(|d| max - d + 1.0).unwrap_or(0.0));
+        let as_depth = DepthImage::from_fn(disp.width(), disp.height(), |x, y| {
+            disp.get(x, y).map(|d| max - d + 1.0).unwrap_or(0.0)
+        });
         io::write_rgb_png(path, &viz::colorize_depth(&as_depth, 1.0, max + 1.0))?;
     }
     if args.json {

@@ -217,7 +217,7 @@ pub fn read_safetensors(bytes: &[u8]) -> Result<StateDict, WeightsError> {
 /// `F16`, `BF16`, `I64`, `I32`, `I16`, `I8`, `U8`, `BOOL`, …) to `f32`.
 pub(crate) fn bytes_to_f32(bytes: &[u8], dtype: &str, name: &str) -> Result<Vec<f32>, WeightsError> {
     let chunks = |n: usize| -> Result<std::slice::ChunksExact<'_, u8>, WeightsError> {
-        if bytes.len() % n != 0 {
+        if !bytes.len().is_multiple_of(n) {
             return Err(WeightsError::Corrupt {
                 offset: 0,
                 message: format!("tensor {name}: {} bytes is not a multiple of {n}", bytes.len()),

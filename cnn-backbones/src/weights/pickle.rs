@@ -338,7 +338,7 @@ fn pop_to_mark(stack: &mut Vec<Item>, at: usize) -> Result<Vec<Value>, WeightsEr
 }
 
 fn pairs(items: Vec<Value>, at: usize) -> Result<Vec<(Value, Value)>, WeightsError> {
-    if items.len() % 2 != 0 {
+    if !items.len().is_multiple_of(2) {
         return Err(corrupt(at, "odd number of dict items"));
     }
     let mut out = Vec::with_capacity(items.len() / 2);

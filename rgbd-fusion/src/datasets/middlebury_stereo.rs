@@ -38,7 +38,9 @@ pub struct StereoMetrics {
 
 /// ITU-R BT.601 luma of an RGB buffer.
 pub fn rgb_to_gray(rgb: &[u8]) -> Vec<u8> {
-    rgb.chunks_exact(3).map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32).round() as u8).collect()
+    rgb.chunks_exact(3)
+        .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32).round() as u8)
+        .collect()
 }
 
 fn read_gray_any(path: &Path) -> Result<GrayImage> {
@@ -66,14 +68,17 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
         let data = gt.data.iter().map(|&d| if d.is_finite() && d >= 0.0 { d } else { -1.0 }).collect();
         (read_gray_any(&dir.join("im0.png"))?, read_gray_any(&dir.join("im1.png"))?, (gt.width, gt.height, data), ndisp)
     } else if dir.join("im2.png").is_file() {
-        if !(gt_scale > 0.0) {
+        if gt_scale.is_nan() || gt_scale <= 0.0 {
             return Err(RgbdError::InvalidArgument("gt_scale must be positive".into()));
         }
         let gt = read_gray8_png(dir.join("disp2.png"))?;
         let data = gt.data.iter().map(|&d| if d == 0 { -1.0 } else { d as f32 / gt_scale }).collect();
         (read_gray_any(&dir.join("im2.png"))?, read_gray_any(&dir.join("im6.png"))?, (gt.width, gt.height, data), None)
     } else {
-        return Err(RgbdError::Missing { name: dir.display().to_string(), what: "im0.png (2014 layout) or im2.png (2003 layout)".into() });
+        return Err(RgbdError::Missing {
+            name: dir.display().to_string(),
+            what: "im0.png (2014 layout) or im2.png (2003 layout)".into(),
+        });
     };
     let (gw, gh, ground_truth) = ground_truth;
     if (gw, gh) != (left.width, left.height) {
@@ -96,7 +101,11 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
 pub fn evaluate_disparity(disparity: &DisparityMap, ground_truth: &[f32]) -> Result<StereoMetrics> {
     let est = disparity.as_slice();
     if est.len() != ground_truth.len() {
-        return Err(RgbdError::BufferLength { what: "ground truth".into(), expected: est.len(), found: ground_truth.len() });
+        return Err(RgbdError::BufferLength {
+            what: "ground truth".into(),
+            expected: est.len(),
+            found: ground_truth.len(),
+        });
     }
     let (mut n, mut bad1, mut bad2, mut invalid, mut sum, mut valid) = (0usize, 0usize, 0usize, 0usize, 0f64, 0usize);
     for (&d, &g) in est.iter().zip(ground_truth) {

@@ -54,7 +54,8 @@ pub fn decode_pfm(bytes: &[u8], name: &str) -> Result<FloatImage> {
     pos += 1; // the single whitespace byte ending the header
     let n = width as usize * height as usize;
     let need = n * channels * 4;
-    let body = bytes.get(pos..pos + need).ok_or_else(|| parse_err(name, format!("PFM data truncated: need {need} bytes")))?;
+    let body =
+        bytes.get(pos..pos + need).ok_or_else(|| parse_err(name, format!("PFM data truncated: need {need} bytes")))?;
     let little = scale < 0.0;
     let mut data = vec![0f32; n];
     for row in 0..height as usize {

@@ -62,22 +62,36 @@ fn prior(points: &[(f64, f64, f64)], width: usize, height: usize) -> Prior {
         let c = d0 - a * x0 - b * y0;
         let id = planes.len() as u32;
         planes.push(Plane { a: a as f32, b: b as f32, c: c as f32 });
-        // Rasterise: pixels whose centre is inside (or on an edge of) the triangle.
-        let (minx, maxx) =
-            (x0.min(x1).min(x2).floor().max(0.0) as usize, x0.max(x1).max(x2).ceil().min(width as f64 - 1.0) as usize);
-        let (miny, maxy) =
-            (y0.min(y1).min(y2).floor().max(0.0) as usize, y0.max(y1).max(y2).ceil().min(height as f64 - 1.0) as usize);
-        let edge = |ax: f64, ay: f64, bx: f64, by: f64, px: f64, py: f64| (bx - ax) * (py - ay) - (by - ay) * (px - ax);
-        let s = det.signum();
-        for v in miny..=maxy {
-            for u in minx..=maxx {
-                let (px, py) = (u as f64, v as f64);
-                let e0 = edge(x0, y0, x1, y1, px, py) * s;
-                let e1 = edge(x1, y1, x2, y2, px, py) * s;
-                let e2 = edge(x2, y2, x0, y0, px, py) * s;
-                if e0 >= -1e-9 && e1 >= -1e-9 && e2 >= -1e-9 {
-                    index[v * width + u] = id;
+        // Rasterise by scanlines: pixel centres inside or on the triangle.
+        let corners = [(x0, y0), (x1, y1), (x2, y2)];
+        let miny = y0.min(y1).min(y2).ceil().max(0.0) as usize;
+        let maxy = (y0.max(y1).max(y2).floor() as isize).min(height as isize - 1);
+        for v in miny as isize..=maxy {
+            let y = v as f64;
+            let (mut xl, mut xr) = (f64::MAX, f64::MIN);
+            for k in 0..3 {
+                let (ax, ay) = corners[k];
+                let (bx, by) = corners[(k + 1) % 3];
+                if (ay - y) * (by - y) > 0.0 {
+                    continue; // the edge does not cross this row
                 }
+                if ay == by {
+                    xl = xl.min(ax.min(bx));
+                    xr = xr.max(ax.max(bx));
+                } else {
+                    let x = ax + (y - ay) * (bx - ax) / (by - ay);
+                    xl = xl.min(x);
+                    xr = xr.max(x);
+                }
+            }
+            if xl > xr {
+                continue;
+            }
+            let (ul, ur) =
+                ((xl - 1e-9).ceil().max(0.0) as usize, ((xr + 1e-9).floor() as isize).min(width as isize - 1));
+            let row = &mut index[v as usize * width..(v as usize + 1) * width];
+            for u in ul as isize..=ur {
+                row[u as usize] = id;
             }
         }
     }
@@ -152,6 +166,7 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
             return;
         }
         let gy = v / grid.size;
+        let b_row = &b.data[v * w..(v + 1) * w];
         for u in 2..w - 2 {
             let pi = prior.index[v * w + u];
             if pi == u32::MAX {
@@ -164,32 +179,41 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
             let pl = prior.planes[pi as usize];
             let mu = pl.a * u as f32 + pl.b * v as f32 + pl.c;
             let mu_i = mu.round() as i32;
-            let lo = (mu_i - p.sradius).max(p.disp_min);
-            let hi = (mu_i + p.sradius).min(p.disp_max);
+            // Disparities whose match stays inside `b`'s descriptor area.
+            let (dmin_ok, dmax_ok) = if sign < 0 {
+                (u as i32 - (w as i32 - 3), u as i32 - 2)
+            } else {
+                (2 - u as i32, w as i32 - 3 - u as i32)
+            };
+            let (dmin_ok, dmax_ok) = (dmin_ok.max(p.disp_min), dmax_ok.min(p.disp_max));
+            let lo = (mu_i - p.sradius).max(dmin_ok);
+            let hi = (mu_i + p.sradius).min(dmax_ok);
+            let cost = |d: i32| sad(desc, &b_row[(u as i32 + sign * d) as usize]) as i32;
             let energy = |d: i32| -> Option<i32> {
-                let ub = u as i32 + sign * d;
-                if ub < 2 || ub >= w as i32 - 2 {
+                if d < dmin_ok || d > dmax_ok {
                     return None;
                 }
-                let c = sad(desc, b.at(ub as usize, v)) as i32;
-                let dist = (d - mu_i).unsigned_abs() as usize;
-                Some(if d >= lo && d <= hi { c + table[dist.min(table.len() - 1)] } else { c })
+                let c = cost(d);
+                Some(if d >= lo && d <= hi {
+                    c + table[((d - mu_i).unsigned_abs() as usize).min(table.len() - 1)]
+                } else {
+                    c
+                })
             };
             let (mut best, mut best_d) = (i32::MAX, -1);
             let cell = &grid.lists[gy * grid.cells_x + u / grid.size];
             for &d in cell {
-                if (d < lo || d > hi)
-                    && let Some(e) = energy(d)
-                    && e < best
-                {
-                    best = e;
-                    best_d = d;
+                if d >= dmin_ok && d <= dmax_ok && (d < lo || d > hi) {
+                    let e = cost(d);
+                    if e < best {
+                        best = e;
+                        best_d = d;
+                    }
                 }
             }
             for d in lo..=hi {
-                if let Some(e) = energy(d)
-                    && e < best
-                {
+                let e = cost(d) + table[(d - mu_i).unsigned_abs() as usize];
+                if e < best {
                     best = e;
                     best_d = d;
                 }

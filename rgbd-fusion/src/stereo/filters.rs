@@ -172,14 +172,61 @@ pub fn adaptive_mean(d: &mut [f32], gray: &[u8], width: usize, height: usize) {
     d.copy_from_slice(&v);
 }
 
+/// Median of nine non-negative values by a 19-comparator exchange network
+/// (on their bit patterns, which order like the values for non-negative floats).
+#[inline]
+#[allow(unused_assignments)]
+fn median9(p: [f32; 9]) -> f32 {
+    let [mut a, mut b, mut c, mut d, mut e, mut f, mut g, mut h, mut i] = p.map(f32::to_bits);
+    macro_rules! s2 {
+        ($x:ident, $y:ident) => {{
+            let t = $x.min($y);
+            $y = $x.max($y);
+            $x = t;
+        }};
+    }
+    s2!(b, c);
+    s2!(e, f);
+    s2!(h, i);
+    s2!(a, b);
+    s2!(d, e);
+    s2!(g, h);
+    s2!(b, c);
+    s2!(e, f);
+    s2!(h, i);
+    s2!(a, d);
+    s2!(f, i);
+    s2!(e, h);
+    s2!(d, g);
+    s2!(b, e);
+    s2!(c, f);
+    s2!(e, h);
+    s2!(e, c);
+    s2!(g, e);
+    s2!(e, c);
+    f32::from_bits(e)
+}
+
 /// 3 × 3 median over the valid disparities of each valid pixel.
 pub fn median3(d: &mut [f32], width: usize, height: usize) {
     let src = d.to_vec();
     d.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
         let mut buf = [0f32; 9];
+        let interior_row = v > 0 && v + 1 < height;
         for u in 0..width {
             if !valid(src[v * width + u]) {
                 continue;
+            }
+            if interior_row && u > 0 && u + 1 < width {
+                let mut k = 0;
+                for vv in v - 1..=v + 1 {
+                    buf[k..k + 3].copy_from_slice(&src[vv * width + u - 1..vv * width + u + 2]);
+                    k += 3;
+                }
+                if buf.iter().all(|x| valid(*x)) {
+                    row[u] = median9(buf);
+                    continue;
+                }
             }
             let mut n = 0;
             for vv in v.saturating_sub(1)..=(v + 1).min(height - 1) {
@@ -192,8 +239,51 @@ pub fn median3(d: &mut [f32], width: usize, height: usize) {
                 }
             }
             let s = &mut buf[..n];
-            s.sort_by(f32::total_cmp);
-            row[u] = s[n / 2];
+            let (_, m, _) = s.select_nth_unstable_by(n / 2, f32::total_cmp);
+            row[u] = *m;
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_network_equals_sorting() {
+        let mut seed = 12345u32;
+        for _ in 0..2000 {
+            let mut p = [0f32; 9];
+            for x in &mut p {
+                seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+                *x = (seed >> 20) as f32 / 16.0;
+            }
+            let mut s = p;
+            s.sort_by(f32::total_cmp);
+            assert_eq!(median9(p), s[4], "{p:?}");
+        }
+    }
+
+    #[test]
+    fn short_gaps_are_filled_long_ones_kept() {
+        let mut d = vec![5.0, NONE, NONE, 5.0, NONE, NONE, NONE, NONE, 9.0];
+        interpolate_gaps(&mut d, 9, 1, 2, false);
+        assert_eq!(d[..4], [5.0, 5.0, 5.0, 5.0]);
+        assert!(d[4..8].iter().all(|x| *x == NONE));
+        // A discontinuity is filled with the smaller (background) side.
+        let mut d = vec![5.0, NONE, 9.0];
+        interpolate_gaps(&mut d, 3, 1, 4, false);
+        assert_eq!(d[1], 5.0);
+    }
+
+    #[test]
+    fn small_segments_are_removed() {
+        // A 2-pixel island of disparity 20 in a sea of 3.
+        let mut d = vec![3.0; 25];
+        d[12] = 20.0;
+        d[13] = 20.0;
+        remove_speckles(&mut d, 5, 5, 1.0, 3);
+        assert_eq!((d[12], d[13]), (NONE, NONE));
+        assert_eq!(d.iter().filter(|x| **x == 3.0).count(), 23);
+    }
 }

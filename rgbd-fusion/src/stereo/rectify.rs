@@ -123,8 +123,8 @@ pub fn rectify(rig: &StereoRig, width: u32, height: u32) -> Result<Rectification
         rect_left_from_left,
         rect_right_from_right,
         baseline_m,
-        left: rig.left.clone(),
-        right: rig.right.clone(),
+        left: rig.left,
+        right: rig.right,
         map_left,
         map_right,
     })
