@@ -39,8 +39,9 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
         return None;
     }
     let descs = CORNERS.map(|(ox, oy)| a.at((ui + ox) as usize, (vi + oy) as usize));
-    let (mut best, mut best_d, mut second) = (u32::MAX, -1, u32::MAX);
-    for d in p.disp_min..=p.disp_max {
+    let mut costs = [u32::MAX; 512];
+    let (mut best, mut best_d) = (u32::MAX, -1);
+    for d in p.disp_min..=p.disp_max.min(511) {
         let ub = ui + sign * d;
         if ub < SUPPORT_MARGIN || ub >= w - SUPPORT_MARGIN {
             continue;
@@ -49,14 +50,20 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
         for (k, (ox, oy)) in CORNERS.iter().enumerate() {
             c += sad(descs[k], b.at((ub + ox) as usize, (vi + oy) as usize));
         }
+        costs[d as usize] = c;
         if c < best {
-            second = best;
             best = c;
             best_d = d;
-        } else if c < second {
-            second = c;
         }
     }
+    // Second best away from the best match's immediate neighbours, so a
+    // disparity between two integers is not rejected as ambiguous (LIBELAS
+    // compares with the neighbours too).
+    let second = (p.disp_min..=p.disp_max.min(511))
+        .filter(|d| (d - best_d).abs() > 1)
+        .map(|d| costs[d as usize])
+        .min()
+        .unwrap_or(u32::MAX);
     if best_d >= 0 && second != u32::MAX && (best as f32) < p.support_threshold * second as f32 {
         Some(best_d)
     } else {

@@ -1,0 +1,225 @@
+//! Stereo: rectification of synthetic rigs (one with the second unit
+//! rotated 180° about its optical axis), matching of synthetic planes with
+//! known disparity, textureless input, bad input, and the shared Middlebury
+//! scenes against LIBELAS's measured scores.
+
+mod support;
+
+use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
+use rgbd_fusion::datasets::middlebury_stereo::{evaluate_disparity, load_stereo_scene};
+use rgbd_fusion::io::GrayImage;
+use rgbd_fusion::stereo::{ElasParams, StereoRig, match_stereo, rectify};
+use rgbd_fusion::{BrownConrady, CameraIntrinsics, RgbdError};
+
+/// Smooth, well-textured intensity at a continuous position (two octaves of
+/// bilinear value noise).
+fn texture(x: f64, y: f64) -> f64 {
+    fn hash(i: i64, j: i64) -> f64 {
+        let mut h = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (j as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+        h ^= h >> 29;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 32;
+        (h % 1000) as f64 / 1000.0
+    }
+    let octave = |x: f64, y: f64| {
+        let (i, j) = (x.floor(), y.floor());
+        let (fx, fy) = (x - i, y - j);
+        let (i, j) = (i as i64, j as i64);
+        let top = hash(i, j) * (1.0 - fx) + hash(i + 1, j) * fx;
+        let bottom = hash(i, j + 1) * (1.0 - fx) + hash(i + 1, j + 1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    };
+    40.0 + 140.0 * octave(x / 2.5, y / 2.5) + 60.0 * octave(x / 7.0 + 100.0, y / 7.0)
+}
+
+fn image(w: u32, h: u32, f: impl Fn(f64, f64) -> f64) -> GrayImage {
+    let data = (0..w * h).map(|i| f((i % w) as f64, (i / w) as f64).round().clamp(0.0, 255.0) as u8).collect();
+    GrayImage { width: w, height: h, data }
+}
+
+/// Left/right images of a plane with disparity `d(x_l, y) = a·x_l + b·y + c`.
+fn plane_pair(w: u32, h: u32, a: f64, b: f64, c: f64) -> (GrayImage, GrayImage) {
+    let left = image(w, h, texture);
+    // Right pixel x_r sees the left point x_l with x_l − x_r = a·x_l + b·y + c.
+    let right = image(w, h, |xr, y| texture((xr + b * y + c) / (1.0 - a), y));
+    (left, right)
+}
+
+fn errors_inside(
+    disp: &rgbd_fusion::stereo::DisparityMap,
+    truth: impl Fn(f64, f64) -> f64,
+    margin: u32,
+    min_x: u32,
+) -> (Vec<f64>, usize) {
+    let (mut errs, mut total) = (Vec::new(), 0);
+    for y in margin..disp.height() - margin {
+        for x in min_x..disp.width() - margin {
+            total += 1;
+            if let Some(d) = disp.get(x, y) {
+                errs.push((d as f64 - truth(x as f64, y as f64)).abs());
+            }
+        }
+    }
+    errs.sort_by(f64::total_cmp);
+    (errs, total)
+}
+
+#[test]
+fn fronto_parallel_and_slanted_planes_are_recovered_within_half_a_pixel() {
+    let (w, h) = (160, 120);
+    for (name, a, b, c) in [
+        ("fronto-parallel", 0.0, 0.0, 9.0),
+        ("fronto-parallel, fractional", 0.0, 0.0, 12.5),
+        ("slanted", 0.04, 0.03, 6.0),
+    ] {
+        let (left, right) = plane_pair(w, h, a, b, c);
+        let truth = |x: f64, y: f64| a * x + b * y + c;
+        for params in [ElasParams::middlebury().with_disp_max(40), ElasParams::robotics().with_disp_max(40)] {
+            let disp = match_stereo(&left, &right, &params).unwrap();
+            // Skip the left strip that is not visible in the right image.
+            let (errs, total) = errors_inside(&disp, truth, 4, 24);
+            let valid = errs.len() as f64 / total as f64;
+            let p95 = errs[(errs.len() as f64 * 0.95) as usize];
+            assert!(valid > 0.9, "{name}: only {:.1} % valid", 100.0 * valid);
+            assert!(p95 < 0.5, "{name}: 95th percentile error {p95:.3} px");
+        }
+    }
+}
+
+#[test]
+fn textureless_images_give_invalid_disparities_not_noise() {
+    let flat = image(120, 90, |_, _| 128.0);
+    for params in [ElasParams::middlebury(), ElasParams::robotics(), ElasParams::robot_2016()] {
+        let disp = match_stereo(&flat, &flat, &params.with_disp_max(32)).unwrap();
+        assert_eq!(disp.valid_count(), 0);
+        assert_eq!(disp.get(60, 45), None);
+    }
+    // A textured left half and a flat right half: the flat half stays invalid
+    // with the ROBOTICS preset (no filling across).
+    let (left, right) = plane_pair(160, 120, 0.0, 0.0, 8.0);
+    let half = |img: &GrayImage| {
+        image(160, 120, |x, y| if x < 80.0 { img.data[(y as u32 * 160 + x as u32) as usize] as f64 } else { 128.0 })
+    };
+    let disp = match_stereo(&half(&left), &half(&right), &ElasParams::robotics().with_disp_max(32)).unwrap();
+    let flat_valid =
+        (10..110).flat_map(|y| (100..150).map(move |x| (x, y))).filter(|&(x, y)| disp.get(x, y).is_some()).count();
+    assert_eq!(flat_valid, 0);
+    assert!(disp.get(50, 60).is_some_and(|d| (d - 8.0).abs() < 0.5));
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let a = image(64, 48, texture);
+    let b = image(64, 40, texture);
+    assert!(matches!(match_stereo(&a, &b, &ElasParams::middlebury()), Err(RgbdError::SizeMismatch { .. })));
+    let short = GrayImage { width: 64, height: 48, data: vec![0; 10] };
+    assert!(matches!(match_stereo(&a, &short, &ElasParams::middlebury()), Err(RgbdError::BufferLength { .. })));
+    let tiny = image(8, 8, texture);
+    assert!(matches!(match_stereo(&tiny, &tiny, &ElasParams::middlebury()), Err(RgbdError::InvalidArgument(_))));
+    let mut p = ElasParams::middlebury();
+    p.disp_max = 0;
+    assert!(matches!(match_stereo(&a, &a, &p), Err(RgbdError::InvalidArgument(_))));
+}
+
+fn rig(roll_right: f64, distorted: bool) -> StereoRig {
+    let left = CameraIntrinsics::new(610.0, 605.0, 318.0, 243.0, 640, 480).unwrap();
+    let mut right = CameraIntrinsics::new(590.0, 596.0, 330.0, 236.0, 640, 480).unwrap();
+    if distorted {
+        right = right.with_distortion(BrownConrady { k1: 0.08, k2: -0.02, p1: 0.001, p2: -0.0005, k3: 0.0 }).unwrap();
+    }
+    // Right camera 12 cm to the right, slightly toed in and tilted, optionally rolled by `roll_right`.
+    let left_from_right = Isometry3::from_parts(
+        Translation3::new(0.12, 0.004, -0.006),
+        UnitQuaternion::from_euler_angles(0.01, -0.03, 0.0)
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll_right),
+    );
+    StereoRig { left, right, right_from_left: left_from_right.inverse() }
+}
+
+#[test]
+fn rectified_epipolar_lines_are_horizontal_including_a_unit_rotated_180_degrees() {
+    for (roll, distorted) in [(0.0, false), (std::f64::consts::PI, false), (0.02, true), (std::f64::consts::PI, true)] {
+        let rig = rig(roll, distorted);
+        let rect = rectify(&rig, 640, 480).unwrap();
+        let mut worst = 0f64;
+        let mut n = 0;
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..500 {
+            let p_left = Point3::new(rnd() * 2.0 - 1.0, rnd() * 1.5 - 0.75, 1.0 + 3.0 * rnd());
+            let p_right = rig.right_from_left * p_left;
+            let (Some(ql), Some(qr)) = (rig.left.project(&p_left), rig.right.project(&p_right)) else { continue };
+            let inside = |q: &Point2<f64>| q.x >= 0.0 && q.y >= 0.0 && q.x < 640.0 && q.y < 480.0;
+            if !inside(&ql) || !inside(&qr) {
+                continue;
+            }
+            let (l, r) = (rect.rectify_point_left(ql).unwrap(), rect.rectify_point_right(qr).unwrap());
+            worst = worst.max((l.y - r.y).abs());
+            // Disparity = f·B / Z in the rectified frame, positive.
+            let z_rect = (rect.rect_left_from_left * p_left.coords).z;
+            let d = rect.intrinsics.fx() * rect.baseline_m / z_rect;
+            assert!((l.x - r.x - d).abs() < 0.1, "disparity {} vs {d}", l.x - r.x);
+            n += 1;
+        }
+        assert!(n > 200, "only {n} points visible in both cameras");
+        assert!(worst <= 0.1, "roll {roll}, distorted {distorted}: epipolar error {worst:.4} px");
+    }
+    // The right camera on the left is refused with a clear error.
+    let mut swapped = rig(0.0, false);
+    swapped.right_from_left = swapped.right_from_left.inverse();
+    assert!(matches!(rectify(&swapped, 640, 480), Err(RgbdError::InvalidArgument(_))));
+}
+
+#[test]
+fn rotated_rig_end_to_end_depth_of_a_plane() {
+    // Render a textured plane z = 1.5 m (left frame) in both cameras of the
+    // 180°-rolled rig, rectify, match and convert back to left-camera depth.
+    let rig = rig(std::f64::consts::PI, false);
+    let z_plane = 1.5;
+    let render = |cam: &CameraIntrinsics, left_from_cam: &Isometry3<f64>| {
+        image(cam.width(), cam.height(), |x, y| {
+            let ray = left_from_cam.rotation * cam.ray(Point2::new(x, y)).unwrap();
+            let origin = left_from_cam.translation.vector;
+            let t = (z_plane - origin.z) / ray.z;
+            let p = origin + ray * t;
+            texture(p.x * 400.0, p.y * 400.0)
+        })
+    };
+    let left = render(&rig.left, &Isometry3::identity());
+    let right = render(&rig.right, &rig.right_from_left.inverse());
+    let rect = rectify(&rig, 640, 480).unwrap();
+    let (rl, rr) = (rect.rectify_left(&left).unwrap(), rect.rectify_right(&right).unwrap());
+    let disp = match_stereo(&rl, &rr, &ElasParams::robotics().with_disp_max(96)).unwrap();
+    let depth = rect.disparity_to_depth(&disp).unwrap();
+    let mut errs: Vec<f64> = Vec::new();
+    for y in (60..420).step_by(4) {
+        for x in (160..600).step_by(4) {
+            if let Some(z) = depth.get(x, y).filter(|z| *z > 0.0) {
+                errs.push((z as f64 - z_plane).abs());
+            }
+        }
+    }
+    assert!(errs.len() > 6000, "only {} depth samples", errs.len());
+    errs.sort_by(f64::total_cmp);
+    let median = errs[errs.len() / 2];
+    assert!(median < 0.01, "median depth error {median:.4} m");
+}
+
+#[test]
+fn middlebury_scenes_beat_libelas_bad2() {
+    // LIBELAS MIDDLEBURY preset on this machine: teddy bad2 13.99 %, art 20.23 %.
+    for (scene, probe, libelas_bad2) in [("stereo/teddy", "im2.png", 13.99), ("stereo/art", "im0.png", 20.23)] {
+        let Some(dir) = support::shared_data(scene, probe) else { continue };
+        let s = load_stereo_scene(&dir, 4.0).unwrap();
+        let mut p = ElasParams::middlebury();
+        if let Some(n) = s.ndisp {
+            p.disp_max = n as i32;
+        }
+        let m = evaluate_disparity(&match_stereo(&s.left, &s.right, &p).unwrap(), &s.ground_truth).unwrap();
+        assert!(m.bad2_percent < libelas_bad2, "{scene}: bad2 {:.2} % vs LIBELAS {libelas_bad2} %", m.bad2_percent);
+        assert!(m.invalid_percent < 1.0 && m.mae_px < 4.0, "{scene}: {m:?}");
+    }
+}
