@@ -121,7 +121,7 @@ fn bad_input_is_a_typed_error() {
     assert!(matches!(match_stereo(&a, &a, &p), Err(RgbdError::InvalidArgument(_))));
 }
 
-fn rig(roll_right: f64, distorted: bool) -> StereoRig {
+fn rig_with(roll_right: f64, distorted: bool, baseline: Vector3<f64>) -> StereoRig {
     let left = CameraIntrinsics::new(610.0, 605.0, 318.0, 243.0, 640, 480).unwrap();
     let mut right = CameraIntrinsics::new(590.0, 596.0, 330.0, 236.0, 640, 480).unwrap();
     if distorted {
@@ -129,18 +129,34 @@ fn rig(roll_right: f64, distorted: bool) -> StereoRig {
     }
     // Right camera 12 cm to the right, slightly toed in and tilted, optionally rolled by `roll_right`.
     let left_from_right = Isometry3::from_parts(
-        Translation3::new(0.12, 0.004, -0.006),
+        Translation3::from(baseline),
         UnitQuaternion::from_euler_angles(0.01, -0.03, 0.0)
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll_right),
     );
     StereoRig { left, right, right_from_left: left_from_right.inverse() }
 }
 
+fn rig(roll_right: f64, distorted: bool) -> StereoRig {
+    rig_with(roll_right, distorted, Vector3::new(0.12, 0.004, -0.006))
+}
+
 #[test]
 fn rectified_epipolar_lines_are_horizontal_including_a_unit_rotated_180_degrees() {
-    for (roll, distorted) in [(0.0, false), (std::f64::consts::PI, false), (0.02, true), (std::f64::consts::PI, true)] {
-        let rig = rig(roll, distorted);
-        let rect = rectify(&rig, 640, 480).unwrap();
+    let pi = std::f64::consts::PI;
+    let right = Vector3::new(0.12, 0.004, -0.006);
+    // The robot's layout: the 180°-rolled unit 2.8 cm to the left; and a unit below.
+    let left_side = Vector3::new(-0.028, 0.0, -0.002);
+    let below = Vector3::new(0.003, 0.09, 0.004);
+    for (roll, distorted, baseline, size) in [
+        (0.0, false, right, (640, 480)),
+        (pi, false, right, (640, 480)),
+        (0.02, true, right, (640, 480)),
+        (pi, true, right, (640, 480)),
+        (pi, false, left_side, (640, 480)),
+        (0.0, true, below, (480, 640)),
+    ] {
+        let rig = rig_with(roll, distorted, baseline);
+        let rect = rectify(&rig, size.0, size.1).unwrap();
         let mut worst = 0f64;
         let mut n = 0;
         let mut seed = 7u64;
@@ -156,7 +172,7 @@ fn rectified_epipolar_lines_are_horizontal_including_a_unit_rotated_180_degrees(
             if !inside(&ql) || !inside(&qr) {
                 continue;
             }
-            let (l, r) = (rect.rectify_point_left(ql).unwrap(), rect.rectify_point_right(qr).unwrap());
+            let (Some(l), Some(r)) = (rect.rectify_point_left(ql), rect.rectify_point_right(qr)) else { continue };
             worst = worst.max((l.y - r.y).abs());
             // Disparity = f·B / Z in the rectified frame, positive.
             let z_rect = (rect.rect_left_from_left * p_left.coords).z;
@@ -165,47 +181,52 @@ fn rectified_epipolar_lines_are_horizontal_including_a_unit_rotated_180_degrees(
             n += 1;
         }
         assert!(n > 200, "only {n} points visible in both cameras");
-        assert!(worst <= 0.1, "roll {roll}, distorted {distorted}: epipolar error {worst:.4} px");
+        assert!(
+            worst <= 0.1,
+            "roll {roll}, distorted {distorted}, baseline {baseline:?}: epipolar error {worst:.4} px"
+        );
     }
-    // The right camera on the left is refused with a clear error.
-    let mut swapped = rig(0.0, false);
-    swapped.right_from_left = swapped.right_from_left.inverse();
-    assert!(matches!(rectify(&swapped, 640, 480), Err(RgbdError::InvalidArgument(_))));
+    // A baseline along the optical axis is refused with a clear error.
+    let mut forward = rig(0.0, false);
+    forward.right_from_left = Isometry3::translation(0.0, 0.0, -0.1);
+    assert!(matches!(rectify(&forward, 640, 480), Err(RgbdError::InvalidArgument(_))));
 }
 
 #[test]
 fn rotated_rig_end_to_end_depth_of_a_plane() {
-    // Render a textured plane z = 1.5 m (left frame) in both cameras of the
-    // 180°-rolled rig, rectify, match and convert back to left-camera depth.
-    let rig = rig(std::f64::consts::PI, false);
-    let z_plane = 1.5;
-    let render = |cam: &CameraIntrinsics, left_from_cam: &Isometry3<f64>| {
-        image(cam.width(), cam.height(), |x, y| {
-            let ray = left_from_cam.rotation * cam.ray(Point2::new(x, y)).unwrap();
-            let origin = left_from_cam.translation.vector;
-            let t = (z_plane - origin.z) / ray.z;
-            let p = origin + ray * t;
-            texture(p.x * 400.0, p.y * 400.0)
-        })
-    };
-    let left = render(&rig.left, &Isometry3::identity());
-    let right = render(&rig.right, &rig.right_from_left.inverse());
-    let rect = rectify(&rig, 640, 480).unwrap();
-    let (rl, rr) = (rect.rectify_left(&left).unwrap(), rect.rectify_right(&right).unwrap());
-    let disp = match_stereo(&rl, &rr, &ElasParams::robotics().with_disp_max(96)).unwrap();
-    let depth = rect.disparity_to_depth(&disp).unwrap();
-    let mut errs: Vec<f64> = Vec::new();
-    for y in (60..420).step_by(4) {
-        for x in (160..600).step_by(4) {
-            if let Some(z) = depth.get(x, y).filter(|z| *z > 0.0) {
-                errs.push((z as f64 - z_plane).abs());
+    // Render a textured plane (left frame z = const) in both cameras, rectify,
+    // match and convert back to left-camera depth: a 12 cm rig with the second
+    // unit rolled 180°, and the robot's layout (rolled unit 2.8 cm to the left).
+    let pi = std::f64::consts::PI;
+    for (rig, z_plane) in [(rig(pi, false), 1.5), (rig_with(pi, false, Vector3::new(-0.028, 0.0, -0.002)), 0.8)] {
+        let render = |cam: &CameraIntrinsics, left_from_cam: &Isometry3<f64>| {
+            image(cam.width(), cam.height(), |x, y| {
+                let ray = left_from_cam.rotation * cam.ray(Point2::new(x, y)).unwrap();
+                let origin = left_from_cam.translation.vector;
+                let t = (z_plane - origin.z) / ray.z;
+                let p = origin + ray * t;
+                texture(p.x * 600.0 / z_plane, p.y * 600.0 / z_plane)
+            })
+        };
+        let left = render(&rig.left, &Isometry3::identity());
+        let right = render(&rig.right, &rig.right_from_left.inverse());
+        let rect = rectify(&rig, 640, 480).unwrap();
+        let (rl, rr) = (rect.rectify_left(&left).unwrap(), rect.rectify_right(&right).unwrap());
+        let disp = match_stereo(&rl, &rr, &ElasParams::robotics().with_disp_max(96)).unwrap();
+        let depth = rect.disparity_to_depth(&disp).unwrap();
+        let mut errs: Vec<f64> = Vec::new();
+        for y in (60..420).step_by(4) {
+            for x in (100..540).step_by(4) {
+                if let Some(z) = depth.get(x, y).filter(|z| *z > 0.0) {
+                    errs.push((z as f64 - z_plane).abs());
+                }
             }
         }
+        assert!(errs.len() > 6000, "baseline {:.3} m: only {} depth samples", rect.baseline_m, errs.len());
+        errs.sort_by(f64::total_cmp);
+        let median = errs[errs.len() / 2];
+        assert!(median < 0.01, "baseline {:.3} m: median depth error {median:.4} m", rect.baseline_m);
     }
-    assert!(errs.len() > 6000, "only {} depth samples", errs.len());
-    errs.sort_by(f64::total_cmp);
-    let median = errs[errs.len() / 2];
-    assert!(median < 0.01, "median depth error {median:.4} m");
 }
 
 #[test]

@@ -19,7 +19,7 @@ use crate::transform::check_isometry;
 pub struct StereoRig {
     /// The reference ("left") camera.
     pub left: CameraIntrinsics,
-    /// The second camera; its centre must lie to the right (+x) of the left one.
+    /// The second camera (its centre anywhere off the left camera's optical axis).
     pub right: CameraIntrinsics,
     /// Pose of the left camera in the right camera's frame.
     pub right_from_left: Isometry3<f64>,
@@ -48,10 +48,14 @@ fn rotation_from_rows(r1: Vector3<f64>, r2: Vector3<f64>, r3: Vector3<f64>) -> R
 
 /// Computes the rectification of `rig` into images of `width × height`.
 ///
+/// The rectified x axis points from the left camera's centre to the right
+/// one's, so disparities are positive whatever the rig's layout: for a
+/// second camera on the left the rectified images are turned 180°, for one
+/// below them 90° (then pass the size swapped, `height × width`).
+///
 /// # Errors
-/// A non-rigid `right_from_left`, a zero baseline, or a right camera that is
-/// not to the right of the left one (more than 45° off the left camera's x
-/// axis: swap the cameras or rotate the rig description).
+/// A non-rigid `right_from_left`, a zero baseline, or a baseline within 45°
+/// of the left camera's optical axis.
 pub fn rectify(rig: &StereoRig, width: u32, height: u32) -> Result<Rectification> {
     check_isometry(&rig.right_from_left, "right_from_left")?;
     if width == 0 || height == 0 {
@@ -64,9 +68,9 @@ pub fn rectify(rig: &StereoRig, width: u32, height: u32) -> Result<Rectification
         return Err(RgbdError::InvalidArgument("stereo baseline is zero".into()));
     }
     let e1 = c_right / baseline_m;
-    if e1.x < std::f64::consts::FRAC_1_SQRT_2 {
+    if e1.z.abs() > std::f64::consts::FRAC_1_SQRT_2 {
         return Err(RgbdError::InvalidArgument(format!(
-            "the right camera centre {c_right:?} (left frame) is not to the right of the left camera; swap the cameras"
+            "the baseline {c_right:?} (left frame) runs within 45° of the optical axis; such a pair cannot be rectified usefully"
         )));
     }
     let z_right = left_from_right.rotation * Vector3::z();
