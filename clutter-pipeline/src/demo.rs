@@ -83,6 +83,17 @@ pub struct PerceptionReport {
     pub fused_coverage: f64,
     /// Mean absolute error of the fused depth, m.
     pub fused_mean_abs_m: f64,
+    /// Coverage of the fusion of the two RGB-D units alone (no stereo).
+    pub fused_without_stereo_coverage: f64,
+    /// Mean absolute error of the fusion without stereo, m.
+    pub fused_without_stereo_mean_abs_m: f64,
+    /// Coverage of the stereo depth (upper/lower colour cameras, robot's
+    /// 2016 ELAS settings) in the reference camera.
+    pub stereo_coverage: f64,
+    /// Mean absolute error of the stereo depth, m.
+    pub stereo_mean_abs_m: f64,
+    /// Stereo matching time (rectification + matching + back to depth), ms.
+    pub stereo_ms: f64,
     /// Mean absolute error after TGV filling, m (all pixels with exact depth).
     pub filled_mean_abs_m: f64,
     /// TGV iterations (full resolution).
@@ -95,9 +106,10 @@ pub struct PerceptionReport {
     pub grasp_support: f64,
 }
 
-/// The perception chain on a synthetic shelf frame with ground truth: dual
-/// SR300 depth fused into the upper colour camera (paper rule with the
-/// wall-artefact weights), filled with guided TGV using the fusion
+/// The perception chain on a synthetic shelf frame with ground truth: dense
+/// stereo between the two units' colour cameras (the lower unit rotated
+/// 180°), dual SR300 depth plus the stereo depth fused into the upper colour
+/// camera (paper rule with the wall-artefact weights), filled with guided TGV using the fusion
 /// confidence as data weight, HHA-encoded with known gravity, and a suction
 /// grasp chosen on the ground-truth mask of the largest visible object
 /// (detection and segmentation are not in the workspace yet).
@@ -117,9 +129,37 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
     let (up, su) = (&frame.units[0], &rig.units[0]);
     // Trust each unit less where it has its wall artefact.
     let band = rig.wall_artifact_weights(0, 0.05);
-    let sources = scene_sim::render::fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
-    let fused = fuse_depth(&sources, &su.color, &FusionRule::paper())?;
+    let mut sources = scene_sim::render::fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
+    // Stereo between the colour cameras: upper = left (reference), lower = right.
+    let t0 = std::time::Instant::now();
+    let stereo_rig = rgbd_fusion::stereo::StereoRig {
+        left: su.color,
+        right: rig.units[1].color,
+        right_from_left: rig.units[1].reference_from_color.inverse() * su.reference_from_color,
+    };
+    let rect = rgbd_fusion::stereo::rectify(&stereo_rig, su.color.width(), su.color.height())?;
+    let gray = |k: usize| rgbd_fusion::io::GrayImage::from_rgb(&frame.units[k].color);
+    let (left, right) = (rect.rectify_left(&gray(0))?, rect.rectify_right(&gray(1))?);
+    let disparity = rgbd_fusion::stereo::match_stereo(&left, &right, &rgbd_fusion::stereo::ElasParams::robot_2016())?;
+    let stereo_depth = rect.disparity_to_depth(&disparity)?;
+    let stereo_ms = t0.elapsed().as_secs_f64() * 1e3;
     let gt = &up.depth_exact_color;
+    let mut acc = DepthErrorAccumulator::default();
+    acc.add(&stereo_depth, gt)?;
+    let ss = acc.finish();
+    sources.push(rgbd_fusion::fusion::DepthSource {
+        depth: &stereo_depth,
+        intrinsics: &su.color,
+        reference_from_source: nalgebra::Isometry3::identity(),
+        role: rgbd_fusion::fusion::SourceRole::Stereo,
+        calibration: Default::default(),
+        pixel_weight: None,
+    });
+    let without_stereo = fuse_depth(&sources[..2], &su.color, &FusionRule::paper())?;
+    let mut acc = DepthErrorAccumulator::default();
+    acc.add(&without_stereo.depth, gt)?;
+    let ws = acc.finish();
+    let fused = fuse_depth(&sources, &su.color, &FusionRule::paper())?;
     let mut acc = DepthErrorAccumulator::default();
     acc.add(&fused.depth, gt)?;
     let fs = acc.finish();
@@ -177,6 +217,11 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
     Ok(PerceptionReport {
         fused_coverage: fs.coverage,
         fused_mean_abs_m: fs.mean_abs_m,
+        fused_without_stereo_coverage: ws.coverage,
+        fused_without_stereo_mean_abs_m: ws.mean_abs_m,
+        stereo_coverage: ss.coverage,
+        stereo_mean_abs_m: ss.mean_abs_m,
+        stereo_ms,
         filled_mean_abs_m: filled_stats.mean_abs_m,
         tgv_iterations: rep.iterations,
         target: obj.class_name.to_owned(),

@@ -50,11 +50,21 @@ fn main() -> anyhow::Result<()> {
                 println!("  collision free:       {}", reach.collision_free);
                 println!("  TCP depth in bin:     {:.3} m", reach.max_depth_in_bin_m);
                 let p = &perception;
-                println!("clutter demo: synthetic shelf frame, dual SR300 fusion -> TGV fill -> HHA -> suction grasp");
                 println!(
-                    "  fused depth:          coverage {:.3}, mean |error| {:.2} mm",
+                    "clutter demo: synthetic shelf frame, colour stereo + dual SR300 fusion -> TGV fill -> HHA -> suction grasp"
+                );
+                println!(
+                    "  stereo depth:         coverage {:.3}, mean |error| {:.2} mm, {:.0} ms (upper/lower colour, lower rotated 180°)",
+                    p.stereo_coverage,
+                    p.stereo_mean_abs_m * 1e3,
+                    p.stereo_ms
+                );
+                println!(
+                    "  fused depth:          coverage {:.3}, mean |error| {:.2} mm (without stereo: {:.3}, {:.2} mm)",
                     p.fused_coverage,
-                    p.fused_mean_abs_m * 1e3
+                    p.fused_mean_abs_m * 1e3,
+                    p.fused_without_stereo_coverage,
+                    p.fused_without_stereo_mean_abs_m * 1e3
                 );
                 println!(
                     "  after TGV fill:       mean |error| {:.2} mm over every pixel ({} iterations)",

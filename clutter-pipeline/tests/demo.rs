@@ -26,6 +26,9 @@ fn reprojection_demo_on_shared_scene() {
 fn perception_demo_fuses_fills_and_grasps() {
     let r = clutter_pipeline::demo::run_perception_demo(3).unwrap();
     assert!(r.fused_coverage > 0.8, "{r:?}");
+    // Stereo between the colour cameras (one rotated 180°) finds the textured
+    // parts; the synthetic scene's large untextured surfaces stay invalid.
+    assert!(r.stereo_coverage > 0.05 && r.stereo_mean_abs_m < 0.05, "{r:?}");
     assert!(r.filled_mean_abs_m < 0.02, "{r:?}");
     assert!(r.grasp_contact_error_m < 0.005 && r.grasp_support >= 0.9, "{r:?}");
 }

@@ -45,7 +45,7 @@ pub fn rgb_to_gray(rgb: &[u8]) -> Vec<u8> {
 
 fn read_gray_any(path: &Path) -> Result<GrayImage> {
     match read_rgb_png(path) {
-        Ok(rgb) => Ok(GrayImage { width: rgb.width(), height: rgb.height(), data: rgb_to_gray(rgb.as_raw()) }),
+        Ok(rgb) => Ok(GrayImage::from_rgb(&rgb)),
         Err(RgbdError::UnsupportedPixelFormat { .. }) => read_gray8_png(path),
         Err(e) => Err(e),
     }

@@ -87,7 +87,7 @@ impl DepthEncoding {
     }
 }
 
-/// A decoded 8-bit single-channel image (labels, masks).
+/// An 8-bit single-channel image (labels, masks, stereo input).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GrayImage {
     /// Width in pixels.
@@ -96,6 +96,18 @@ pub struct GrayImage {
     pub height: u32,
     /// Row-major values.
     pub data: Vec<u8>,
+}
+
+impl GrayImage {
+    /// ITU-R BT.601 luma of a colour image.
+    pub fn from_rgb(rgb: &RgbImage) -> Self {
+        let data = rgb
+            .as_raw()
+            .chunks_exact(3)
+            .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32).round() as u8)
+            .collect();
+        GrayImage { width: rgb.width(), height: rgb.height(), data }
+    }
 }
 
 struct Decoded {
