@@ -5,13 +5,13 @@
 
 use std::path::Path;
 
-use burn::module::{Module, Param};
+use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 
 use crate::backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization, check_input, last_level};
 use crate::error::{BackboneError, WeightsError};
-use crate::layers::{BatchNormMode, ConvBn, ConvSpec, Pad, receptive_field, relu6, take_conv_bn, tensor1};
+use crate::layers::{BatchNormMode, ConvBn, ConvSpec, Pad, receptive_field, relu6, take_conv_bn, take_linear};
 use crate::weights::{StateDict, load_state_dict};
 
 /// BatchNorm epsilon of the TF-trained weights.
@@ -195,20 +195,9 @@ impl EfficientNetLite0 {
         let head =
             take_conv_bn(&mut sd, spec(320, HEAD_CHANNELS, 1, 1, 1), "_conv_head.weight", "_bn1", BN_EPS, mode, device);
         let fc = if config.classifier {
-            let w = sd.take("_fc.weight", &[NUM_CLASSES, HEAD_CHANNELS]);
-            let b = sd.take("_fc.bias", &[NUM_CLASSES]);
-            match (w, b) {
-                (Some(w), Some(b)) => {
-                    // PyTorch stores [out, in]; burn's Linear wants [in, out].
-                    let wt = Tensor::<2>::from_data(TensorData::new(w.data, [NUM_CLASSES, HEAD_CHANNELS]), device)
-                        .transpose();
-                    Some(Linear { weight: Param::from_tensor(wt), bias: Some(Param::from_tensor(tensor1(b, device))) })
-                }
-                _ => {
-                    complete = false;
-                    None
-                }
-            }
+            let fc = take_linear(&mut sd, "_fc", HEAD_CHANNELS, NUM_CLASSES, device);
+            complete &= fc.is_some();
+            fc
         } else {
             None
         };

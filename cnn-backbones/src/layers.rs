@@ -2,8 +2,8 @@
 //! weights, frozen BatchNorm and its folding into a convolution.
 
 use burn::module::{Module, Param};
-use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
+use burn::nn::{Linear, PaddingConfig2d};
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::weights::{HostTensor, StateDict};
@@ -62,6 +62,22 @@ pub(crate) fn take_bn(sd: &mut StateDict, prefix: &str, channels: usize, eps: f3
     let scale: Vec<f32> = g.data.iter().zip(&v.data).map(|(g, v)| g / (v + eps).sqrt()).collect();
     let shift = b.data.iter().zip(&m.data).zip(&scale).map(|((b, m), s)| b - m * s).collect();
     Some((scale, shift))
+}
+
+/// Reads a PyTorch `Linear` (`prefix.weight` `[d_out, d_in]`, `prefix.bias`)
+/// as burn's `Linear` (weight stored `[d_in, d_out]`).
+pub(crate) fn take_linear(
+    sd: &mut StateDict,
+    prefix: &str,
+    d_in: usize,
+    d_out: usize,
+    device: &Device,
+) -> Option<Linear> {
+    let w = sd.take(&format!("{prefix}.weight"), &[d_out, d_in]);
+    let b = sd.take(&format!("{prefix}.bias"), &[d_out]);
+    let (w, b) = (w?, b?);
+    let wt = Tensor::<2>::from_data(TensorData::new(w.data, [d_out, d_in]), device).transpose();
+    Some(Linear { weight: Param::from_tensor(wt), bias: Some(Param::from_tensor(tensor1(b, device))) })
 }
 
 /// A convolution followed by an optional frozen BatchNorm (absent when folded).

@@ -3,17 +3,17 @@
 
 use std::path::Path;
 
-use burn::module::{Module, Param};
+use burn::module::Module;
 use burn::nn::Linear;
 use burn::nn::conv::Conv2d;
 use burn::tensor::activation::relu;
 use burn::tensor::module::max_pool2d;
 use burn::tensor::ops::MaxPoolOptions;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Tensor};
 
 use crate::backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization, check_input, last_level};
 use crate::error::{BackboneError, WeightsError};
-use crate::layers::{ConvSpec, Pad, random_conv, receptive_field, take_conv, tensor1};
+use crate::layers::{ConvSpec, Pad, random_conv, receptive_field, take_conv, take_linear};
 use crate::weights::{StateDict, load_state_dict};
 
 /// Convolutions per block of VGG-16.
@@ -71,14 +71,6 @@ pub struct Vgg16 {
     pub frozen_blocks: usize,
 }
 
-fn linear_from(sd: &mut StateDict, prefix: &str, d_in: usize, d_out: usize, device: &Device) -> Option<Linear> {
-    let w = sd.take(&format!("{prefix}.weight"), &[d_out, d_in]);
-    let b = sd.take(&format!("{prefix}.bias"), &[d_out]);
-    let (w, b) = (w?, b?);
-    let wt = Tensor::<2>::from_data(TensorData::new(w.data, [d_out, d_in]), device).transpose();
-    Some(Linear { weight: Param::from_tensor(wt), bias: Some(Param::from_tensor(tensor1(b, device))) })
-}
-
 impl Vgg16 {
     /// Loads torchvision VGG-16 weights from a `.pth` (zip or legacy) or safetensors file.
     ///
@@ -114,8 +106,8 @@ impl Vgg16 {
         }
         let fc = if config.fc {
             let last = config.widths[4];
-            let fc6 = linear_from(&mut sd, "classifier.0", last * 49, config.fc_width, device);
-            let fc7 = linear_from(&mut sd, "classifier.3", config.fc_width, config.fc_width, device);
+            let fc6 = take_linear(&mut sd, "classifier.0", last * 49, config.fc_width, device);
+            let fc7 = take_linear(&mut sd, "classifier.3", config.fc_width, config.fc_width, device);
             match (fc6, fc7) {
                 (Some(fc6), Some(fc7)) => Some(Vgg16Fc { fc6, fc7 }),
                 _ => {
