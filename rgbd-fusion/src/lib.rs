@@ -15,7 +15,8 @@
 //!   [`RgbdFrame`].
 //! - [`io`]: 16-bit depth PNG (mm, 1/10000 m, TUM 1/5000 m, APC 2016
 //!   bit-rotated), colour/label PNG, the APC toolbox `cam.info.txt`, ROS
-//!   `CameraInfo` YAML, Open3D intrinsic JSON, PLY point clouds.
+//!   `CameraInfo` YAML, Open3D intrinsic JSON, PFM float maps, PLY point
+//!   clouds.
 //! - [`reproject_depth`]: z-buffered forward splatting into another camera,
 //!   nearest surface wins, optional one-pixel crack prefill.
 //! - [`fusion`]: several depth sources (RGB-D units, stereo) fused into one
@@ -25,7 +26,12 @@
 //! - [`normals`]: least-squares (Gupta, inverse depth) and integral-image
 //!   covariance normals; [`hha`]: the HHA encoding (faithful Gupta port and
 //!   a known-gravity variant); [`proposals`]: RGB-D segment proposals.
-//! - [`datasets::apc`]: APC toolbox scene folders; [`metrics`]: depth error
+//! - [`stereo`]: rectification of two calibrated cameras with any relative
+//!   pose (e.g. one unit rotated 180°) and an ELAS-class dense matcher
+//!   (LIBELAS presets), disparity back to depth for [`fusion`].
+//! - [`datasets::apc`]: APC toolbox scene folders;
+//!   [`datasets::middlebury_stereo`]: Middlebury stereo scenes and scores;
+//!   [`metrics`]: depth error
 //!   statistics; [`viz`]: false-colour depth.
 //!
 //! All fallible functions return [`Result`] with a typed [`RgbdError`].
