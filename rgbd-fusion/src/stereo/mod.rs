@@ -1,4 +1,4 @@
-//! Dense stereo: rectification of two calibrated cameras ([`rectify`]) and
+//! Dense stereo: rectification of two calibrated cameras ([`rectify()`]) and
 //! an ELAS-class matcher ([`match_stereo`]; Geiger, Roser, Urtasun, "Efficient
 //! Large-Scale Stereo Matching", ACCV 2010), in pure Rust.
 //!
