@@ -122,10 +122,20 @@ struct Cloud {
 
 fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
     let mut m = mask.to_vec();
+    // Only the mask's bounding box can change.
+    let (mut x0, mut x1, mut y0, mut y1) = (w, 0, h, 0);
+    for (i, _) in mask.iter().enumerate().filter(|(_, b)| **b) {
+        let (x, y) = (i % w, i / w);
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if x0 > x1 {
+        return m;
+    }
+    let mut src = m.clone();
     for _ in 0..radius {
-        let src = m.clone();
-        for y in 0..h {
-            for x in 0..w {
+        src[y0 * w..(y1 + 1) * w].copy_from_slice(&m[y0 * w..(y1 + 1) * w]);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
                 let i = y * w + x;
                 if !src[i] {
                     continue;
@@ -438,23 +448,45 @@ pub fn select_grasps(
     let container_from_camera = container_from_world * input.world_from_camera;
     let mut cloud = Cloud { target: Vec::new(), index: vec![u32::MAX; w * h], others: Vec::new() };
     let half = input.container.size_m * 0.5;
-    for (i, &z) in input.depth.as_slice().iter().enumerate() {
-        if z <= 0.0 {
-            continue;
-        }
-        let (x, y) = (i % w, i / w);
-        let pc = input.intrinsics.back_project(Point2::new(x as f64, y as f64), z as f64);
-        if mask[i] {
-            cloud.index[i] = cloud.target.len() as u32;
-            cloud.target.push((i, pc, container_from_camera * pc));
-        } else if !raw[i] && x % 2 == 0 && y % 2 == 0 {
-            let q = container_from_camera * pc;
-            let on_container = q.z < 0.01
-                || half.y - q.y.abs() < 0.01
-                || half.x - q.x < 0.01
-                || (input.container.kind == ContainerKind::Shelf && input.container.size_m.z - q.z < 0.01);
-            if !on_container {
-                cloud.others.push(input.world_from_camera * pc);
+    // Rigid transforms as matrix + translation (cheaper per point than the
+    // quaternion form), and per-pixel rays (pixel centres, distortion handled
+    // by the intrinsics) only for the pixels that are used.
+    let affine = |iso: &Isometry3<f64>| (iso.rotation.to_rotation_matrix().into_inner(), iso.translation.vector);
+    let (r_cc, t_cc) = affine(&container_from_camera);
+    let (r_wc, t_wc) = affine(&input.world_from_camera);
+    let depth = input.depth.as_slice();
+    let cam = input.intrinsics;
+    // Ray components per column / row for distortion-free cameras.
+    let (ray_x, ray_y): (Vec<f64>, Vec<f64>) = (
+        (0..w).map(|x| (x as f64 - cam.cx()) / cam.fx()).collect(),
+        (0..h).map(|y| (y as f64 - cam.cy()) / cam.fy()).collect(),
+    );
+    let plain = cam.distortion().is_none();
+    for y in 0..h {
+        let row = &depth[y * w..(y + 1) * w];
+        for (x, &z) in row.iter().enumerate() {
+            let i = y * w + x;
+            let others_sample = !raw[i] && x % 2 == 0 && y % 2 == 0;
+            if z <= 0.0 || !(mask[i] || others_sample) {
+                continue;
+            }
+            let pc = if plain {
+                Point3::new(ray_x[x] * z as f64, ray_y[y] * z as f64, z as f64)
+            } else {
+                cam.back_project(Point2::new(x as f64, y as f64), z as f64)
+            };
+            let q = Point3::from(r_cc * pc.coords + t_cc);
+            if mask[i] {
+                cloud.index[i] = cloud.target.len() as u32;
+                cloud.target.push((i, pc, q));
+            } else {
+                let on_container = q.z < 0.01
+                    || half.y - q.y.abs() < 0.01
+                    || half.x - q.x < 0.01
+                    || (input.container.kind == ContainerKind::Shelf && input.container.size_m.z - q.z < 0.01);
+                if !on_container {
+                    cloud.others.push(Point3::from(r_wc * pc.coords + t_wc));
+                }
             }
         }
     }

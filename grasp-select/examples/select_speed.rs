@@ -1,0 +1,94 @@
+//! Per-target selection time on 640 × 480 masks (the issue's goal size):
+//! scene-sim shelf and tote frames rendered with a 640 × 480 colour camera
+//! (same field of view as the SR300 rig's 960 × 540), every target with
+//! visible fraction ≥ 0.3, exact depth, default parameters, no IK filter.
+//!
+//! ```sh
+//! RAYON_NUM_THREADS=2 cargo run --release -p grasp-select --example select_speed -- --scenes 20
+//! ```
+
+use std::time::Instant;
+
+use clap::Parser;
+use grasp_select::{Container, ContainerKind, GraspInput, GraspParams, ObjectSettings, select_grasps};
+use rgbd_fusion::CameraIntrinsics;
+use scene_sim::render::{Rig, render, sample_view};
+use scene_sim::scene::{OpenSide, Scene, SceneKind};
+use scene_sim::sensor::SensorParams;
+
+#[derive(Parser)]
+struct Args {
+    /// Scenes (alternating shelf and tote).
+    #[arg(long, default_value_t = 20)]
+    scenes: u64,
+    /// Repetitions per target (median taken).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let mut rig = Rig::dual_sr300(SensorParams::default());
+    let fx = rig.units[0].color.fx() * 640.0 / rig.units[0].color.width() as f64;
+    for u in &mut rig.units {
+        u.color = CameraIntrinsics::new(fx, fx, 319.5, 239.5, 640, 480)?;
+    }
+    let params = GraspParams::default();
+    let (mut times, mut found) = (Vec::new(), 0usize);
+    for k in 0..args.scenes {
+        let kind = if k % 2 == 0 { SceneKind::Shelf } else { SceneKind::Tote };
+        let scene = Scene::generate(kind, 1000 + k);
+        let frame = render(&scene, &rig, &sample_view(&scene, k), k);
+        let u = &frame.units[0];
+        let container = Container {
+            world_from_container: scene.container.world_from_container,
+            size_m: scene.container.size_m,
+            kind: if scene.container.open_side == OpenSide::Front { ContainerKind::Shelf } else { ContainerKind::Tote },
+        };
+        for (o, t) in scene.objects.iter().zip(&u.objects) {
+            if t.visible_fraction < 0.3 {
+                continue;
+            }
+            let mask: Vec<f32> = u.instance.iter().map(|&i| (i == o.instance_id) as u8 as f32).collect();
+            let input = GraspInput {
+                mask: &mask,
+                depth: &u.depth_exact_color,
+                intrinsics: &rig.units[0].color,
+                world_from_camera: u.world_from_color,
+                container: &container,
+            };
+            let settings = ObjectSettings::apc2016(o.class_name);
+            let mut t_obj = Vec::new();
+            let mut ok = false;
+            for _ in 0..args.repeats.max(1) {
+                let t0 = Instant::now();
+                ok = select_grasps(&input, &settings, &params).is_ok();
+                t_obj.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            t_obj.sort_by(f64::total_cmp);
+            times.push(t_obj[t_obj.len() / 2]);
+            found += ok as usize;
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let pct = |q: f64| times[((times.len() - 1) as f64 * q) as usize];
+    if args.json {
+        println!(
+            "{{\"targets\": {}, \"with_grasp\": {found}, \"median_ms\": {:.2}, \"p90_ms\": {:.2}}}",
+            times.len(),
+            pct(0.5),
+            pct(0.9)
+        );
+    } else {
+        println!(
+            "{} targets ({found} with a grasp): median {:.2} ms, p90 {:.2} ms per target",
+            times.len(),
+            pct(0.5),
+            pct(0.9)
+        );
+    }
+    Ok(())
+}
