@@ -40,6 +40,18 @@ struct Args {
     /// Override the blocking-point threshold (diagnostics).
     #[arg(long)]
     max_blocking: Option<usize>,
+    /// Override the seal's support band, m (diagnostics).
+    #[arg(long)]
+    support_band: Option<f64>,
+    /// Override the maximum plane RMS of the disc, m (diagnostics).
+    #[arg(long)]
+    max_plane_rms: Option<f64>,
+    /// Override the number of seal-search samples (diagnostics).
+    #[arg(long)]
+    seal_samples: Option<usize>,
+    /// Override the tilt towards the preferred axes, rad (diagnostics).
+    #[arg(long)]
+    max_tilt: Option<f64>,
     /// Override the sweep radius, m (diagnostics).
     #[arg(long)]
     sweep_radius: Option<f64>,
@@ -98,6 +110,18 @@ fn main() {
     }
     if let Some(r) = args.sweep_radius {
         seal.sweep_radius_m = r;
+    }
+    if let Some(n) = args.seal_samples {
+        seal.seal_search_samples = n;
+    }
+    if let Some(t) = args.max_tilt {
+        seal.max_axis_tilt_rad = t;
+    }
+    if let Some(b) = args.support_band {
+        seal.support_band_m = b;
+    }
+    if let Some(b) = args.max_plane_rms {
+        seal.max_plane_rms_m = b;
     }
     let plain = GraspParams { use_seal_score: false, ..Default::default() };
     let (mut n, mut ok_ideal, mut ok_real, mut ok_plain) = (0usize, 0usize, 0usize, 0usize);

@@ -480,11 +480,18 @@ pub fn select_grasps(
                 cloud.index[i] = cloud.target.len() as u32;
                 cloud.target.push((i, pc, q));
             } else {
-                let on_container = q.z < 0.01
-                    || half.y - q.y.abs() < 0.01
-                    || half.x - q.x < 0.01
-                    || (input.container.kind == ContainerKind::Shelf && input.container.size_m.z - q.z < 0.01);
-                if !on_container {
+                // Other objects lie inside the container, clear of its walls
+                // (which the capsule-vs-wall test covers); points on or
+                // beyond the walls, floor, shelf ceiling, or in front of a
+                // shelf bin's opening are the container or its surroundings.
+                let shelf = input.container.kind == ContainerKind::Shelf;
+                let front = if shelf { -half.x } else { -half.x + 0.01 };
+                let inside = q.z > 0.01
+                    && q.y.abs() < half.y - 0.01
+                    && q.x < half.x - 0.01
+                    && q.x > front
+                    && (!shelf || q.z < input.container.size_m.z - 0.01);
+                if inside {
                     cloud.others.push(Point3::from(r_wc * pc.coords + t_wc));
                 }
             }

@@ -67,7 +67,8 @@ pub struct GraspParams {
     pub min_support: f64,
     /// Maximum RMS distance of the disc points from their plane, m.
     pub max_plane_rms_m: f64,
-    /// Points within this distance of the disc plane count as support, m.
+    /// Points within this distance of the disc plane count as support, m
+    /// (4 mm: about what a bellows cup's lip bridges).
     pub support_band_m: f64,
     /// Radius of the swept end-effector cylinder for clearance, m.
     pub sweep_radius_m: f64,
@@ -95,7 +96,7 @@ impl Default for GraspParams {
             cup_radius_m: 0.015,
             min_support: 0.9,
             max_plane_rms_m: 0.003,
-            support_band_m: 0.006,
+            support_band_m: 0.004,
             sweep_radius_m: 0.02,
             sweep_length_m: 0.3,
             max_blocking_points: 10,
