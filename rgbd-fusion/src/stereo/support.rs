@@ -18,54 +18,52 @@ pub struct SupportPoint {
     pub d: i32,
 }
 
-/// Offsets of the descriptors summed for a support-point cost. LIBELAS sums
-/// the four corners `(±2, ±2)` of a 5 × 5 window; the centre descriptor alone
-/// measured better here (Middlebury teddy bad2 12.34 % vs 12.58 %, art
-/// 19.85 % vs 20.13 %) and is 4× cheaper.
-const CORNERS: [(i32, i32); 1] = [(0, 0)];
 /// Margin a support candidate keeps from the border.
 pub(crate) const SUPPORT_MARGIN: i32 = 5;
 
 /// Best disparity at `(u, v)` of image `a` against `b`, searching `b` at
-/// `u − d` (`sign` = −1, left → right) or `u + d` (`sign` = +1, right → left),
-/// with the cost summed over four descriptors around the point.
+/// `u − d` (`sign` = −1, left → right) or `u + d` (`sign` = +1, right → left).
+///
+/// The cost is the centre descriptor's SAD. LIBELAS sums the four corner
+/// descriptors `(±2, ±2)` of a 5 × 5 window; the centre alone measured better
+/// here (Middlebury teddy bad2 12.34 % vs 12.58 %, art 19.85 % vs 20.13 %)
+/// and is 4× cheaper.
 fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, p: &ElasParams) -> Option<i32> {
     let (w, h) = (a.width as i32, a.height as i32);
     let (ui, vi) = (u as i32, v as i32);
     if ui < SUPPORT_MARGIN || ui >= w - SUPPORT_MARGIN || vi < SUPPORT_MARGIN || vi >= h - SUPPORT_MARGIN {
         return None;
     }
-    if texture(a.at(u, v)) < p.support_texture {
+    let desc = a.at(u, v);
+    if texture(desc) < p.support_texture {
         return None;
     }
-    let descs = CORNERS.map(|(ox, oy)| a.at((ui + ox) as usize, (vi + oy) as usize));
-    let mut costs = [u32::MAX; 512];
-    let (mut best, mut best_d) = (u32::MAX, -1);
-    for d in p.disp_min..=p.disp_max.min(511) {
-        let ub = ui + sign * d;
-        if ub < SUPPORT_MARGIN || ub >= w - SUPPORT_MARGIN {
-            continue;
-        }
-        let mut c = 0;
-        for (k, (ox, oy)) in CORNERS.iter().enumerate() {
-            c += sad(descs[k], b.at((ub + ox) as usize, (vi + oy) as usize));
-        }
-        costs[d as usize] = c;
-        if c < best {
-            best = c;
-            best_d = d;
-        }
+    // Disparities whose match stays inside `b`'s margin.
+    let (lo, hi) = if sign < 0 {
+        (ui - (w - SUPPORT_MARGIN - 1), ui - SUPPORT_MARGIN)
+    } else {
+        (SUPPORT_MARGIN - ui, w - SUPPORT_MARGIN - 1 - ui)
+    };
+    let (lo, hi) = (lo.max(p.disp_min), hi.min(p.disp_max));
+    if hi < lo {
+        return None;
     }
+    let row = &b.data[v * b.width..(v + 1) * b.width];
+    let mut costs = [0u32; 512];
+    let n = ((hi - lo + 1) as usize).min(512);
+    for (k, c) in costs[..n].iter_mut().enumerate() {
+        let ub = (ui + sign * (lo + k as i32)) as usize;
+        *c = sad(desc, &row[ub]);
+    }
+    let costs = &costs[..n];
+    let (best_k, &best) = costs.iter().enumerate().min_by_key(|(_, c)| **c)?;
     // Second best away from the best match's immediate neighbours, so a
     // disparity between two integers is not rejected as ambiguous (LIBELAS
     // compares with the neighbours too).
-    let second = (p.disp_min..=p.disp_max.min(511))
-        .filter(|d| (d - best_d).abs() > 1)
-        .map(|d| costs[d as usize])
-        .min()
-        .unwrap_or(u32::MAX);
-    if best_d >= 0 && second != u32::MAX && (best as f32) < p.support_threshold * second as f32 {
-        Some(best_d)
+    let second =
+        costs.iter().enumerate().filter(|(k, _)| k.abs_diff(best_k) > 1).map(|(_, c)| *c).min().unwrap_or(u32::MAX);
+    if second != u32::MAX && (best as f32) < p.support_threshold * second as f32 {
+        Some(lo + best_k as i32)
     } else {
         None
     }
@@ -132,12 +130,16 @@ fn remove_inconsistent(grid: &mut [i32], gw: usize, gh: usize, p: &ElasParams) {
             if d < 0 {
                 continue;
             }
+            // Count up to `incon_min_support` similar points (itself included).
             let mut support = 0;
-            for u2 in (u - r).max(0)..=(u + r).min(gw as isize - 1) {
+            'window: for u2 in (u - r).max(0)..=(u + r).min(gw as isize - 1) {
                 for v2 in (v - r).max(0)..=(v + r).min(gh as isize - 1) {
                     let d2 = grid[v2 as usize * gw + u2 as usize];
                     if d2 >= 0 && (d - d2).abs() <= p.incon_threshold {
                         support += 1;
+                        if support >= p.incon_min_support {
+                            break 'window;
+                        }
                     }
                 }
             }
