@@ -87,6 +87,18 @@ fn fronto_parallel_and_slanted_planes_are_recovered_within_half_a_pixel() {
 }
 
 #[test]
+fn disparities_beyond_512_are_searched() {
+    // A wide pair with disparity 540 and a 600-level search.
+    let (left, right) = plane_pair(720, 40, 0.0, 0.0, 540.0);
+    let disp = match_stereo(&left, &right, &ElasParams::robotics().with_disp_max(600)).unwrap();
+    let near: Vec<f32> =
+        (10..30).flat_map(|y| (600..700).map(move |x| (x, y))).filter_map(|(x, y)| disp.get(x, y)).collect();
+    assert!(near.len() > 1000, "only {} valid", near.len());
+    let good = near.iter().filter(|d| (**d - 540.0).abs() < 0.5).count();
+    assert!(good as f64 > 0.95 * near.len() as f64, "{good} of {} within 0.5 px of 540", near.len());
+}
+
+#[test]
 fn textureless_images_give_invalid_disparities_not_noise() {
     let flat = image(120, 90, |_, _| 128.0);
     for params in [ElasParams::middlebury(), ElasParams::robotics(), ElasParams::robot_2016()] {

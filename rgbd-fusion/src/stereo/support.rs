@@ -49,13 +49,21 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
         return None;
     }
     let row = &b.data[v * b.width..(v + 1) * b.width];
-    let mut costs = [0u32; 512];
-    let n = ((hi - lo + 1) as usize).min(512);
-    for (k, c) in costs[..n].iter_mut().enumerate() {
+    // A stack buffer for the usual ranges, the heap for wider ones.
+    let n = (hi - lo + 1) as usize;
+    let mut stack = [0u32; 512];
+    let mut heap = Vec::new();
+    let costs: &mut [u32] = if n <= stack.len() {
+        &mut stack[..n]
+    } else {
+        heap.resize(n, 0);
+        &mut heap
+    };
+    for (k, c) in costs.iter_mut().enumerate() {
         let ub = (ui + sign * (lo + k as i32)) as usize;
         *c = sad(desc, &row[ub]);
     }
-    let costs = &costs[..n];
+    let costs = &*costs;
     let (best_k, &best) = costs.iter().enumerate().min_by_key(|(_, c)| **c)?;
     // Second best away from the best match's immediate neighbours, so a
     // disparity between two integers is not rejected as ambiguous (LIBELAS
