@@ -131,6 +131,12 @@ fn bad_input_is_a_typed_error() {
     let mut p = ElasParams::middlebury();
     p.disp_max = 0;
     assert!(matches!(match_stereo(&a, &a, &p), Err(RgbdError::InvalidArgument(_))));
+    // Odd but legal parameters (a search radius wider than the range) work.
+    let (l, r) = plane_pair(96, 64, 0.0, 0.0, 5.0);
+    let mut p = ElasParams::middlebury().with_disp_max(8);
+    p.sradius = 40;
+    let d = match_stereo(&l, &r, &p).unwrap();
+    assert!(d.get(60, 32).is_some_and(|x| (x - 5.0).abs() < 0.5));
 }
 
 fn rig_with(roll_right: f64, distorted: bool, baseline: Vector3<f64>) -> StereoRig {

@@ -211,8 +211,9 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
                     }
                 }
             }
+            let last = table.len() - 1;
             for d in lo..=hi {
-                let e = cost(d) + table[(d - mu_i).unsigned_abs() as usize];
+                let e = cost(d) + table[((d - mu_i).unsigned_abs() as usize).min(last)];
                 if e < best {
                     best = e;
                     best_d = d;
