@@ -83,19 +83,25 @@ fn view_outside_its_storage_is_rejected() {
     assert!(matches!(legacy::read_legacy(&bytes), Err(WeightsError::ViewOutOfBounds { storage_len: 16, .. })));
 }
 
+/// The small VGG-16 checkpoint, generated once per test process (the tests
+/// run in parallel threads and must not rewrite it under each other).
 fn generated_vgg() -> Option<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("cnn-backbones-vgg-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("vgg16_small.pth");
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/gen_vgg_pth.py");
-    match std::process::Command::new("python3").arg(&script).arg(&out).status() {
-        Ok(s) if s.success() => Some(out),
-        other => {
-            assert!(std::env::var_os("CI").is_none(), "python3 gen_vgg_pth.py failed under CI: {other:?}");
-            eprintln!("SKIPPED: python3 not available to generate the VGG fixture ({other:?})");
-            None
+    static PATH: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("cnn-backbones-vgg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("vgg16_small.pth");
+        let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/gen_vgg_pth.py");
+        match std::process::Command::new("python3").arg(&script).arg(&out).status() {
+            Ok(s) if s.success() => Some(out),
+            other => {
+                assert!(std::env::var_os("CI").is_none(), "python3 gen_vgg_pth.py failed under CI: {other:?}");
+                eprintln!("SKIPPED: python3 not available to generate the VGG fixture ({other:?})");
+                None
+            }
         }
-    }
+    })
+    .clone()
 }
 
 /// The generator's element formula (see gen_vgg_pth.py).
