@@ -26,6 +26,13 @@ pub enum GraspError {
         /// Number of blocked candidates.
         candidates: usize,
     },
+    /// The robot reaches none of the candidates without collision (only
+    /// from the `ur10` feature's reachability filter).
+    #[error("the robot reaches none of the {candidates} candidates without collision")]
+    Unreachable {
+        /// Number of candidates tried.
+        candidates: usize,
+    },
     /// Inputs disagree in size.
     #[error("size mismatch: {0}")]
     SizeMismatch(String),

@@ -23,6 +23,11 @@
 //!   end effector's swept volume against the container's walls and lip
 //!   (parry3d) and the other objects' points. Every threshold is in
 //!   [`GraspParams`]; `use_seal_score: false` gives the plain heuristics.
+//! - Optional (feature `ur10`): `reach::filter_reachable` keeps the
+//!   candidates the UR10 with the suction finger reaches without collision
+//!   (redundant IK on position + approach axis, `ur10-kinematics`' collision
+//!   model) and returns their joint solutions; none reachable is
+//!   [`GraspError::Unreachable`].
 //!
 //! ## Example
 //! ```
@@ -46,6 +51,8 @@
 //! ```
 
 mod error;
+#[cfg(feature = "ur10")]
+pub mod reach;
 pub mod select;
 pub mod settings;
 
