@@ -140,22 +140,18 @@ fn weight_shape(spec: ConvSpec) -> [usize; 4] {
     [spec.c_out, spec.c_in / spec.groups, spec.kernel, spec.kernel]
 }
 
-/// Reads `conv_key` (+ optional `bias_key`) as a plain convolution.
+/// Reads `conv_key` and `bias_key` as a plain convolution with bias.
 pub(crate) fn take_conv(
     sd: &mut StateDict,
     spec: ConvSpec,
     conv_key: &str,
-    bias_key: Option<&str>,
+    bias_key: &str,
     device: &Device,
 ) -> Option<Conv2d> {
     let w = sd.take(conv_key, &weight_shape(spec));
-    let b = bias_key.map(|k| sd.take(k, &[spec.c_out]));
-    let w = w?;
-    let bias = match b {
-        Some(b) => Some(tensor1(b?, device)),
-        None => None,
-    };
-    Some(make_conv(spec, tensor4(w, device), bias))
+    let b = sd.take(bias_key, &[spec.c_out]);
+    let (w, b) = (w?, b?);
+    Some(make_conv(spec, tensor4(w, device), Some(tensor1(b, device))))
 }
 
 /// Reads a bias-free convolution and its BatchNorm, folded or frozen.

@@ -95,7 +95,7 @@ impl Vgg16 {
                 let spec = ConvSpec { c_in, c_out, kernel: 3, stride: 1, groups: 1, padding: Pad::Explicit(1) };
                 let w = format!("features.{index}.weight");
                 let b = format!("features.{index}.bias");
-                match take_conv(&mut sd, spec, &w, Some(&b), device) {
+                match take_conv(&mut sd, spec, &w, &b, device) {
                     Some(c) => convs.push(c),
                     None => complete = false,
                 }
@@ -249,8 +249,8 @@ impl OverFeatFront {
     /// # Errors
     /// [`WeightsError::Mismatch`] for wrong keys or shapes.
     pub fn from_state_dict(mut sd: StateDict, device: &Device) -> Result<Self, WeightsError> {
-        let c1 = take_conv(&mut sd, OVERFEAT_CONV1, "features.0.weight", Some("features.0.bias"), device);
-        let c2 = take_conv(&mut sd, OVERFEAT_CONV2, "features.3.weight", Some("features.3.bias"), device);
+        let c1 = take_conv(&mut sd, OVERFEAT_CONV1, "features.0.weight", "features.0.bias", device);
+        let c2 = take_conv(&mut sd, OVERFEAT_CONV2, "features.3.weight", "features.3.bias", device);
         sd.finish()?;
         match (c1, c2) {
             (Some(conv1), Some(conv2)) => Ok(Self { conv1, conv2 }),

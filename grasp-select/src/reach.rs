@@ -9,7 +9,7 @@ use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
 use ur10_kinematics::robot::{Joints, Ur10Suction};
 
 use crate::error::{GraspError, Result};
-use crate::select::GraspCandidate;
+use crate::select::{GraspCandidate, pose_is_finite};
 
 /// The robot and its environment for [`filter_reachable`].
 pub struct ReachFilter<'a> {
@@ -43,9 +43,7 @@ pub struct ReachableGrasp {
 /// [`GraspError::Unreachable`] when none is reachable;
 /// [`GraspError::NonFinite`] for a NaN pose or seed.
 pub fn filter_reachable(candidates: &[GraspCandidate], filter: &ReachFilter<'_>) -> Result<Vec<ReachableGrasp>> {
-    let iso_ok =
-        |i: &Isometry3<f64>| i.translation.vector.iter().chain(i.rotation.coords.iter()).all(|v| v.is_finite());
-    if !iso_ok(&filter.base_from_world) || !filter.seed.iter().all(|v| v.is_finite()) {
+    if !pose_is_finite(&filter.base_from_world) || !filter.seed.iter().all(|v| v.is_finite()) {
         return Err(GraspError::NonFinite("reach filter pose or seed".into()));
     }
     let mut out = Vec::new();

@@ -393,6 +393,11 @@ fn plane_rms(pts: &[Point3<f64>]) -> f64 {
     eig.eigenvalues.min().max(0.0).sqrt()
 }
 
+/// True when every translation and quaternion component is finite.
+pub(crate) fn pose_is_finite(iso: &Isometry3<f64>) -> bool {
+    iso.translation.vector.iter().chain(iso.rotation.coords.iter()).all(|v| v.is_finite())
+}
+
 fn to_pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation.coords;
@@ -428,9 +433,7 @@ pub fn select_grasps(
     if input.mask.iter().any(|m| !m.is_finite()) {
         return Err(GraspError::NonFinite("mask".into()));
     }
-    let iso_ok =
-        |i: &Isometry3<f64>| i.translation.vector.iter().chain(i.rotation.coords.iter()).all(|v| v.is_finite());
-    if !iso_ok(&input.world_from_camera) || !iso_ok(&input.container.world_from_container) {
+    if !pose_is_finite(&input.world_from_camera) || !pose_is_finite(&input.container.world_from_container) {
         return Err(GraspError::NonFinite("pose".into()));
     }
     if !(params.cup_radius_m > 0.0 && params.sweep_radius_m > 0.0 && params.min_support.is_finite()) {
@@ -462,6 +465,8 @@ pub fn select_grasps(
         (0..h).map(|y| (y as f64 - cam.cy()) / cam.fy()).collect(),
     );
     let plain = cam.distortion().is_none();
+    let shelf = input.container.kind == ContainerKind::Shelf;
+    let front = if shelf { -half.x } else { -half.x + 0.01 };
     for y in 0..h {
         let row = &depth[y * w..(y + 1) * w];
         for (x, &z) in row.iter().enumerate() {
@@ -484,8 +489,6 @@ pub fn select_grasps(
                 // (which the capsule-vs-wall test covers); points on or
                 // beyond the walls, floor, shelf ceiling, or in front of a
                 // shelf bin's opening are the container or its surroundings.
-                let shelf = input.container.kind == ContainerKind::Shelf;
-                let front = if shelf { -half.x } else { -half.x + 0.01 };
                 let inside = q.z > 0.01
                     && q.y.abs() < half.y - 0.01
                     && q.x < half.x - 0.01

@@ -74,6 +74,7 @@ pub fn read_legacy(bytes: &[u8]) -> Result<StateDict, WeightsError> {
         other => return Err(corrupt(pos, format!("storage key list expected, got {other:?}"))),
     };
     // Storages follow in key-list order: i64 element count, then the data.
+    let element_sizes = element_sizes(&root);
     let mut storages: HashMap<String, (usize, &[u8])> = HashMap::new();
     for key in keys {
         let Value::Str(key) = key else { return Err(corrupt(pos, "storage key is not a string")) };
@@ -82,7 +83,8 @@ pub fn read_legacy(bytes: &[u8]) -> Result<StateDict, WeightsError> {
         let count = i64::from_le_bytes(count_bytes.try_into().map_err(|_| corrupt(pos, "storage size"))?);
         let count = usize::try_from(count).map_err(|_| corrupt(pos, format!("negative storage size {count}")))?;
         pos += 8;
-        let esize = element_size_for(&root, &key);
+        // Unused storages (no tensor names their type) are skipped as bytes.
+        let esize = element_sizes.get(&key).copied().unwrap_or(1);
         let len = count.checked_mul(esize).ok_or_else(|| corrupt(pos, "storage size overflow"))?;
         if bytes.len() - pos < len {
             return Err(WeightsError::Truncated { what: "storage data", offset: pos });
@@ -109,18 +111,23 @@ fn short(v: &Value) -> String {
     s.chars().take(60).collect()
 }
 
-/// The element size of storage `key`, from the first tensor that uses it (1
-/// if none does, which only matters for skipping unused storages).
-fn element_size_for(root: &Value, key: &str) -> usize {
-    fn find(v: &Value, key: &str) -> Option<usize> {
+/// Element size of every storage a tensor of `root` uses, by storage key.
+fn element_sizes(root: &Value) -> HashMap<String, usize> {
+    fn walk(v: &Value, out: &mut HashMap<String, usize>) {
         match v {
-            Value::Tensor(t) if t.storage_key == key => storage_dtype(&t.storage_type).map(|d| d.1),
-            Value::Dict(items) => items.iter().find_map(|(_, v)| find(v, key)),
-            Value::List(items) | Value::Tuple(items) => items.iter().find_map(|v| find(v, key)),
-            _ => None,
+            Value::Tensor(t) => {
+                if let Some((_, size)) = storage_dtype(&t.storage_type) {
+                    out.entry(t.storage_key.clone()).or_insert(size);
+                }
+            }
+            Value::Dict(items) => items.iter().for_each(|(_, v)| walk(v, out)),
+            Value::List(items) | Value::Tuple(items) => items.iter().for_each(|v| walk(v, out)),
+            _ => {}
         }
     }
-    find(root, key).unwrap_or(1)
+    let mut out = HashMap::new();
+    walk(root, &mut out);
+    out
 }
 
 fn unwrap_root(root: Value) -> Value {
