@@ -54,6 +54,15 @@ struct Args {
     /// Start TGV from the sparse data like the released code.
     #[arg(long)]
     sparse_start: bool,
+    /// Coarse-to-fine levels (default: the library default).
+    #[arg(long)]
+    pyramid_levels: Option<usize>,
+    /// TGV α0 (second-order weight).
+    #[arg(long, default_value_t = 17.0)]
+    alpha0: f32,
+    /// TGV α1 (first-order weight).
+    #[arg(long, default_value_t = 1.2)]
+    alpha1: f32,
 }
 
 fn save_png(path: &Path, p: &Plane) -> anyhow::Result<()> {
@@ -117,6 +126,9 @@ fn main() -> anyhow::Result<()> {
                     coarse_iterations: args.coarse_iterations,
                     sparse_start: args.sparse_start,
                     lambda: args.lambda,
+                    alpha0: args.alpha0,
+                    alpha1: args.alpha1,
+                    pyramid_levels: args.pyramid_levels.unwrap_or(TgvParams::default().pyramid_levels),
                     step_update: !args.no_step_update,
                     ..Default::default()
                 };

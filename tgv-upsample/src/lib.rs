@@ -44,6 +44,7 @@ pub mod colorization;
 mod error;
 pub mod init;
 mod plane;
+mod solver;
 mod tensor;
 pub mod tgv;
 
