@@ -98,6 +98,8 @@ pub struct PerceptionReport {
     pub filled_mean_abs_m: f64,
     /// TGV iterations (full resolution).
     pub tgv_iterations: usize,
+    /// TGV fill time (coarse-to-fine levels + full resolution), ms.
+    pub tgv_ms: f64,
     /// Target object of the grasp.
     pub target: String,
     /// Distance of the chosen suction contact from the true object surface, m.
@@ -172,12 +174,14 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
         .map(|c| (0.299 * c[0] as f32 + 0.587 * c[1] as f32 + 0.114 * c[2] as f32) / 255.0)
         .collect();
     let plane = |v: Vec<f32>| tgv_upsample::Plane::new(w, h, v);
+    let tgv_start = std::time::Instant::now();
     let (filled, rep) = tgv_upsample::tgv_upsample(
         &plane(fused.depth.as_slice().to_vec())?,
         &plane(fused.weight.clone())?,
         &plane(grey)?,
         &tgv_upsample::TgvParams::default(),
     )?;
+    let tgv_ms = tgv_start.elapsed().as_secs_f64() * 1e3;
     let (filled, _) = rgbd_fusion::DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?;
     let mut acc = DepthErrorAccumulator::default();
     acc.add(&filled, gt)?;
@@ -224,6 +228,7 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
         stereo_ms,
         filled_mean_abs_m: filled_stats.mean_abs_m,
         tgv_iterations: rep.iterations,
+        tgv_ms,
         target: obj.class_name.to_owned(),
         grasp_contact_error_m: obj.mesh.distance_to(&obj.world_from_object, best.contact_world),
         grasp_support: best.parts.support,

@@ -67,9 +67,10 @@ fn main() -> anyhow::Result<()> {
                     p.fused_without_stereo_mean_abs_m * 1e3
                 );
                 println!(
-                    "  after TGV fill:       mean |error| {:.2} mm over every pixel ({} iterations)",
+                    "  after TGV fill:       mean |error| {:.2} mm over every pixel ({} iterations, {:.0} ms)",
                     p.filled_mean_abs_m * 1e3,
-                    p.tgv_iterations
+                    p.tgv_iterations,
+                    p.tgv_ms
                 );
                 println!(
                     "  grasp on {}: contact {:.1} mm from the true surface, cup support {:.2}",
