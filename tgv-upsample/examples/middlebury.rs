@@ -10,6 +10,11 @@
 //! every factor present, runs TGV, bicubic and colorization and prints one
 //! JSON row per run: `{"scene", "factor", "method", "rmse", "ms",
 //! "iterations"}` (RMSE in disparity units over all pixels of `gt.png`).
+//!
+//! TGV is guided by the R, G, B planes of `view1.png`
+//! ([`tgv_upsample_multichannel`]; `--grey-guide` for the grey image) with
+//! [`TgvParams::for_grid_factor`] (`--default-params` for the released
+//! code's defaults at every factor).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -17,7 +22,7 @@ use std::time::Instant;
 use anyhow::bail;
 use clap::Parser;
 use tgv_upsample::baselines::{GridPlacement, bicubic_upsample};
-use tgv_upsample::{Plane, TgvParams, rmse, tgv_upsample};
+use tgv_upsample::{Plane, TgvParams, rmse, tgv_upsample, tgv_upsample_multichannel};
 
 #[path = "../tests/support/middlebury.rs"]
 mod middlebury;
@@ -33,9 +38,9 @@ struct Args {
     /// Only these methods (comma separated: tgv,bicubic,colorization).
     #[arg(long, default_value = "tgv,bicubic,colorization")]
     methods: String,
-    /// TGV full-resolution iteration limit.
-    #[arg(long, default_value_t = 1000)]
-    iterations: usize,
+    /// TGV full-resolution iteration limit (default: the preset's).
+    #[arg(long)]
+    iterations: Option<usize>,
     /// TGV iterations per coarse pyramid level.
     #[arg(long, default_value_t = 100)]
     coarse_iterations: usize,
@@ -45,24 +50,34 @@ struct Args {
     /// Disable the released code's step update (plain preconditioned PDHG).
     #[arg(long)]
     no_step_update: bool,
-    /// TGV data weight λ.
-    #[arg(long, default_value_t = 40.0)]
-    lambda: f32,
+    /// TGV data weight λ (default: the preset's).
+    #[arg(long)]
+    lambda: Option<f32>,
     /// Scale of the guide intensity (1 = grey in [0, 1], 255 = 8-bit values).
     #[arg(long, default_value_t = 1.0)]
     guide_scale: f32,
     /// Start TGV from the sparse data like the released code.
     #[arg(long)]
     sparse_start: bool,
-    /// Coarse-to-fine levels (default: the library default).
+    /// Coarse-to-fine levels (default: the preset's).
     #[arg(long)]
     pyramid_levels: Option<usize>,
-    /// TGV α0 (second-order weight).
-    #[arg(long, default_value_t = 17.0)]
-    alpha0: f32,
-    /// TGV α1 (first-order weight).
-    #[arg(long, default_value_t = 1.2)]
-    alpha1: f32,
+    /// TGV α0 (default: the preset's).
+    #[arg(long)]
+    alpha0: Option<f32>,
+    /// TGV α1 (default: the preset's).
+    #[arg(long)]
+    alpha1: Option<f32>,
+    /// TGV edge weight β (default: the preset's).
+    #[arg(long)]
+    beta: Option<f32>,
+    /// Guide TGV with the grey image instead of the R, G, B planes.
+    #[arg(long)]
+    grey_guide: bool,
+    /// Use `TgvParams::default()` at every factor instead of
+    /// `TgvParams::for_grid_factor`.
+    #[arg(long)]
+    default_params: bool,
 }
 
 fn save_png(path: &Path, p: &Plane) -> anyhow::Result<()> {
@@ -121,19 +136,26 @@ fn main() -> anyhow::Result<()> {
             }
             if methods.contains(&"tgv") {
                 let (d, wt) = placement.scatter(low, w, h);
+                let preset =
+                    if args.default_params { TgvParams::default() } else { TgvParams::for_grid_factor(factor) };
                 let params = TgvParams {
-                    max_iterations: args.iterations,
+                    max_iterations: args.iterations.unwrap_or(preset.max_iterations),
                     coarse_iterations: args.coarse_iterations,
                     sparse_start: args.sparse_start,
-                    lambda: args.lambda,
-                    alpha0: args.alpha0,
-                    alpha1: args.alpha1,
-                    pyramid_levels: args.pyramid_levels.unwrap_or(TgvParams::default().pyramid_levels),
+                    lambda: args.lambda.unwrap_or(preset.lambda),
+                    alpha0: args.alpha0.unwrap_or(preset.alpha0),
+                    alpha1: args.alpha1.unwrap_or(preset.alpha1),
+                    beta: args.beta.unwrap_or(preset.beta),
+                    pyramid_levels: args.pyramid_levels.unwrap_or(preset.pyramid_levels),
                     step_update: !args.no_step_update,
-                    ..Default::default()
+                    ..preset
                 };
                 let t = Instant::now();
-                let (out, rep) = tgv_upsample(&d, &wt, guide, &params)?;
+                let (out, rep) = if args.grey_guide {
+                    tgv_upsample(&d, &wt, guide, &params)?
+                } else {
+                    tgv_upsample_multichannel(&d, &wt, &scene.guide_rgb, &params)?
+                };
                 emit("tgv", &out, t.elapsed().as_secs_f64() * 1e3, rep.iterations)?;
                 if !args.json {
                     println!(

@@ -50,4 +50,4 @@ pub mod tgv;
 
 pub use error::{Result, UpsampleError};
 pub use plane::{Plane, rmse};
-pub use tgv::{TgvParams, TgvReport, tgv_upsample};
+pub use tgv::{TgvParams, TgvReport, tgv_upsample, tgv_upsample_multichannel};

@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use crate::plane::Plane;
-use crate::tensor::{Tensor, tensor_from_guide};
+use crate::tensor::{Tensor, tensor_from_guides};
 use crate::tgv::TgvParams;
 
 /// Solver state for one resolution (all buffers allocated once).
@@ -42,14 +42,14 @@ impl Solver {
     pub(crate) fn new(
         data: &Plane,
         weight: &Plane,
-        guide: &Plane,
+        guide: &[Plane],
         params: &TgvParams,
         init: Plane,
         v_init: Option<(Plane, Plane)>,
     ) -> Self {
         let (w, h) = data.size();
         let n = w * h;
-        let t = tensor_from_guide(guide, params.beta, params.gamma);
+        let t = tensor_from_guides(guide, params.beta, params.gamma);
         let (a1, a0) = (params.alpha1, params.alpha0);
         let mut inv_eta_u = vec![0.0; n];
         let mut inv_eta_v1 = vec![0.0; n];
@@ -150,6 +150,7 @@ impl Solver {
         )
             .into_par_iter()
             .enumerate()
+            .with_min_len(rows_per_task(w))
             .for_each(|(y, (p1, p2, tp1, tp2, (q1, q2, q3, q4)))| {
                 let r = y * w;
                 let nr = if y + 1 == h { r } else { r + w };
@@ -181,6 +182,7 @@ impl Solver {
         )
             .into_par_iter()
             .enumerate()
+            .with_min_len(rows_per_task(w))
             .map(|(y, (u, ub, v1, v2, vb1, vb2))| {
                 let r = y * w;
                 // Rows of the y-component fields: this row (zero on the last
@@ -489,4 +491,10 @@ fn row_and_above<'a>(f: &'a [f32], zero: &'a [f32], y: usize, h: usize, w: usize
     let cur = if y + 1 < h { &f[r..r + w] } else { zero };
     let up = if y > 0 { &f[r - w..r] } else { zero };
     (cur, up)
+}
+
+/// Rows per rayon task: at least ~8k pixels, so small pyramid levels are
+/// not dominated by task overhead.
+fn rows_per_task(w: usize) -> usize {
+    (8192 / w.max(1)).max(1)
 }

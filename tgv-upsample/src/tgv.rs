@@ -102,6 +102,28 @@ impl TgvParams {
         self
     }
 
+    /// Settings for regular-grid upsampling by `factor` (one sample per
+    /// `factor × factor` pixels): the defaults up to ×4, and from ×8 on the
+    /// sparse-data tuning: α1 = 0.2 (point data are cheap to ignore for the
+    /// first-order term, so it must be weaker), a sharper edge weight
+    /// (β = 10 · 2^0.75 ≈ 16.8, i.e. the guide's contrast doubled) and two
+    /// pyramid levels, at most 150 full-resolution iterations (the weak
+    /// first-order term makes the tolerance stop late; RMSE changes < 1 %
+    /// after 150). Tuned on the noisy Middlebury benchmark of Park et
+    /// al. (art, books, moebius; see the crate README for the figures).
+    pub fn for_grid_factor(factor: usize) -> Self {
+        if factor < 8 {
+            return TgvParams::default();
+        }
+        TgvParams {
+            alpha1: 0.2,
+            beta: 10.0 * 2f32.powf(0.75),
+            pyramid_levels: 2,
+            max_iterations: 150,
+            ..TgvParams::default()
+        }
+    }
+
     fn check(&self) -> Result<()> {
         let pos = [("alpha0", self.alpha0), ("alpha1", self.alpha1), ("lambda", self.lambda)];
         for (n, v) in pos {
@@ -159,11 +181,37 @@ pub struct TgvReport {
 /// # Ok::<(), tgv_upsample::UpsampleError>(())
 /// ```
 pub fn tgv_upsample(data: &Plane, weight: &Plane, guide: &Plane, params: &TgvParams) -> Result<(Plane, TgvReport)> {
+    tgv_upsample_multichannel(data, weight, std::slice::from_ref(guide), params)
+}
+
+/// [`tgv_upsample`] guided by a multi-channel image (e.g. the R, G, B
+/// planes of the colour image, each in `[0, 1]`).
+///
+/// The edge direction `n` and strength `|∇I|` come from the colour
+/// structure tensor `Σ_c ∇I_c ∇I_cᵀ` (Di Zenzo): `n` is its dominant
+/// eigenvector and `|∇I|` the square root of its largest eigenvalue, so an
+/// edge between two colours of equal brightness still steers the
+/// regulariser. With one channel this is exactly [`tgv_upsample`].
+///
+/// # Errors
+/// As [`tgv_upsample`], plus [`UpsampleError::InvalidParameter`] for an
+/// empty channel list.
+pub fn tgv_upsample_multichannel(
+    data: &Plane,
+    weight: &Plane,
+    guide: &[Plane],
+    params: &TgvParams,
+) -> Result<(Plane, TgvReport)> {
     params.check()?;
     let size = data.size();
     weight.check_size("weight vs data", size)?;
-    guide.check_size("guide vs data", size)?;
-    guide.check_finite("guide")?;
+    if guide.is_empty() {
+        return Err(UpsampleError::InvalidParameter("the guide needs at least one channel".into()));
+    }
+    for g in guide {
+        g.check_size("guide vs data", size)?;
+        g.check_finite("guide")?;
+    }
     weight.check_finite("weight")?;
     let (w, _) = size;
     let mut lo = f32::INFINITY;
@@ -195,7 +243,7 @@ pub fn tgv_upsample(data: &Plane, weight: &Plane, guide: &Plane, params: &TgvPar
     let init = if params.sparse_start {
         (norm.clone(), None)
     } else {
-        let mut pyramid = vec![(norm.clone(), wts.clone(), guide.clone())];
+        let mut pyramid = vec![(norm.clone(), wts.clone(), guide.to_vec())];
         for _ in 0..params.pyramid_levels {
             let (d, k, g) = pyramid.last().expect("level");
             if d.width() < 16 || d.height() < 16 {
@@ -255,51 +303,77 @@ fn push_pull_blend(u: Plane, data: &Plane, weight: &Plane) -> Plane {
 }
 
 /// One pyramid level down: weighted 2×2 average of the data, summed
-/// weights (capped at 1 per sample), mean guide.
-fn downsample_level(d: &Plane, k: &Plane, g: &Plane) -> (Plane, Plane, Plane) {
+/// weights (capped at 1 per sample), mean guide channels.
+fn downsample_level(d: &Plane, k: &Plane, g: &[Plane]) -> (Plane, Plane, Vec<Plane>) {
     let (w, h) = d.size();
     let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
     let mut dv = vec![0.0f32; nw * nh];
     let mut kv = vec![0.0f32; nw * nh];
-    let mut gv = vec![0.0f32; nw * nh];
-    let mut cnt = vec![0.0f32; nw * nh];
     for y in 0..h {
         for x in 0..w {
             let j = (y / 2) * nw + x / 2;
             let i = y * w + x;
             dv[j] += d.as_slice()[i] * k.as_slice()[i];
             kv[j] += k.as_slice()[i];
-            gv[j] += g.as_slice()[i];
-            cnt[j] += 1.0;
         }
     }
     for j in 0..nw * nh {
         if kv[j] > 0.0 {
             dv[j] /= kv[j];
         }
-        gv[j] /= cnt[j];
         kv[j] = kv[j].min(1.0);
     }
     (
         Plane::new(nw, nh, dv).expect("size"),
         Plane::new(nw, nh, kv).expect("size"),
-        Plane::new(nw, nh, gv).expect("size"),
+        g.iter().map(downsample_mean).collect(),
     )
 }
 
-/// Bilinear resampling to `w × h` (pixel centres aligned).
+/// 2×2 mean (partial blocks at odd borders average what they hold).
+fn downsample_mean(g: &Plane) -> Plane {
+    let (w, h) = g.size();
+    let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
+    let mut gv = vec![0.0f32; nw * nh];
+    let mut cnt = vec![0.0f32; nw * nh];
+    for y in 0..h {
+        for x in 0..w {
+            let j = (y / 2) * nw + x / 2;
+            gv[j] += g.as_slice()[y * w + x];
+            cnt[j] += 1.0;
+        }
+    }
+    gv.iter_mut().zip(&cnt).for_each(|(v, c)| *v /= c);
+    Plane::new(nw, nh, gv).expect("size")
+}
+
+/// Bilinear resampling to `w × h` (pixel centres aligned), rows in parallel.
 pub(crate) fn upsample_bilinear(p: &Plane, w: usize, h: usize) -> Plane {
+    use rayon::prelude::*;
     let (pw, ph) = p.size();
     let sx = pw as f32 / w as f32;
     let sy = ph as f32 / h as f32;
-    Plane::from_fn(w, h, |x, y| {
-        let fx = ((x as f32 + 0.5) * sx - 0.5).clamp(0.0, (pw - 1) as f32);
+    // Source column pairs and weights are the same on every row.
+    let cols: Vec<(usize, usize, f32)> = (0..w)
+        .map(|x| {
+            let fx = ((x as f32 + 0.5) * sx - 0.5).clamp(0.0, (pw - 1) as f32);
+            let x0 = fx as usize;
+            (x0, (x0 + 1).min(pw - 1), fx - x0 as f32)
+        })
+        .collect();
+    let src = p.as_slice();
+    let mut out = vec![0.0f32; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         let fy = ((y as f32 + 0.5) * sy - 0.5).clamp(0.0, (ph - 1) as f32);
-        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(pw - 1), (y0 + 1).min(ph - 1));
-        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-        let top = p.at(x0, y0) * (1.0 - tx) + p.at(x1, y0) * tx;
-        let bot = p.at(x0, y1) * (1.0 - tx) + p.at(x1, y1) * tx;
-        top * (1.0 - ty) + bot * ty
-    })
+        let y0 = fy as usize;
+        let y1 = (y0 + 1).min(ph - 1);
+        let ty = fy - y0 as f32;
+        let (r0, r1) = (&src[y0 * pw..(y0 + 1) * pw], &src[y1 * pw..(y1 + 1) * pw]);
+        for (o, &(x0, x1, tx)) in row.iter_mut().zip(&cols) {
+            let top = r0[x0] * (1.0 - tx) + r0[x1] * tx;
+            let bot = r1[x0] * (1.0 - tx) + r1[x1] * tx;
+            *o = top * (1.0 - ty) + bot * ty;
+        }
+    });
+    Plane::new(w, h, out).expect("size")
 }

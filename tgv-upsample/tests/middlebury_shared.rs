@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use support::middlebury::{load_scene, scene_dirs};
 use tgv_upsample::baselines::{GridPlacement, bicubic_upsample};
-use tgv_upsample::{TgvParams, rmse, tgv_upsample};
+use tgv_upsample::{TgvParams, rmse, tgv_upsample, tgv_upsample_multichannel};
 
 fn data_dir() -> Option<PathBuf> {
     let base = std::env::var_os("CLUTTER_SHARED_DATA")
@@ -55,5 +55,21 @@ fn tgv_beats_bicubic_by_a_quarter_on_moebius_x4() {
     let (out, _) = tgv_upsample(&d, &wt, &s.guide, &TgvParams::default()).unwrap();
     let tgv = rmse(&out, &s.gt).unwrap();
     let bicubic = rmse(&bicubic_upsample(low, GridPlacement::pixel_centres(4).unwrap(), w, h).unwrap(), &s.gt).unwrap();
+    assert!(tgv <= 0.75 * bicubic, "tgv {tgv:.3} vs bicubic {bicubic:.3}");
+}
+
+#[test]
+fn colour_guided_sparse_preset_beats_bicubic_by_a_quarter_on_art_x8() {
+    // art ×8 is the hardest case that meets the goal: the grey guide with
+    // the default parameters gives 0.81 × bicubic here.
+    let Some(dir) = data_dir() else { return };
+    let s = load_scene(&dir.join("art"), 1.0).unwrap();
+    let (w, h) = s.gt.size();
+    let (factor, low) = s.inputs.iter().find(|(f, _)| *f == 8).unwrap();
+    let (d, wt) = GridPlacement::ferstl(*factor).unwrap().scatter(low, w, h);
+    let params = TgvParams::for_grid_factor(*factor);
+    let (out, _) = tgv_upsample_multichannel(&d, &wt, &s.guide_rgb, &params).unwrap();
+    let tgv = rmse(&out, &s.gt).unwrap();
+    let bicubic = rmse(&bicubic_upsample(low, GridPlacement::pixel_centres(8).unwrap(), w, h).unwrap(), &s.gt).unwrap();
     assert!(tgv <= 0.75 * bicubic, "tgv {tgv:.3} vs bicubic {bicubic:.3}");
 }

@@ -1,6 +1,6 @@
 //! Analytic behaviour of the TGV solver.
 
-use tgv_upsample::{Plane, TgvParams, UpsampleError, tgv_upsample};
+use tgv_upsample::{Plane, TgvParams, UpsampleError, tgv_upsample, tgv_upsample_multichannel};
 
 fn holes(w: usize, h: usize) -> Plane {
     // Data on 30 % of the pixels, missing in blobs and lines.
@@ -107,4 +107,47 @@ fn never_emits_nan_on_hostile_input() {
         let (u, _) = tgv_upsample(&data, &weight, &guide, &TgvParams::default()).unwrap();
         assert!(u.as_slice().iter().all(|v| v.is_finite()));
     }
+}
+
+#[test]
+fn colour_guide_keeps_an_isoluminant_edge_that_grey_loses() {
+    // Red left, green right, with equal grey value: the grey guide shows no
+    // edge, the colour structure tensor does.
+    let (w, h) = (80, 40);
+    let edge = 40;
+    let truth = Plane::from_fn(w, h, |x, _| if x < edge { 1.0 } else { 2.0 });
+    let (r, g) = (0.6f32, 0.6 * 0.299 / 0.587);
+    let red = Plane::from_fn(w, h, |x, _| if x < edge { r } else { 0.0 });
+    let green = Plane::from_fn(w, h, |x, _| if x < edge { 0.0 } else { g });
+    let blue = Plane::filled(w, h, 0.2);
+    let grey = Plane::from_fn(w, h, |x, y| 0.299 * red.at(x, y) + 0.587 * green.at(x, y) + 0.114 * blue.at(x, y));
+    assert!(grey.as_slice().iter().all(|v| (v - grey.at(0, 0)).abs() < 1e-6), "grey must be flat");
+    let weight = Plane::from_fn(w, h, |x, y| if x % 4 == 1 && y % 4 == 1 { 1.0 } else { 0.0 });
+    let p = converged();
+    let (colour, _) = tgv_upsample_multichannel(&truth, &weight, &[red, green, blue], &p).unwrap();
+    let (plain, _) = tgv_upsample(&truth, &weight, &grey, &p).unwrap();
+    let mid = h / 2;
+    // Two pixels each side of the edge (data sits at x = 37 and x = 41).
+    let err = |u: &Plane| {
+        let left = (38..40).map(|x| (u.at(x, mid) - 1.0).abs()).fold(0.0, f32::max);
+        let right = (40..42).map(|x| (u.at(x, mid) - 2.0).abs()).fold(0.0, f32::max);
+        left.max(right)
+    };
+    let (colour_err, plain_err) = (err(&colour), err(&plain));
+    assert!(colour_err < 0.1, "colour guide blurred the edge: {colour_err}");
+    assert!(plain_err > 0.2, "grey guide unexpectedly kept the edge: {plain_err}");
+}
+
+#[test]
+fn one_channel_multichannel_equals_grey() {
+    let (w, h) = (40, 30);
+    let truth = Plane::from_fn(w, h, |x, y| 1.0 + ((x / 9 + y / 7) % 2) as f32 * 0.3);
+    let guide = Plane::from_fn(w, h, |x, y| ((x / 9 + y / 7) % 2) as f32 * 0.5 + 0.01 * x as f32);
+    let wt = holes(w, h);
+    let p = TgvParams::default();
+    let (a, ra) = tgv_upsample(&truth, &wt, &guide, &p).unwrap();
+    let (b, rb) = tgv_upsample_multichannel(&truth, &wt, std::slice::from_ref(&guide), &p).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(ra, rb);
+    assert!(matches!(tgv_upsample_multichannel(&truth, &wt, &[], &p), Err(UpsampleError::InvalidParameter(_))));
 }

@@ -16,6 +16,9 @@ pub struct Scene {
     pub gt: Plane,
     /// Grey guide in [0, 1].
     pub guide: Plane,
+    /// R, G, B guide planes in [0, 1] (the grey plane three times for a
+    /// grey `view1.png`).
+    pub guide_rgb: Vec<Plane>,
     /// Low-resolution noisy inputs by factor.
     pub inputs: Vec<(usize, Plane)>,
 }
@@ -55,6 +58,12 @@ pub fn load_scene(dir: &Path, guide_scale: f32) -> Result<Scene, String> {
     }
     let (ox, oy) = ((gw - w) / 2, (gh - h) / 2);
     let guide = Plane::from_fn(w, h, |x, y| guide_scale * grey(ch, &rgb[((y + oy) * gw + x + ox) * ch..]));
+    let guide_rgb = (0..3)
+        .map(|c| {
+            let c = if ch >= 3 { c } else { 0 };
+            Plane::from_fn(w, h, |x, y| guide_scale * rgb[((y + oy) * gw + x + ox) * ch + c] as f32 / 255.0)
+        })
+        .collect();
     let mut inputs = Vec::new();
     for k in 1..=4 {
         let p = dir.join(format!("depth_{k}_n.png"));
@@ -63,7 +72,7 @@ pub fn load_scene(dir: &Path, guide_scale: f32) -> Result<Scene, String> {
         }
     }
     let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_owned();
-    Ok(Scene { name, gt, guide, inputs })
+    Ok(Scene { name, gt, guide, guide_rgb, inputs })
 }
 
 /// Scene folders (those with `gt.png`) under `root`, sorted.
