@@ -8,11 +8,18 @@
 //! Targets: objects with visible fraction ≥ 0.3 in the upper SR300 colour
 //! camera, alternating shelf and tote scenes. A target succeeds when the
 //! best candidate's contact lies ≤ 5 mm from the true target surface and
-//! ≥ 90 % of the 3 cm cup disc (plane ⊥ approach at the contact) lies within
-//! 4 mm of the target's true surface. "ideal" uses exact depth, "realistic"
+//! ≥ 90 % of the 3 cm cup disc (plane ⊥ approach at the contact, 60 ring
+//! samples) is supported: the true surface crosses the approach line
+//! within ±4 mm of the sample. `distance_criterion` repeats every figure
+//! with the looser test "sample within 4 mm of the surface in any
+//! direction", which also accepts samples hanging over an object's edge
+//! (the criterion of earlier versions of this example). "ideal" uses exact depth, "realistic"
 //! the SR300 sensor depth registered into the colour camera;
 //! "heuristics_only_ideal" the robot's plain heuristics (first candidate,
-//! no seal score) on exact depth.
+//! no seal score) on exact depth; "sealable_ideal" the fraction of targets
+//! with at least one ground-truth sealing contact among up to 400 visible
+//! pixels approached along their true normal (an upper bound for any
+//! selector, clearance ignored).
 //!
 //! `EVAL_DEBUG=1` prints the candidates of failed targets to stderr.
 
@@ -68,8 +75,13 @@ impl<'a> TrueSurface<'a> {
     fn distance(&self, p: Point3<f64>) -> f64 {
         self.object.mesh.distance_to(&self.object.world_from_object, p)
     }
-    /// Ground-truth success of a candidate.
-    fn success(&self, c: &GraspCandidate, cup_radius: f64) -> bool {
+    /// Ground-truth success of a candidate: contact ≤ 5 mm from the true
+    /// surface and ≥ 90 % of the cup disc supported. `strict`: a disc point
+    /// is supported when the true surface crosses the approach line within
+    /// ±4 mm of it (the cup lip touches the object there); otherwise when
+    /// it is within 4 mm of the surface in any direction, which also counts
+    /// disc points hanging over an object's edge.
+    fn success(&self, c: &GraspCandidate, cup_radius: f64, strict: bool) -> bool {
         if self.distance(c.contact_world) > 0.005 {
             return false;
         }
@@ -77,19 +89,79 @@ impl<'a> TrueSurface<'a> {
         let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let u = n.cross(&t).normalize();
         let v = n.cross(&u);
+        let supported = |p: Point3<f64>| {
+            if !strict {
+                return self.distance(p) <= 0.004;
+            }
+            // Samples 1 mm apart along the approach line: one lies within
+            // 0.5 mm of the crossing, so within 1 mm of the surface.
+            (-4..=4).any(|k| self.distance(p + n * (k as f64 * 0.001)) <= 0.001)
+        };
         let (mut total, mut ok) = (0, 0);
         for ring in 1..=4 {
             let r = cup_radius * ring as f64 / 4.0;
             let k = 6 * ring;
             for i in 0..k {
                 let a = i as f64 / k as f64 * std::f64::consts::TAU;
-                let p = c.contact_world + u * (r * a.cos()) + v * (r * a.sin());
                 total += 1;
-                ok += (self.distance(p) <= 0.004) as usize;
+                ok += supported(c.contact_world + u * (r * a.cos()) + v * (r * a.sin())) as usize;
             }
         }
         ok as f64 >= 0.9 * total as f64
     }
+}
+
+/// Whether any visible target pixel is a ground-truth sealing contact when
+/// approached along its true (exact-depth) normal: an upper bound on what
+/// any selector can reach for this target, ignoring clearance.
+fn sealable(
+    truth: &TrueSurface<'_>,
+    mask: &[f32],
+    depth: &rgbd_fusion::DepthImage,
+    cam: &rgbd_fusion::CameraIntrinsics,
+    world_from_camera: &nalgebra::Isometry3<f64>,
+    cup_radius: f64,
+    strict: bool,
+) -> bool {
+    let (w, h) = (depth.width() as usize, depth.height() as usize);
+    let pixels: Vec<usize> = (0..w * h).filter(|&i| mask[i] > 0.5 && depth.as_slice()[i] > 0.0).collect();
+    let step = (pixels.len() / 400).max(1);
+    let point = |x: usize, y: usize| -> Option<Point3<f64>> {
+        let z = depth.get(x as u32, y as u32).filter(|z| *z > 0.0)?;
+        Some(cam.back_project(nalgebra::Point2::new(x as f64, y as f64), z as f64))
+    };
+    pixels.iter().step_by(step).any(|&i| {
+        let (x, y) = (i % w, i / w);
+        if x < 2 || y < 2 || x + 2 >= w || y + 2 >= h {
+            return false;
+        }
+        let (Some(c), Some(l), Some(r), Some(u), Some(d)) =
+            (point(x, y), point(x - 2, y), point(x + 2, y), point(x, y - 2), point(x, y + 2))
+        else {
+            return false;
+        };
+        let Some(n) = (r - l).cross(&(d - u)).try_normalize(1e-12) else { return false };
+        let n = if n.dot(&c.coords) > 0.0 { -n } else { n };
+        let approach = nalgebra::Unit::new_normalize(world_from_camera.rotation * -n);
+        let candidate = GraspCandidate {
+            contact_world: world_from_camera * c,
+            approach_world: approach,
+            finger_axis_world: approach,
+            heuristic: grasp_select::Heuristic::SealSearch,
+            score: 0.0,
+            parts: grasp_select::ScoreParts {
+                support: 0.0,
+                plane_rms_m: 0.0,
+                blocking_points: 0,
+                hits_container: false,
+                bend_rad: 0.0,
+                heuristic_rank: 0,
+            },
+            seals: true,
+            clear: true,
+        };
+        truth.success(&candidate, cup_radius, strict)
+    })
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -125,6 +197,8 @@ fn main() {
     }
     let plain = GraspParams { use_seal_score: false, ..Default::default() };
     let (mut n, mut ok_ideal, mut ok_real, mut ok_plain) = (0usize, 0usize, 0usize, 0usize);
+    let (mut n_sealable, mut n_sealable_lenient) = (0usize, 0usize);
+    let (mut lenient_ideal, mut lenient_real, mut lenient_plain) = (0usize, 0usize, 0usize);
     let mut times = Vec::new();
     let mut failures: std::collections::BTreeMap<String, usize> = Default::default();
     let mut k = 0u64;
@@ -165,13 +239,46 @@ fn main() {
                 };
                 select_grasps(&input, &settings, params)
             };
+            let can_seal = |strict| {
+                sealable(
+                    &truth,
+                    &mask,
+                    &u.depth_exact_color,
+                    &unit.color,
+                    &u.world_from_color,
+                    seal.cup_radius_m,
+                    strict,
+                )
+            };
+            n_sealable += can_seal(true) as usize;
+            n_sealable_lenient += can_seal(false) as usize;
             let t0 = Instant::now();
             let ideal = run(&u.depth_exact_color, &seal);
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &ideal {
-                Ok(c) => ok_ideal += truth.success(&c[0], seal.cup_radius_m) as usize,
+                Ok(c) => {
+                    let good = truth.success(&c[0], seal.cup_radius_m, true);
+                    ok_ideal += good as usize;
+                    lenient_ideal += truth.success(&c[0], seal.cup_radius_m, false) as usize;
+                    if !good && std::env::var_os("EVAL_DEBUG").is_some() {
+                        eprintln!(
+                            "ideal wrong {kind:?} {}: contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
+                            o.class_name,
+                            truth.distance(c[0].contact_world),
+                            c[0].parts,
+                            c[0].heuristic,
+                            c[0].approach_world.as_ref()
+                        );
+                    }
+                }
                 Err(e) => {
                     if std::env::var_os("EVAL_DEBUG").is_some() {
+                        eprintln!(
+                            "ideal fail {kind:?} {}: {e} vis {:.2} obj_z {:.2?}",
+                            o.class_name,
+                            t.visible_fraction,
+                            (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
+                        );
                         let p = GraspParams { use_seal_score: false, seal_search_samples: 48, ..seal.clone() };
                         let input = GraspInput {
                             mask: &mask,
@@ -205,8 +312,9 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &real {
                 Ok(c) => {
-                    let good = truth.success(&c[0], seal.cup_radius_m);
+                    let good = truth.success(&c[0], seal.cup_radius_m, true);
                     ok_real += good as usize;
+                    lenient_real += truth.success(&c[0], seal.cup_radius_m, false) as usize;
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "real fail: contact dist {:.4} parts {:?} h {:?}",
@@ -223,7 +331,8 @@ fn main() {
                 }
             }
             if let Some(first) = run(&u.depth_exact_color, &plain).ok().and_then(|c| c.first().copied()) {
-                ok_plain += truth.success(&first, plain.cup_radius_m) as usize;
+                ok_plain += truth.success(&first, plain.cup_radius_m, true) as usize;
+                lenient_plain += truth.success(&first, plain.cup_radius_m, false) as usize;
             }
         }
     }
@@ -232,6 +341,13 @@ fn main() {
         "ideal": {"success": f(ok_ideal), "targets": n},
         "realistic": {"success": f(ok_real), "targets": n},
         "heuristics_only_ideal": {"success": f(ok_plain), "targets": n},
+        "sealable_ideal": f(n_sealable),
+        "distance_criterion": {
+            "ideal": f(lenient_ideal),
+            "realistic": f(lenient_real),
+            "heuristics_only_ideal": f(lenient_plain),
+            "sealable_ideal": f(n_sealable_lenient),
+        },
         "ms_per_target": median(times),
         "scenes": k,
         "ideal_failures": failures,

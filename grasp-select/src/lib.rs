@@ -51,10 +51,12 @@
 //! ```
 
 mod error;
+mod interior;
 #[cfg(feature = "ur10")]
 pub mod reach;
 pub mod select;
 pub mod settings;
+mod sweep;
 
 pub use error::{GraspError, Result};
 pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, select_grasps};

@@ -3,7 +3,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point2, Point3, Unit, Vector3};
 use parry3d::math::{Pose, Vector};
-use parry3d::shape::{Capsule, Cuboid};
+use parry3d::shape::Cuboid;
 use rgbd_fusion::{CameraIntrinsics, DepthImage};
 
 use crate::error::{GraspError, Result};
@@ -31,34 +31,6 @@ pub struct Container {
     pub kind: ContainerKind,
 }
 
-impl Container {
-    /// Thin boxes of its walls (and the shelf's front lip), container frame:
-    /// `(centre, half extents)`.
-    fn walls(&self) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-        let s = self.size_m;
-        let t = 0.01;
-        let mut w = vec![
-            (Vector3::new(0.0, 0.0, -0.5 * t), Vector3::new(0.5 * s.x + t, 0.5 * s.y + t, 0.5 * t)),
-            (Vector3::new(0.0, 0.5 * s.y + 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
-            (Vector3::new(0.0, -0.5 * s.y - 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
-            (Vector3::new(0.5 * s.x + 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)),
-        ];
-        match self.kind {
-            ContainerKind::Shelf => {
-                w.push((Vector3::new(0.0, 0.0, s.z + 0.5 * t), Vector3::new(0.5 * s.x, 0.5 * s.y, 0.5 * t)));
-                w.push((Vector3::new(-0.5 * s.x + 0.005, 0.0, 0.01), Vector3::new(0.005, 0.5 * s.y, 0.01)));
-            }
-            ContainerKind::Tote => {
-                w.push((
-                    Vector3::new(-0.5 * s.x - 0.5 * t, 0.0, 0.5 * s.z),
-                    Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z),
-                ));
-            }
-        }
-        w
-    }
-}
-
 /// The inputs of one selection.
 #[derive(Debug, Clone, Copy)]
 pub struct GraspInput<'a> {
@@ -82,10 +54,15 @@ pub struct ScoreParts {
     pub support: f64,
     /// RMS distance of the disc points from their best-fit plane, m.
     pub plane_rms_m: f64,
-    /// Points of other objects inside the swept end-effector cylinder.
+    /// Points of other objects inside the swept end-effector volume,
+    /// counted only when the sweep clears the container and only up to
+    /// `max_blocking_points + 1`.
     pub blocking_points: usize,
     /// Whether the sweep hits the container's walls or lip.
     pub hits_container: bool,
+    /// Rotary fingertip joint angle between the finger and the approach
+    /// (0 = straight), rad.
+    pub bend_rad: f64,
     /// Position of the heuristic in the object's order (0 = first).
     pub heuristic_rank: usize,
 }
@@ -97,6 +74,11 @@ pub struct GraspCandidate {
     pub contact_world: Point3<f64>,
     /// Direction the cup moves to touch the object (into the surface).
     pub approach_world: Unit<Vector3<f64>>,
+    /// Direction the finger enters along for the checked swept volume:
+    /// the approach itself, or the container's entry axis when the rotary
+    /// fingertip joint bends the cup by [`ScoreParts::bend_rad`] (set by
+    /// the clearance check; the approach until then).
+    pub finger_axis_world: Unit<Vector3<f64>>,
     /// Which heuristic made it.
     pub heuristic: Heuristic,
     /// Ranking score (higher is better).
@@ -109,7 +91,7 @@ pub struct GraspCandidate {
     pub clear: bool,
 }
 
-struct Cloud {
+pub(crate) struct Cloud {
     /// Masked pixels with depth: (pixel index, camera point, container point).
     target: Vec<(usize, Point3<f64>, Point3<f64>)>,
     /// Pixel index → index into `target` (`u32::MAX` = none).
@@ -117,7 +99,7 @@ struct Cloud {
     /// Other objects' valid points (world), subsampled; points on the
     /// container's walls and floor are left out (the walls are checked as
     /// boxes).
-    others: Vec<Point3<f64>>,
+    pub(crate) others: Vec<Point3<f64>>,
 }
 
 fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
@@ -175,16 +157,19 @@ fn pixel_normal(depth: &DepthImage, cam: &CameraIntrinsics, x: u32, y: u32) -> O
     Some(if n.dot(&c.coords) > 0.0 { -n } else { n })
 }
 
-struct Ctx<'a> {
-    input: &'a GraspInput<'a>,
-    params: &'a GraspParams,
-    cloud: Cloud,
-    container_from_world: Isometry3<f64>,
-    walls: Vec<(Pose, Cuboid)>,
+pub(crate) struct Ctx<'a> {
+    pub(crate) input: &'a GraspInput<'a>,
+    pub(crate) params: &'a GraspParams,
+    pub(crate) cloud: Cloud,
+    pub(crate) container_from_world: Isometry3<f64>,
+    pub(crate) container_from_camera: Isometry3<f64>,
+    /// The target mask after erosion.
+    pub(crate) mask: Vec<bool>,
+    pub(crate) walls: Vec<(Pose, Cuboid)>,
 }
 
 impl Ctx<'_> {
-    fn world(&self, p_cont: &Point3<f64>) -> Point3<f64> {
+    pub(crate) fn world(&self, p_cont: &Point3<f64>) -> Point3<f64> {
         self.input.container.world_from_container * p_cont
     }
 
@@ -262,7 +247,13 @@ impl Ctx<'_> {
     }
 
     /// Cup-disc support and plane RMS of a candidate (container frame),
-    /// from the target pixels in a window around the contact's projection.
+    /// from the target pixels in a window around the contact's projection:
+    /// the disc (plane ⊥ approach) is split into cells of about 1.6 pixel
+    /// footprints; a cell is supported when a target point within
+    /// `support_band_m` of the disc plane falls into it, or — with
+    /// [`GraspParams::missing_depth_supports`] — when its centre projects
+    /// onto a masked pixel without depth (the mask says the object is
+    /// there; the sensor did not measure it).
     fn seal(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> (f64, f64) {
         let p = self.params;
         let n = -a.into_inner();
@@ -273,7 +264,7 @@ impl Ctx<'_> {
             (u, n.cross(&u))
         };
         let cam = self.input.intrinsics;
-        let camera_from_container = self.input.world_from_camera.inverse() * self.input.container.world_from_container;
+        let camera_from_container = self.container_from_camera.inverse();
         let c_cam = camera_from_container * c;
         let n_cam = camera_from_container.rotation * n;
         let cos = n_cam.dot(&(-c_cam.coords).normalize()).abs().max(0.3);
@@ -311,69 +302,27 @@ impl Ctx<'_> {
         }
         let mut total = 0usize;
         let mut covered = 0usize;
+        let depth = self.input.depth.as_slice();
+        let missing_supports = |du: f64, dv: f64| {
+            let Some(px) = cam.project(&(camera_from_container * (c + u * du + v * dv))) else { return false };
+            let (x, y) = (px.x.round() as i64, px.y.round() as i64);
+            if x < 0 || y < 0 || x >= w || y >= h {
+                return false;
+            }
+            let i = (y * w + x) as usize;
+            self.mask[i] && depth[i] <= 0.0
+        };
         for iv in 0..side {
             for iu in 0..side {
                 let (du, dv) = ((iu as f64 - cells as f64) * cell, (iv as f64 - cells as f64) * cell);
                 if du * du + dv * dv <= r * r {
                     total += 1;
-                    covered += hit[iv * side + iu] as usize;
+                    let hit = hit[iv * side + iu] || (p.missing_depth_supports && missing_supports(du, dv));
+                    covered += hit as usize;
                 }
             }
         }
         (covered as f64 / total.max(1) as f64, plane_rms(&disc))
-    }
-
-    /// The end effector's swept volume for a candidate as capsule segments
-    /// (world frame): straight back along the approach; for a top grasp in
-    /// a shelf the bent finger comes in horizontally from the opening, so
-    /// a short vertical segment and a horizontal one to the front.
-    fn sweep_segments(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> Vec<(Point3<f64>, Point3<f64>)> {
-        let p = self.params;
-        let n = -a.into_inner();
-        let start = c + n * 0.01;
-        let segs = if self.input.container.kind == ContainerKind::Shelf && n.z > 0.7 {
-            // Rise only as far as the bin's ceiling allows the finger's radius.
-            let rise = (self.input.container.size_m.z - c.z - p.sweep_radius_m - 0.005).clamp(0.01, 0.06);
-            let bend = c + Vector3::z() * rise;
-            let front = Point3::new(-0.5 * self.input.container.size_m.x - 0.05, bend.y, bend.z);
-            vec![(start, bend), (bend, front)]
-        } else {
-            vec![(start, c + n * p.sweep_length_m)]
-        };
-        segs.into_iter().map(|(a, b)| (self.world(&a), self.world(&b))).collect()
-    }
-
-    /// Points of other objects inside the sweep, and whether it hits the container.
-    fn clearance(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> (usize, bool) {
-        let rad = self.params.sweep_radius_m;
-        let mut blocking = 0;
-        let mut hits = false;
-        for (a0, a1) in self.sweep_segments(c, a) {
-            let axis = a1 - a0;
-            let len2 = axis.norm_squared().max(1e-12);
-            let (lo, hi) = (a0.inf(&a1) - Vector3::repeat(rad), a0.sup(&a1) + Vector3::repeat(rad));
-            blocking += self
-                .cloud
-                .others
-                .iter()
-                .filter(|q| q.x >= lo.x && q.y >= lo.y && q.z >= lo.z && q.x <= hi.x && q.y <= hi.y && q.z <= hi.z)
-                .filter(|q| {
-                    let t = ((*q - a0).dot(&axis) / len2).clamp(0.0, 1.0);
-                    (*q - (a0 + axis * t)).norm() < rad
-                })
-                .count();
-            let cap = Capsule::new(
-                Vector::new(a0.x as f32, a0.y as f32, a0.z as f32),
-                Vector::new(a1.x as f32, a1.y as f32, a1.z as f32),
-                rad as f32,
-            );
-            hits |= self.walls.iter().any(|(pose, cub)| {
-                parry3d::query::intersection_test(&Pose::IDENTITY, &cap, pose, cub)
-                    .map(|r| r.intersecting)
-                    .unwrap_or(true)
-            });
-        }
-        (blocking, hits)
     }
 }
 
@@ -521,7 +470,7 @@ pub fn select_grasps(
             )
         })
         .collect();
-    let ctx = Ctx { input, params, cloud, container_from_world, walls };
+    let ctx = Ctx { input, params, cloud, container_from_world, container_from_camera, mask, walls };
     // (heuristic, rank, contact, approach) in the container frame.
     type Raw = (Heuristic, usize, Point3<f64>, Unit<Vector3<f64>>);
     let mut raw_candidates: Vec<Raw> = Vec::new();
@@ -545,7 +494,25 @@ pub fn select_grasps(
             axes.push(Vector3::x_axis());
         }
         let max_tilt = params.max_axis_tilt_rad.cos();
-        for k in (step / 2..n).step_by(step) {
+        // Uniform samples of the surface, then its most interior points
+        // (where a cup disc fits best), 1 cm apart at the median depth.
+        let mut ks: Vec<usize> = (step / 2..n).step_by(step).collect();
+        if params.interior_samples > 0 {
+            let mut zs: Vec<f64> = ctx.cloud.target.iter().map(|t| t.1.z).collect();
+            let z_med = percentile(&mut zs, 0.5).max(0.05);
+            let spacing_px = (0.01 * cam.fx() / z_med).round().max(1.0) as usize;
+            let interior = crate::interior::interior_pixels(
+                &ctx.cloud.index,
+                depth,
+                w,
+                h,
+                params.depth_step_m as f32,
+                params.interior_samples,
+                spacing_px,
+            );
+            ks.extend(interior.into_iter().map(|i| ctx.cloud.index[i] as usize));
+        }
+        for k in ks {
             let t = &ctx.cloud.target[k];
             if let Some(a) = ctx.normal_cont(t.0).and_then(|nn| ctx.approach_from_normal(nn)) {
                 raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, a));
@@ -569,6 +536,7 @@ pub fn select_grasps(
             GraspCandidate {
                 contact_world: ctx.world(&p),
                 approach_world: Unit::new_normalize(cwr * a.into_inner()),
+                finger_axis_world: Unit::new_normalize(cwr * a.into_inner()),
                 heuristic,
                 score,
                 parts: ScoreParts {
@@ -576,6 +544,7 @@ pub fn select_grasps(
                     plane_rms_m: rms,
                     blocking_points: 0,
                     hits_container: false,
+                    bend_rad: 0.0,
                     heuristic_rank: rank,
                 },
                 seals,
@@ -586,10 +555,12 @@ pub fn select_grasps(
     let clearance = |c: &mut GraspCandidate| {
         let p = ctx.container_from_world * c.contact_world;
         let a = Unit::new_normalize(ctx.container_from_world.rotation * c.approach_world.into_inner());
-        let (blocking, hits) = ctx.clearance(&p, &a);
-        c.parts.blocking_points = blocking;
-        c.parts.hits_container = hits;
-        c.clear = !hits && blocking <= params.max_blocking_points;
+        let cl = ctx.clearance(&p, &a);
+        c.parts.blocking_points = cl.blocking;
+        c.parts.hits_container = cl.hits_container;
+        c.parts.bend_rad = cl.bend_rad;
+        c.finger_axis_world = Unit::new_normalize(cwr * cl.finger_axis.into_inner());
+        c.clear = !cl.hits_container && cl.blocking <= params.max_blocking_points;
     };
     if !params.use_seal_score {
         out.iter_mut().for_each(clearance);

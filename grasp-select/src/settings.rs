@@ -70,14 +70,29 @@ pub struct GraspParams {
     /// Points within this distance of the disc plane count as support, m
     /// (4 mm: about what a bellows cup's lip bridges).
     pub support_band_m: f64,
+    /// A masked pixel without depth supports the cup disc (the mask says
+    /// the object is there; the sensor did not measure it).
+    pub missing_depth_supports: bool,
     /// Radius of the swept end-effector cylinder for clearance, m.
     pub sweep_radius_m: f64,
-    /// Length of the swept cylinder behind the contact, m.
+    /// Length of the straight swept cylinder behind the contact, m.
     pub sweep_length_m: f64,
+    /// Suction cup length beyond the rotary fingertip joint, m: the part of
+    /// a bent sweep along the approach (`ur10_kinematics::robot::CUP_M`).
+    pub cup_length_m: f64,
+    /// Range of the rotary fingertip joint, rad: the cup may point this far
+    /// from the finger's entry axis (0 = a rigid, straight finger).
+    pub max_bend_rad: f64,
     /// Points of other objects inside the sweep that block it.
     pub max_blocking_points: usize,
     /// Surface points sampled by [`Heuristic::SealSearch`].
     pub seal_search_samples: usize,
+    /// Extra [`Heuristic::SealSearch`] candidates at the target's most
+    /// interior points (farthest from its mask boundary and depth steps).
+    pub interior_samples: usize,
+    /// A depth jump between neighbouring target pixels larger than this is
+    /// a boundary for the interior points, m.
+    pub depth_step_m: f64,
     /// At most this many (clear, sealing) candidates are returned.
     pub max_candidates: usize,
     /// Seal search also tries the end effector's preferred axes (down; into
@@ -97,10 +112,15 @@ impl Default for GraspParams {
             min_support: 0.9,
             max_plane_rms_m: 0.003,
             support_band_m: 0.004,
+            missing_depth_supports: true,
             sweep_radius_m: 0.02,
             sweep_length_m: 0.3,
+            cup_length_m: 0.04,
+            max_bend_rad: std::f64::consts::FRAC_PI_2,
             max_blocking_points: 10,
             seal_search_samples: 48,
+            interior_samples: 16,
+            depth_step_m: 0.01,
             max_candidates: 5,
             max_axis_tilt_rad: 0.6,
             use_seal_score: true,

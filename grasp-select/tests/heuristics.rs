@@ -163,3 +163,77 @@ fn shipped_object_hints_follow_the_release() {
     assert!(ObjectSettings::apc2016("crayola_24_ct").top_grasp_high);
     assert_eq!(ObjectSettings::apc2016("unknown"), ObjectSettings::default());
 }
+
+#[test]
+fn top_grasp_in_the_shelf_needs_the_bent_finger() {
+    // A 12 × 8 × 3 cm box lying flat in a shelf bin (floor at z = 1.0): the
+    // cup approaches straight down, so the finger must come in horizontally
+    // through the opening with the rotary joint at 90°. A rigid finger
+    // sweeping straight back up hits the bin's ceiling.
+    let centre = Point3::new(0.0, 0.0, 1.0 + 0.015);
+    let obj = object(
+        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
+        Isometry3::translation(centre.x, centre.y, centre.z),
+        Vector3::new(0.06, 0.04, 0.015),
+    );
+    let (u, container, rig) = setup(SceneKind::Shelf, obj, Point3::new(-0.5, 0.0, 1.35), Point3::new(0.0, 0.0, 1.0));
+    let mask = mask_of(&u);
+    let input = GraspInput {
+        mask: &mask,
+        depth: &u.depth_exact_color,
+        intrinsics: &rig.units[0].color,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    let settings = ObjectSettings { heuristics: Some(vec![Heuristic::Top]), ..Default::default() };
+    let c = select_grasps(&input, &settings, &GraspParams::default()).unwrap();
+    let best = &c[0];
+    assert!(best.approach_world.z < -0.95, "approach {:?}", best.approach_world);
+    assert!((best.parts.bend_rad - std::f64::consts::FRAC_PI_2).abs() < 0.2, "bend {}", best.parts.bend_rad);
+    let into_shelf = container.world_from_container.rotation * Vector3::x();
+    assert!(best.finger_axis_world.dot(&into_shelf) > 0.99, "finger axis {:?}", best.finger_axis_world);
+    // A rigid finger (no rotary joint) cannot reach any of these top-face
+    // contacts: whatever it returns is not a downward grasp.
+    let rigid = GraspParams { max_bend_rad: 0.0, ..Default::default() };
+    match select_grasps(&input, &settings, &rigid) {
+        Ok(c) => assert!(c.iter().all(|c| c.approach_world.z > -0.9 && c.parts.bend_rad == 0.0), "{c:?}"),
+        Err(e) => assert!(matches!(e, GraspError::AllBlocked { .. } | GraspError::NoSeal { .. }), "{e:?}"),
+    }
+}
+
+#[test]
+fn missing_depth_inside_the_mask_still_supports_the_cup() {
+    // The flat box of the tote case with a 2 cm hole in its measured depth
+    // at the top-face centre (a specular spot): the mask still covers it.
+    let centre = Point3::new(0.0, 0.0, 0.3 + 0.015);
+    let obj = object(
+        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
+        Isometry3::translation(centre.x, centre.y, centre.z),
+        Vector3::new(0.06, 0.04, 0.015),
+    );
+    let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3));
+    let mask = mask_of(&u);
+    let cam = &rig.units[0].color;
+    let hole_centre = cam.project(&(u.world_from_color.inverse() * Point3::new(0.0, 0.0, 0.33))).unwrap();
+    let hole_px = 0.01 * cam.fx() / 0.67;
+    let depth = DepthImage::from_fn(cam.width(), cam.height(), |x, y| {
+        let d = (x as f64 - hole_centre.x).hypot(y as f64 - hole_centre.y);
+        if d < hole_px { 0.0 } else { u.depth_exact_color.get(x, y).unwrap_or(0.0) }
+    });
+    let input = GraspInput {
+        mask: &mask,
+        depth: &depth,
+        intrinsics: cam,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    let settings = ObjectSettings { heuristics: Some(vec![Heuristic::Top]), ..Default::default() };
+    let with = select_grasps(&input, &settings, &GraspParams::default()).unwrap();
+    let top = with.iter().find(|c| c.heuristic == Heuristic::Top).expect("the top grasp is kept");
+    assert!(top.parts.support > 0.95, "support {}", top.parts.support);
+    // Without counting masked holes, the disc over the hole loses ~45 %.
+    let strict = GraspParams { missing_depth_supports: false, ..Default::default() };
+    let without = select_grasps(&input, &settings, &GraspParams { use_seal_score: false, ..strict }).unwrap();
+    let top = without.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
+    assert!(top.parts.support < 0.9, "support without hole filling {}", top.parts.support);
+}

@@ -14,6 +14,7 @@ fn candidate(contact: Point3<f64>, approach: Vector3<f64>) -> GraspCandidate {
     GraspCandidate {
         contact_world: contact,
         approach_world: Unit::new_normalize(approach),
+        finger_axis_world: Unit::new_normalize(approach),
         heuristic: Heuristic::Center,
         score: 1.0,
         parts: ScoreParts {
@@ -21,6 +22,7 @@ fn candidate(contact: Point3<f64>, approach: Vector3<f64>) -> GraspCandidate {
             plane_rms_m: 0.0,
             blocking_points: 0,
             hits_container: false,
+            bend_rad: 0.0,
             heuristic_rank: 0,
         },
         seals: true,

@@ -1,0 +1,167 @@
+//! The end effector's swept volume and its clearance against the container
+//! and the other objects.
+//!
+//! The NimbRo end effector is a finger on a linear axis with a rotary joint
+//! before the suction cup, so the cup can point up to
+//! [`GraspParams::max_bend_rad`] away from the finger. A candidate is
+//! reached either **straight** (finger along the approach, swept back
+//! [`GraspParams::sweep_length_m`]) or **bent** (the cup's last
+//! [`GraspParams::cup_length_m`] along the approach, the finger entering
+//! along the container's entry axis: into a shelf bin horizontally through
+//! its opening, into a tote from above). The first clear one is used.
+
+use nalgebra::{Point3, Unit, Vector3};
+use parry3d::math::{Pose, Vector};
+use parry3d::shape::Capsule;
+
+use crate::select::{Container, ContainerKind, Ctx};
+use crate::settings::GraspParams;
+
+/// Result of the clearance check of one candidate (container frame).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Clearance {
+    /// Other objects' points inside the swept volume.
+    pub blocking: usize,
+    /// The swept volume hits the container's walls or lip.
+    pub hits_container: bool,
+    /// Direction the finger moves in (container frame).
+    pub finger_axis: Unit<Vector3<f64>>,
+    /// Angle of the rotary joint between finger and approach, rad.
+    pub bend_rad: f64,
+}
+
+impl Clearance {
+    fn is_clear(&self, params: &GraspParams) -> bool {
+        !self.hits_container && self.blocking <= params.max_blocking_points
+    }
+}
+
+impl Container {
+    /// Direction the finger enters along (container frame): into the shelf
+    /// bin through its opening (`+x`), down into the tote (`−z`).
+    pub(crate) fn entry_axis(&self) -> Unit<Vector3<f64>> {
+        match self.kind {
+            ContainerKind::Shelf => Vector3::x_axis(),
+            ContainerKind::Tote => -Vector3::z_axis(),
+        }
+    }
+
+    /// Thin boxes of its walls (and the shelf's front lip), container frame:
+    /// `(centre, half extents)`.
+    pub(crate) fn walls(&self) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+        let s = self.size_m;
+        let t = 0.01;
+        let mut w = vec![
+            (Vector3::new(0.0, 0.0, -0.5 * t), Vector3::new(0.5 * s.x + t, 0.5 * s.y + t, 0.5 * t)),
+            (Vector3::new(0.0, 0.5 * s.y + 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+            (Vector3::new(0.0, -0.5 * s.y - 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+            (Vector3::new(0.5 * s.x + 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)),
+        ];
+        match self.kind {
+            ContainerKind::Shelf => {
+                w.push((Vector3::new(0.0, 0.0, s.z + 0.5 * t), Vector3::new(0.5 * s.x, 0.5 * s.y, 0.5 * t)));
+                w.push((Vector3::new(-0.5 * s.x + 0.005, 0.0, 0.01), Vector3::new(0.005, 0.5 * s.y, 0.01)));
+            }
+            ContainerKind::Tote => {
+                w.push((
+                    Vector3::new(-0.5 * s.x - 0.5 * t, 0.0, 0.5 * s.z),
+                    Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z),
+                ));
+            }
+        }
+        w
+    }
+}
+
+/// Capsule axes of a swept volume (container frame).
+type Segments = Vec<(Point3<f64>, Point3<f64>)>;
+
+impl Ctx<'_> {
+    /// Capsule axes (container frame) of the straight and, where the rotary
+    /// joint allows it, the bent way of reaching contact `c` along `a`.
+    fn sweeps(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> Vec<(Segments, Clearance)> {
+        let p = self.params;
+        let container = self.input.container;
+        // Start 1 cm off the surface: the cup itself touches the object.
+        let start = c - a.into_inner() * 0.01;
+        let straight = vec![(start, c - a.into_inner() * p.sweep_length_m)];
+        let unset = |axis, bend| Clearance { blocking: 0, hits_container: false, finger_axis: axis, bend_rad: bend };
+        let mut out = vec![(straight, unset(*a, 0.0))];
+        let entry = container.entry_axis();
+        let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
+        if p.max_bend_rad > 0.0 && bend > 1e-3 && bend <= p.max_bend_rad + 1e-9 {
+            let b = c - a.into_inner() * p.cup_length_m.max(0.01);
+            let exit = match container.kind {
+                ContainerKind::Shelf => Point3::new(-0.5 * container.size_m.x - 0.05, b.y, b.z),
+                ContainerKind::Tote => Point3::new(b.x, b.y, container.size_m.z + 0.05),
+            };
+            out.push((vec![(start, b), (b, exit)], unset(entry, bend)));
+        }
+        out
+    }
+
+    /// Clearance of reaching contact `c` along `a` (container frame): the
+    /// first clear way (straight before bent), else the least blocked.
+    pub(crate) fn clearance(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> Clearance {
+        let mut best: Option<Clearance> = None;
+        for (segs, mut cl) in self.sweeps(c, a) {
+            let (blocking, hits) = self.segments_clearance(&segs);
+            cl.blocking = blocking;
+            cl.hits_container = hits;
+            if cl.is_clear(self.params) {
+                return cl;
+            }
+            let key = |k: &Clearance| (k.hits_container, k.blocking);
+            if best.as_ref().is_none_or(|b| key(&cl) < key(b)) {
+                best = Some(cl);
+            }
+        }
+        best.expect("the straight sweep always exists")
+    }
+
+    /// Whether capsules around the segments (container frame) hit the
+    /// container and, if they do not, how many points of other objects lie
+    /// inside them (counted up to `max_blocking_points + 1`: beyond that the
+    /// sweep is blocked anyway).
+    fn segments_clearance(&self, segs: &[(Point3<f64>, Point3<f64>)]) -> (usize, bool) {
+        let rad = self.params.sweep_radius_m;
+        let world: Vec<(Point3<f64>, Point3<f64>)> = segs.iter().map(|(a, b)| (self.world(a), self.world(b))).collect();
+        let hits = world.iter().any(|(a0, a1)| {
+            let cap = Capsule::new(
+                Vector::new(a0.x as f32, a0.y as f32, a0.z as f32),
+                Vector::new(a1.x as f32, a1.y as f32, a1.z as f32),
+                rad as f32,
+            );
+            self.walls.iter().any(|(pose, cub)| {
+                parry3d::query::intersection_test(&Pose::IDENTITY, &cap, pose, cub)
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true)
+            })
+        });
+        if hits {
+            return (0, true);
+        }
+        let cap_count = self.params.max_blocking_points.saturating_add(1);
+        let mut blocking = 0;
+        for (a0, a1) in &world {
+            let axis = a1 - a0;
+            let len2 = axis.norm_squared().max(1e-12);
+            let (lo, hi) = (a0.inf(a1) - Vector3::repeat(rad), a0.sup(a1) + Vector3::repeat(rad));
+            blocking += self
+                .cloud
+                .others
+                .iter()
+                .filter(|q| q.x >= lo.x && q.y >= lo.y && q.z >= lo.z && q.x <= hi.x && q.y <= hi.y && q.z <= hi.z)
+                .filter(|q| {
+                    let t = ((*q - a0).dot(&axis) / len2).clamp(0.0, 1.0);
+                    (*q - (a0 + axis * t)).norm() < rad
+                })
+                .take(cap_count - blocking.min(cap_count))
+                .count();
+            if blocking >= cap_count {
+                break;
+            }
+        }
+        (blocking, false)
+    }
+}
