@@ -270,6 +270,8 @@ impl Ctx<'_> {
         let cos = n_cam.dot(&(-c_cam.coords).normalize()).abs().max(0.3);
         let footprint = c_cam.z.max(0.05) / cam.fx();
         let cell = (1.6 * footprint / cos).max(0.002);
+        let half_px = 0.5 * footprint / cos;
+        let reach = r + half_px + 0.5 * cell;
         let cells = (r / cell).ceil() as i64;
         let side = (2 * cells + 1) as usize;
         let mut hit = vec![false; side * side];
@@ -290,13 +292,27 @@ impl Ctx<'_> {
                     continue;
                 }
                 let (du, dv) = (d.dot(&u), d.dot(&v));
-                if du * du + dv * dv > r * r {
+                let rr = du * du + dv * dv;
+                if rr > reach * reach {
                     continue;
                 }
-                disc.push(q);
-                let (iu, iv) = ((du / cell).round() as i64 + cells, (dv / cell).round() as i64 + cells);
-                if (0..side as i64).contains(&iu) && (0..side as i64).contains(&iv) {
-                    hit[iv as usize * side + iu as usize] = true;
+                if rr <= r * r {
+                    disc.push(q);
+                }
+                // The pixel covers about ±half_px around its point: mark
+                // every cell that square overlaps, so the mask's boundary
+                // pixels (centres half a pixel inside the true edge) do not
+                // shrink the support.
+                let span = |t: f64| {
+                    let lo = ((t - half_px - 0.5 * cell) / cell).ceil() as i64;
+                    let hi = ((t + half_px + 0.5 * cell) / cell).floor() as i64;
+                    (lo + cells, hi + cells)
+                };
+                let ((u0, u1), (v0, v1)) = (span(du), span(dv));
+                for iv in v0.max(0)..=v1.min(side as i64 - 1) {
+                    for iu in u0.max(0)..=u1.min(side as i64 - 1) {
+                        hit[iv as usize * side + iu as usize] = true;
+                    }
                 }
             }
         }
