@@ -278,10 +278,36 @@ impl Ctx<'_> {
         let mut disc = Vec::new();
         let (w, h) = (cam.width() as i64, cam.height() as i64);
         let Some(uv) = cam.project(&c_cam) else { return (0.0, f64::INFINITY) };
-        let rad = ((r / footprint / cos) * 1.2 + 3.0).min(400.0) as i64;
-        let (u0, v0) = (uv.x.round() as i64, uv.y.round() as i64);
-        for y in (v0 - rad).max(0)..=(v0 + rad).min(h - 1) {
-            for x in (u0 - rad).max(0)..=(u0 + rad).min(w - 1) {
+        // Scan the bounding box of the disc's projection (its rim points
+        // along ±u, ±v and the diagonals, plus the pixel footprint and a
+        // 2-pixel margin); a tilted disc projects to a narrow ellipse.
+        let reach_px = (reach / footprint).min(400.0);
+        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (uv.x, uv.x, uv.y, uv.y);
+        for k in 0..8 {
+            let ang = k as f64 * std::f64::consts::FRAC_PI_4;
+            let rim = camera_from_container * (c + (u * ang.cos() + v * ang.sin()) * reach);
+            match cam.project(&rim) {
+                Some(px) => {
+                    (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(px.x), x_hi.max(px.x), y_lo.min(px.y), y_hi.max(px.y));
+                }
+                None => {
+                    (x_lo, x_hi) = (uv.x - reach_px, uv.x + reach_px);
+                    (y_lo, y_hi) = (uv.y - reach_px, uv.y + reach_px);
+                    break;
+                }
+            }
+        }
+        // The octagon through the rim points misses ~8 % of the circle's
+        // extent: widen by that and 2 px.
+        let (mx, my) = (0.08 * (x_hi - x_lo) + 2.0, 0.08 * (y_hi - y_lo) + 2.0);
+        let clamp_x = |t: f64| (t.round() as i64).clamp(0, w - 1);
+        let clamp_y = |t: f64| (t.round() as i64).clamp(0, h - 1);
+        let (xa, xb) =
+            (clamp_x((x_lo - mx).max(uv.x - reach_px - 2.0)), clamp_x((x_hi + mx).min(uv.x + reach_px + 2.0)));
+        let (ya, yb) =
+            (clamp_y((y_lo - my).max(uv.y - reach_px - 2.0)), clamp_y((y_hi + my).min(uv.y + reach_px + 2.0)));
+        for y in ya..=yb {
+            for x in xa..=xb {
                 let k = self.cloud.index[(y * w + x) as usize];
                 if k == u32::MAX {
                     continue;

@@ -118,7 +118,7 @@ impl Default for GraspParams {
             cup_length_m: 0.04,
             max_bend_rad: std::f64::consts::FRAC_PI_2,
             max_blocking_points: 10,
-            seal_search_samples: 48,
+            seal_search_samples: 32,
             interior_samples: 16,
             depth_step_m: 0.01,
             max_candidates: 5,
