@@ -21,7 +21,12 @@
 //!   fit residual in the disc), extra candidates found by sampling the
 //!   surface ([`Heuristic::SealSearch`]), and a **clearance check** of the
 //!   end effector's swept volume against the container's walls and lip
-//!   (parry3d) and the other objects' points. Every threshold is in
+//!   (parry3d) and the other objects' points. The swept volume follows the
+//!   linear + rotary suction finger: straight along the approach, or bent
+//!   (the cup along the approach, the finger entering through the shelf
+//!   bin's opening or from above into the tote, the rotary joint at most
+//!   [`GraspParams::max_bend_rad`] off); see
+//!   [`GraspCandidate::finger_axis_world`]. Every threshold is in
 //!   [`GraspParams`]; `use_seal_score: false` gives the plain heuristics.
 //! - Optional (feature `ur10`): `reach::filter_reachable` keeps the
 //!   candidates the UR10 with the suction finger reaches without collision
