@@ -13,15 +13,17 @@
 //!   pixel: the arrays each sweep reads and writes).
 //! - `tgv_gb_s` and `ratio_triad_over_tgv`: the TGV iteration's effective
 //!   bandwidth and how far it is from the memory-bound rate (1 = at it).
-//! - `inpaint_ms`, `inpaint_rmse_m`, `inpaint_iterations`: a synthetic SR300
-//!   depth frame (planes, a box, a step) with 40 % of the pixels missing in
-//!   blobs, filled with the default parameters.
+//! - `inpaint_ms`, `inpaint_rmse_m`, `inpaint_iterations`: a 640 × 480
+//!   scene-sim shelf frame (exact depth of the SR300 colour camera set to
+//!   640 × 480, grey guide from its colour image) with 40 % of the pixels
+//!   missing in blobs, filled with the default parameters; the same for a
+//!   synthetic frame (planes, a box, a step) as `synthetic_*`.
 
 use std::time::Instant;
 
 use clap::Parser;
 use rayon::prelude::*;
-use tgv_upsample::{Plane, TgvParams, rmse, tgv_upsample};
+use tgv_upsample::{Plane, TgvParams, tgv_upsample};
 
 #[derive(Parser)]
 struct Args {
@@ -40,6 +42,10 @@ struct Args {
     /// Skip the throughput measurement.
     #[arg(long)]
     inpaint_only: bool,
+    /// Write the inpainting cases (truth, input, result) as 16-bit
+    /// millimetre PNGs into this folder.
+    #[arg(long)]
+    save: Option<std::path::PathBuf>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -69,6 +75,50 @@ fn synthetic_scene(w: usize, h: usize) -> (Plane, Plane) {
         (d - 0.5).abs() * 0.8 + tex
     });
     (depth, guide)
+}
+
+/// A scene-sim shelf frame seen by the upper SR300 with its colour camera
+/// set to `w × h`: exact depth (every pixel has depth: the bin's walls and
+/// floor fill the view) and the grey guide.
+fn scene_sim_frame(w: usize, h: usize) -> (Plane, Plane) {
+    use scene_sim::render::{Rig, render, sample_view};
+    use scene_sim::scene::{Scene, SceneKind};
+    let mut rig = Rig::dual_sr300(scene_sim::sensor::SensorParams::ideal());
+    rig.units.truncate(1);
+    let c = &rig.units[0].color;
+    let s = w as f64 / c.width() as f64;
+    rig.units[0].color = rgbd_fusion::CameraIntrinsics::new(
+        c.fx() * s,
+        c.fy() * s,
+        (w as f64 - 1.0) / 2.0,
+        (h as f64 - 1.0) / 2.0,
+        w as u32,
+        h as u32,
+    )
+    .expect("valid intrinsics");
+    let scene = Scene::generate(SceneKind::Shelf, 3);
+    let frame = render(&scene, &rig, &sample_view(&scene, 3), 3);
+    let u = &frame.units[0];
+    let depth = Plane::new(w, h, u.depth_exact_color.as_slice().to_vec()).expect("size");
+    let grey = u
+        .color
+        .as_raw()
+        .chunks_exact(3)
+        .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0)
+        .collect();
+    (depth, Plane::new(w, h, grey).expect("size"))
+}
+
+/// A depth plane (m) as a 16-bit PNG in millimetres.
+fn save_mm_png(path: &std::path::Path, p: &Plane) {
+    std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new("."))).expect("create folder");
+    let file = std::io::BufWriter::new(std::fs::File::create(path).expect("create file"));
+    let mut enc = png::Encoder::new(file, p.width() as u32, p.height() as u32);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::Sixteen);
+    let bytes: Vec<u8> =
+        p.as_slice().iter().flat_map(|v| ((v * 1000.0).round().clamp(0.0, 65535.0) as u16).to_be_bytes()).collect();
+    enc.write_header().and_then(|mut w| w.write_image_data(&bytes)).expect("write png");
 }
 
 fn blob_mask(w: usize, h: usize, missing: f64) -> Plane {
@@ -144,23 +194,42 @@ fn main() {
 
     // 3. SR300-like inpainting, 640 × 480, 40 % missing in blobs.
     let (w2, h2) = (640, 480);
-    let (d2, g2) = synthetic_scene(w2, h2);
     let mask = blob_mask(w2, h2, 0.4);
     let missing = mask.as_slice().iter().filter(|&&m| m == 0.0).count() as f64 / (w2 * h2) as f64;
-    let mut times = Vec::new();
-    let mut last = None;
-    for _ in 0..args.repeats {
-        let t = Instant::now();
-        let p = TgvParams {
-            pyramid_levels: args.inpaint_levels,
-            coarse_iterations: args.inpaint_coarse,
-            ..Default::default()
-        };
-        let r = tgv_upsample(&d2, &mask, &g2, &p).expect("valid input");
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-        last = Some(r);
-    }
-    let (out, rep) = last.expect("at least one repeat");
+    let p =
+        TgvParams { pyramid_levels: args.inpaint_levels, coarse_iterations: args.inpaint_coarse, ..Default::default() };
+    // Pixels without true depth (none in these frames, but a real view can
+    // see past the container) get no data and no error.
+    let inpaint = |name: &str, depth: &Plane, guide: &Plane| {
+        let weight = Plane::from_fn(w2, h2, |x, y| if depth.at(x, y) > 0.0 { mask.at(x, y) } else { 0.0 });
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..args.repeats {
+            let t = Instant::now();
+            let r = tgv_upsample(depth, &weight, guide, &p).expect("valid input");
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+            last = Some(r);
+        }
+        let (out, rep) = last.expect("at least one repeat");
+        if let Some(dir) = &args.save {
+            let input = Plane::from_fn(w2, h2, |x, y| depth.at(x, y) * weight.at(x, y));
+            for (what, p) in [("truth", depth), ("input", &input), ("filled", &out)] {
+                save_mm_png(&dir.join(format!("inpaint_{name}_{what}.png")), p);
+            }
+        }
+        let (mut se, mut n) = (0.0f64, 0usize);
+        for (o, d) in out.as_slice().iter().zip(depth.as_slice()) {
+            if *d > 0.0 {
+                se += ((o - d) as f64).powi(2);
+                n += 1;
+            }
+        }
+        (median(times), rep, (se / n.max(1) as f64).sqrt())
+    };
+    let (d_sim, g_sim) = scene_sim_frame(w2, h2);
+    let (sim_ms, sim_rep, sim_rmse) = inpaint("scene_sim", &d_sim, &g_sim);
+    let (d2, g2) = synthetic_scene(w2, h2);
+    let (syn_ms, syn_rep, syn_rmse) = inpaint("synthetic", &d2, &g2);
     let json = serde_json::json!({
         "threads": rayon::current_num_threads(),
         "pixel_iterations_per_s": px_it_s,
@@ -169,10 +238,13 @@ fn main() {
         "triad_gb_s": triad_gb_s,
         "ratio_triad_over_tgv": triad_gb_s / tgv_gb_s,
         "inpaint_missing_fraction": missing,
-        "inpaint_ms": median(times),
-        "inpaint_iterations": rep.iterations,
-        "inpaint_coarse_iterations": rep.coarse_iterations,
-        "inpaint_rmse_m": rmse(&out, &d2).expect("same size"),
+        "inpaint_ms": sim_ms,
+        "inpaint_iterations": sim_rep.iterations,
+        "inpaint_coarse_iterations": sim_rep.coarse_iterations,
+        "inpaint_rmse_m": sim_rmse,
+        "synthetic_inpaint_ms": syn_ms,
+        "synthetic_inpaint_iterations": syn_rep.iterations,
+        "synthetic_inpaint_rmse_m": syn_rmse,
     });
     if args.json {
         println!("{json}");
