@@ -42,6 +42,12 @@ fn setup(kind: SceneKind, obj: SceneObject, eye: Point3<f64>, target: Point3<f64
     (frame.units.into_iter().next().unwrap(), container, rig)
 }
 
+/// A 12 × 8 × 3 cm box lying flat with its bottom at `floor_z`.
+fn flat_box(x: f64, y: f64, floor_z: f64) -> SceneObject {
+    let half = Vector3::new(0.06, 0.04, 0.015);
+    object(Mesh::cuboid(half.cast()), Isometry3::translation(x, y, floor_z + half.z), half)
+}
+
 fn mask_of(u: &UnitFrame) -> Vec<f32> {
     u.instance.iter().map(|&i| (i == 1) as u8 as f32).collect()
 }
@@ -50,11 +56,7 @@ fn mask_of(u: &UnitFrame) -> Vec<f32> {
 fn flat_box_gets_a_top_grasp_at_its_top_face_centre() {
     // Tote floor at z = 0.3; a 12 × 8 × 3 cm box lying flat.
     let centre = Point3::new(0.05, -0.03, 0.3 + 0.015);
-    let obj = object(
-        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
-        Isometry3::translation(centre.x, centre.y, centre.z),
-        Vector3::new(0.06, 0.04, 0.015),
-    );
+    let obj = flat_box(centre.x, centre.y, 0.3);
     let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3));
     let mask = mask_of(&u);
     let input = GraspInput {
@@ -170,12 +172,7 @@ fn top_grasp_in_the_shelf_needs_the_bent_finger() {
     // cup approaches straight down, so the finger must come in horizontally
     // through the opening with the rotary joint at 90°. A rigid finger
     // sweeping straight back up hits the bin's ceiling.
-    let centre = Point3::new(0.0, 0.0, 1.0 + 0.015);
-    let obj = object(
-        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
-        Isometry3::translation(centre.x, centre.y, centre.z),
-        Vector3::new(0.06, 0.04, 0.015),
-    );
+    let obj = flat_box(0.0, 0.0, 1.0);
     let (u, container, rig) = setup(SceneKind::Shelf, obj, Point3::new(-0.5, 0.0, 1.35), Point3::new(0.0, 0.0, 1.0));
     let mask = mask_of(&u);
     let input = GraspInput {
@@ -205,12 +202,7 @@ fn top_grasp_in_the_shelf_needs_the_bent_finger() {
 fn missing_depth_inside_the_mask_still_supports_the_cup() {
     // The flat box of the tote case with a 2 cm hole in its measured depth
     // at the top-face centre (a specular spot): the mask still covers it.
-    let centre = Point3::new(0.0, 0.0, 0.3 + 0.015);
-    let obj = object(
-        Mesh::cuboid(Vector3::new(0.06, 0.04, 0.015)),
-        Isometry3::translation(centre.x, centre.y, centre.z),
-        Vector3::new(0.06, 0.04, 0.015),
-    );
+    let obj = flat_box(0.0, 0.0, 0.3);
     let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3));
     let mask = mask_of(&u);
     let cam = &rig.units[0].color;
