@@ -73,8 +73,12 @@ pub struct GraspParams {
     /// A masked pixel without depth supports the cup disc (the mask says
     /// the object is there; the sensor did not measure it).
     pub missing_depth_supports: bool,
-    /// Radius of the swept end-effector cylinder for clearance, m.
+    /// Radius of the swept suction cup (the fingertip link) for clearance, m
+    /// (URDF: 2 cm).
     pub sweep_radius_m: f64,
+    /// Radius of the swept finger behind the cup, m (URDF: 1.5 cm; capped
+    /// at `sweep_radius_m`).
+    pub finger_radius_m: f64,
     /// Length of the straight swept cylinder behind the contact, m.
     pub sweep_length_m: f64,
     /// Suction cup length beyond the rotary fingertip joint, m: the part of
@@ -114,6 +118,7 @@ impl Default for GraspParams {
             support_band_m: 0.004,
             missing_depth_supports: true,
             sweep_radius_m: 0.02,
+            finger_radius_m: 0.015,
             sweep_length_m: 0.3,
             cup_length_m: 0.04,
             max_bend_rad: std::f64::consts::FRAC_PI_2,

@@ -73,8 +73,8 @@ impl Container {
     }
 }
 
-/// Capsule axes of a swept volume (container frame).
-type Segments = Vec<(Point3<f64>, Point3<f64>)>;
+/// Capsules of a swept volume (container frame): axis end points, radius.
+type Segments = Vec<(Point3<f64>, Point3<f64>, f64)>;
 
 impl Ctx<'_> {
     /// Capsule axes (container frame) of the straight and, where the rotary
@@ -84,18 +84,22 @@ impl Ctx<'_> {
         let container = self.input.container;
         // Start 1 cm off the surface: the cup itself touches the object.
         let start = c - a.into_inner() * 0.01;
-        let straight = vec![(start, c - a.into_inner() * p.sweep_length_m)];
+        // The cup (radius `sweep_radius_m`) over its length, then the finger
+        // (`finger_radius_m`).
+        let (r_cup, r_finger) = (p.sweep_radius_m, p.finger_radius_m.min(p.sweep_radius_m));
+        let b = c - a.into_inner() * p.cup_length_m.max(0.01);
+        let straight_end = c - a.into_inner() * p.sweep_length_m.max(p.cup_length_m);
+        let straight = vec![(start, b, r_cup), (b, straight_end, r_finger)];
         let unset = |axis, bend| Clearance { blocking: 0, hits_container: false, finger_axis: axis, bend_rad: bend };
         let mut out = vec![(straight, unset(*a, 0.0))];
         let entry = container.entry_axis();
         let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
         if p.max_bend_rad > 0.0 && bend > 1e-3 && bend <= p.max_bend_rad + 1e-9 {
-            let b = c - a.into_inner() * p.cup_length_m.max(0.01);
             let exit = match container.kind {
                 ContainerKind::Shelf => Point3::new(-0.5 * container.size_m.x - 0.05, b.y, b.z),
                 ContainerKind::Tote => Point3::new(b.x, b.y, container.size_m.z + 0.05),
             };
-            out.push((vec![(start, b), (b, exit)], unset(entry, bend)));
+            out.push((vec![(start, b, r_cup), (b, exit, r_finger)], unset(entry, bend)));
         }
         out
     }
@@ -123,10 +127,10 @@ impl Ctx<'_> {
     /// container and, if they do not, how many points of other objects lie
     /// inside them (counted up to `max_blocking_points + 1`: beyond that the
     /// sweep is blocked anyway).
-    fn segments_clearance(&self, segs: &[(Point3<f64>, Point3<f64>)]) -> (usize, bool) {
-        let rad = self.params.sweep_radius_m;
-        let world: Vec<(Point3<f64>, Point3<f64>)> = segs.iter().map(|(a, b)| (self.world(a), self.world(b))).collect();
-        let hits = world.iter().any(|(a0, a1)| {
+    fn segments_clearance(&self, segs: &[(Point3<f64>, Point3<f64>, f64)]) -> (usize, bool) {
+        let world: Vec<(Point3<f64>, Point3<f64>, f64)> =
+            segs.iter().map(|(a, b, r)| (self.world(a), self.world(b), *r)).collect();
+        let hits = world.iter().any(|&(a0, a1, rad)| {
             let cap = Capsule::new(
                 Vector::new(a0.x as f32, a0.y as f32, a0.z as f32),
                 Vector::new(a1.x as f32, a1.y as f32, a1.z as f32),
@@ -143,10 +147,10 @@ impl Ctx<'_> {
         }
         let cap_count = self.params.max_blocking_points.saturating_add(1);
         let mut blocking = 0;
-        for (a0, a1) in &world {
+        for &(a0, a1, rad) in &world {
             let axis = a1 - a0;
             let len2 = axis.norm_squared().max(1e-12);
-            let (lo, hi) = (a0.inf(a1) - Vector3::repeat(rad), a0.sup(a1) + Vector3::repeat(rad));
+            let (lo, hi) = (a0.inf(&a1) - Vector3::repeat(rad), a0.sup(&a1) + Vector3::repeat(rad));
             blocking += self
                 .cloud
                 .others
