@@ -87,6 +87,10 @@ pub struct GraspParams {
     /// Range of the rotary fingertip joint, rad: the cup may point this far
     /// from the finger's entry axis (0 = a rigid, straight finger).
     pub max_bend_rad: f64,
+    /// The bent finger may also enter this far off the container's entry
+    /// axis (yawed / pitched into a shelf bin, tilted towards a tote's
+    /// walls), rad; 0 = only along the axis.
+    pub max_entry_tilt_rad: f64,
     /// Points of other objects inside the sweep that block it.
     pub max_blocking_points: usize,
     /// Surface points sampled by [`Heuristic::SealSearch`].
@@ -122,6 +126,7 @@ impl Default for GraspParams {
             sweep_length_m: 0.3,
             cup_length_m: 0.04,
             max_bend_rad: std::f64::consts::FRAC_PI_2,
+            max_entry_tilt_rad: 0.5,
             max_blocking_points: 10,
             seal_search_samples: 32,
             interior_samples: 16,

@@ -37,13 +37,32 @@ impl Clearance {
 }
 
 impl Container {
-    /// Direction the finger enters along (container frame): into the shelf
-    /// bin through its opening (`+x`), down into the tote (`−z`).
-    pub(crate) fn entry_axis(&self) -> Unit<Vector3<f64>> {
-        match self.kind {
+    /// Directions the finger may enter along (container frame), preferred
+    /// first: into the shelf bin through its opening (`+x`), down into the
+    /// tote (`−z`); then those axes tilted by `tilt` rad (shelf: yawed
+    /// left / right and pitched down; tote: towards each wall).
+    pub(crate) fn entry_axes(&self, tilt: f64) -> Vec<Unit<Vector3<f64>>> {
+        let main = match self.kind {
             ContainerKind::Shelf => Vector3::x_axis(),
             ContainerKind::Tote => -Vector3::z_axis(),
+        };
+        let mut out = vec![main];
+        if tilt > 0.0 {
+            let (c, s) = (tilt.cos(), tilt.sin());
+            let tilted: Vec<Vector3<f64>> = match self.kind {
+                ContainerKind::Shelf => {
+                    vec![Vector3::new(c, s, 0.0), Vector3::new(c, -s, 0.0), Vector3::new(c, 0.0, -s)]
+                }
+                ContainerKind::Tote => vec![
+                    Vector3::new(s, 0.0, -c),
+                    Vector3::new(-s, 0.0, -c),
+                    Vector3::new(0.0, s, -c),
+                    Vector3::new(0.0, -s, -c),
+                ],
+            };
+            out.extend(tilted.into_iter().map(Unit::new_normalize));
         }
+        out
     }
 
     /// Thin boxes of its walls (and the shelf's front lip), container frame:
@@ -92,13 +111,22 @@ impl Ctx<'_> {
         let straight = vec![(start, b, r_cup), (b, straight_end, r_finger)];
         let unset = |axis, bend| Clearance { blocking: 0, hits_container: false, finger_axis: axis, bend_rad: bend };
         let mut out = vec![(straight, unset(*a, 0.0))];
-        let entry = container.entry_axis();
-        let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
-        if p.max_bend_rad > 0.0 && bend > 1e-3 && bend <= p.max_bend_rad + 1e-9 {
-            let exit = match container.kind {
-                ContainerKind::Shelf => Point3::new(-0.5 * container.size_m.x - 0.05, b.y, b.z),
-                ContainerKind::Tote => Point3::new(b.x, b.y, container.size_m.z + 0.05),
+        if p.max_bend_rad <= 0.0 {
+            return out;
+        }
+        for entry in container.entry_axes(p.max_entry_tilt_rad) {
+            let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
+            if bend <= 1e-3 || bend > p.max_bend_rad + 1e-9 {
+                continue;
+            }
+            // Back along the entry axis until out of the container: through
+            // the front plane of a shelf bin, above a tote's rim.
+            let back = -entry.into_inner();
+            let t = match container.kind {
+                ContainerKind::Shelf => (b.x + 0.5 * container.size_m.x + 0.05) / (-back.x).max(1e-6),
+                ContainerKind::Tote => (container.size_m.z + 0.05 - b.z) / back.z.max(1e-6),
             };
+            let exit = b + back * t.clamp(0.0, 2.0);
             out.push((vec![(start, b, r_cup), (b, exit, r_finger)], unset(entry, bend)));
         }
         out
