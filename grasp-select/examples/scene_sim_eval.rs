@@ -62,6 +62,9 @@ struct Args {
     /// Override the sweep radius, m (diagnostics).
     #[arg(long)]
     sweep_radius: Option<f64>,
+    /// Override the minimum cup-disc support (diagnostics).
+    #[arg(long)]
+    min_support: Option<f64>,
 }
 
 struct TrueSurface<'a> {
@@ -191,6 +194,9 @@ fn main() {
     }
     if let Some(b) = args.support_band {
         seal.support_band_m = b;
+    }
+    if let Some(m) = args.min_support {
+        seal.min_support = m;
     }
     if let Some(b) = args.max_plane_rms {
         seal.max_plane_rms_m = b;
