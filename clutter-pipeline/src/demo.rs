@@ -106,6 +106,8 @@ pub struct PerceptionReport {
     pub grasp_contact_error_m: f64,
     /// Cup-disc support of the chosen grasp.
     pub grasp_support: f64,
+    /// Rotary fingertip joint angle of the chosen grasp's checked sweep, rad.
+    pub grasp_bend_rad: f64,
 }
 
 /// The perception chain on a synthetic shelf frame with ground truth: dense
@@ -232,5 +234,6 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
         target: obj.class_name.to_owned(),
         grasp_contact_error_m: obj.mesh.distance_to(&obj.world_from_object, best.contact_world),
         grasp_support: best.parts.support,
+        grasp_bend_rad: best.parts.bend_rad,
     })
 }

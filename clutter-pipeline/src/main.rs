@@ -73,10 +73,11 @@ fn main() -> anyhow::Result<()> {
                     p.tgv_ms
                 );
                 println!(
-                    "  grasp on {}: contact {:.1} mm from the true surface, cup support {:.2}",
+                    "  grasp on {}: contact {:.1} mm from the true surface, cup support {:.2}, fingertip joint {:.0}°",
                     p.target,
                     p.grasp_contact_error_m * 1e3,
-                    p.grasp_support
+                    p.grasp_support,
+                    p.grasp_bend_rad.to_degrees()
                 );
                 println!(
                     "(Detection and segmentation are not in the workspace yet: the grasp uses the ground-truth mask.)"
