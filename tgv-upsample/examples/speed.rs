@@ -42,6 +42,9 @@ struct Args {
     /// Skip the throughput measurement.
     #[arg(long)]
     inpaint_only: bool,
+    /// Range σ of the guided upsampling between pyramid levels (0 = bilinear).
+    #[arg(long, default_value_t = TgvParams::default().level_guide_sigma)]
+    level_guide_sigma: f32,
     /// Write the inpainting cases (truth, input, result) as 16-bit
     /// millimetre PNGs into this folder.
     #[arg(long)]
@@ -196,8 +199,12 @@ fn main() {
     let (w2, h2) = (640, 480);
     let mask = blob_mask(w2, h2, 0.4);
     let missing = mask.as_slice().iter().filter(|&&m| m == 0.0).count() as f64 / (w2 * h2) as f64;
-    let p =
-        TgvParams { pyramid_levels: args.inpaint_levels, coarse_iterations: args.inpaint_coarse, ..Default::default() };
+    let p = TgvParams {
+        pyramid_levels: args.inpaint_levels,
+        coarse_iterations: args.inpaint_coarse,
+        level_guide_sigma: args.level_guide_sigma,
+        ..Default::default()
+    };
     // Pixels without true depth (none in these frames, but a real view can
     // see past the container) get no data and no error.
     let inpaint = |name: &str, depth: &Plane, guide: &Plane| {
@@ -244,6 +251,7 @@ fn main() {
         "inpaint_rmse_m": sim_rmse,
         "synthetic_inpaint_ms": syn_ms,
         "synthetic_inpaint_iterations": syn_rep.iterations,
+        "synthetic_inpaint_coarse_iterations": syn_rep.coarse_iterations,
         "synthetic_inpaint_rmse_m": syn_rmse,
     });
     if args.json {

@@ -59,6 +59,11 @@ pub struct TgvParams {
     pub pyramid_levels: usize,
     /// Iterations per coarse level.
     pub coarse_iterations: usize,
+    /// Each coarse level's depth is carried to the next finer one by a
+    /// joint-bilateral 2× upsampling with this range σ on the guide
+    /// (guide units; summed over channels), so depth edges stay on the
+    /// guide's edges; 0 = plain bilinear.
+    pub level_guide_sigma: f32,
     /// Start from the sparse data (zeros where the weight is 0), as the
     /// released code does; overrides the pyramid.
     pub sparse_start: bool,
@@ -86,6 +91,7 @@ impl Default for TgvParams {
             min_iterations: 20,
             pyramid_levels: 3,
             coarse_iterations: 100,
+            level_guide_sigma: 0.02,
             sparse_start: false,
             energy_every: 0,
             step_update: true,
@@ -131,7 +137,12 @@ impl TgvParams {
                 return Err(UpsampleError::InvalidParameter(format!("{n} must be finite and positive, got {v}")));
             }
         }
-        for (n, v) in [("beta", self.beta), ("gamma", self.gamma), ("tolerance", self.tolerance)] {
+        for (n, v) in [
+            ("beta", self.beta),
+            ("gamma", self.gamma),
+            ("tolerance", self.tolerance),
+            ("level_guide_sigma", self.level_guide_sigma),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(UpsampleError::InvalidParameter(format!("{n} must be finite and >= 0, got {v}")));
             }
@@ -263,7 +274,12 @@ pub fn tgv_upsample_multichannel(
             coarse_its += s.run(its, params.tolerance, params.min_iterations, 0).0;
             let (fw, fh) = pyramid[lvl - 1].0.size();
             let (cw, ch) = d.size();
-            u = upsample_bilinear(&Plane::new(cw, ch, s.u).expect("level size"), fw, fh);
+            let coarse_u = Plane::new(cw, ch, s.u).expect("level size");
+            u = if params.level_guide_sigma > 0.0 {
+                upsample_guided(&coarse_u, g, &pyramid[lvl - 1].2, params.level_guide_sigma)
+            } else {
+                upsample_bilinear(&coarse_u, fw, fh)
+            };
             // v is a per-pixel gradient: halve it on the 2× finer grid.
             let half = |f: Vec<f32>| {
                 let mut p = upsample_bilinear(&Plane::new(cw, ch, f).expect("level size"), fw, fh);
@@ -345,6 +361,59 @@ fn downsample_mean(g: &Plane) -> Plane {
     }
     gv.iter_mut().zip(&cnt).for_each(|(v, c)| *v /= c);
     Plane::new(nw, nh, gv).expect("size")
+}
+
+/// Joint-bilateral 2× upsampling of a coarse level: each fine pixel takes
+/// the 2 × 2 coarse pixels around it with their bilinear weights times a
+/// guide-similarity weight (fine guide at the pixel against the coarse
+/// guide at the neighbour, range σ `sigma`), so depth edges stay where the
+/// guide's are; where the guide is flat it is exactly bilinear (affine
+/// depth is reproduced).
+pub(crate) fn upsample_guided(coarse: &Plane, coarse_guide: &[Plane], fine_guide: &[Plane], sigma: f32) -> Plane {
+    use rayon::prelude::*;
+    let (cw, ch) = coarse.size();
+    let (fw, fh) = fine_guide[0].size();
+    let inv_r = -0.5 / (sigma * sigma);
+    // Coarse sample pairs and bilinear weights per fine column / row.
+    let pairs = |n_fine: usize, n_coarse: usize| -> Vec<(usize, usize, f32)> {
+        let scale = n_coarse as f32 / n_fine as f32;
+        (0..n_fine)
+            .map(|i| {
+                let f = ((i as f32 + 0.5) * scale - 0.5).clamp(0.0, (n_coarse - 1) as f32);
+                let i0 = f as usize;
+                (i0, (i0 + 1).min(n_coarse - 1), f - i0 as f32)
+            })
+            .collect()
+    };
+    let (cols, rows) = (pairs(fw, cw), pairs(fh, ch));
+    let mut out = vec![0.0f32; fw * fh];
+    out.par_chunks_mut(fw).enumerate().for_each(|(y, row)| {
+        let (y0, y1, ty) = rows[y];
+        for (x, o) in row.iter_mut().enumerate() {
+            let (x0, x1, tx) = cols[x];
+            let taps = [
+                (x0, y0, (1.0 - tx) * (1.0 - ty)),
+                (x1, y0, tx * (1.0 - ty)),
+                (x0, y1, (1.0 - tx) * ty),
+                (x1, y1, tx * ty),
+            ];
+            let (mut num, mut den, mut plain) = (0.0f32, 0.0f32, 0.0f32);
+            for (qx, qy, wb) in taps {
+                let mut dg = 0.0f32;
+                for (cg, fg) in coarse_guide.iter().zip(fine_guide) {
+                    let d = cg.at(qx, qy) - fg.at(x, y);
+                    dg += d * d;
+                }
+                let wgt = wb * (inv_r * dg).exp();
+                let v = coarse.at(qx, qy);
+                num += wgt * v;
+                den += wgt;
+                plain += wb * v;
+            }
+            *o = if den > 1e-12 { num / den } else { plain };
+        }
+    });
+    Plane::new(fw, fh, out).expect("size")
 }
 
 /// Bilinear resampling to `w × h` (pixel centres aligned), rows in parallel.
