@@ -48,6 +48,17 @@ fn flat_box(x: f64, y: f64, floor_z: f64) -> SceneObject {
     object(Mesh::cuboid(half.cast()), Isometry3::translation(x, y, floor_z + half.z), half)
 }
 
+/// The selection input for the upper unit's exact depth.
+fn exact_input<'a>(mask: &'a [f32], u: &'a UnitFrame, rig: &'a Rig, container: &'a Container) -> GraspInput<'a> {
+    GraspInput {
+        mask,
+        depth: &u.depth_exact_color,
+        intrinsics: &rig.units[0].color,
+        world_from_camera: u.world_from_color,
+        container,
+    }
+}
+
 fn mask_of(u: &UnitFrame) -> Vec<f32> {
     u.instance.iter().map(|&i| (i == 1) as u8 as f32).collect()
 }
@@ -59,13 +70,7 @@ fn flat_box_gets_a_top_grasp_at_its_top_face_centre() {
     let obj = flat_box(centre.x, centre.y, 0.3);
     let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3));
     let mask = mask_of(&u);
-    let input = GraspInput {
-        mask: &mask,
-        depth: &u.depth_exact_color,
-        intrinsics: &rig.units[0].color,
-        world_from_camera: u.world_from_color,
-        container: &container,
-    };
+    let input = exact_input(&mask, &u, &rig, &container);
     let settings = ObjectSettings { heuristics: Some(vec![Heuristic::Top]), ..Default::default() };
     let c = select_grasps(&input, &settings, &GraspParams { use_seal_score: false, ..Default::default() }).unwrap();
     assert_eq!(c[0].heuristic, Heuristic::Top);
@@ -84,13 +89,7 @@ fn tall_cylinder_in_the_shelf_gets_a_centre_grasp_from_the_open_side() {
     let obj = object(Mesh::cylinder(0.05, 0.14, 32), pose, Vector3::new(0.05, 0.05, 0.07));
     let (u, container, rig) = setup(SceneKind::Shelf, obj, Point3::new(-0.5, 0.0, 1.12), Point3::new(0.0, 0.0, 1.07));
     let mask = mask_of(&u);
-    let input = GraspInput {
-        mask: &mask,
-        depth: &u.depth_exact_color,
-        intrinsics: &rig.units[0].color,
-        world_from_camera: u.world_from_color,
-        container: &container,
-    };
+    let input = exact_input(&mask, &u, &rig, &container);
     let plain =
         select_grasps(&input, &ObjectSettings::default(), &GraspParams { use_seal_score: false, ..Default::default() })
             .unwrap();
@@ -112,13 +111,7 @@ fn object_narrower_than_the_cup_is_no_seal() {
     );
     let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 0.9), Point3::new(0.0, 0.0, 0.3));
     let mask = mask_of(&u);
-    let input = GraspInput {
-        mask: &mask,
-        depth: &u.depth_exact_color,
-        intrinsics: &rig.units[0].color,
-        world_from_camera: u.world_from_color,
-        container: &container,
-    };
+    let input = exact_input(&mask, &u, &rig, &container);
     match select_grasps(&input, &ObjectSettings::default(), &GraspParams::default()) {
         Err(GraspError::NoSeal { best_support, .. }) => assert!(best_support < 0.9),
         other => panic!("{other:?}"),
@@ -175,13 +168,7 @@ fn top_grasp_in_the_shelf_needs_the_bent_finger() {
     let obj = flat_box(0.0, 0.0, 1.0);
     let (u, container, rig) = setup(SceneKind::Shelf, obj, Point3::new(-0.5, 0.0, 1.35), Point3::new(0.0, 0.0, 1.0));
     let mask = mask_of(&u);
-    let input = GraspInput {
-        mask: &mask,
-        depth: &u.depth_exact_color,
-        intrinsics: &rig.units[0].color,
-        world_from_camera: u.world_from_color,
-        container: &container,
-    };
+    let input = exact_input(&mask, &u, &rig, &container);
     let settings = ObjectSettings { heuristics: Some(vec![Heuristic::Top]), ..Default::default() };
     let c = select_grasps(&input, &settings, &GraspParams::default()).unwrap();
     let best = &c[0];
