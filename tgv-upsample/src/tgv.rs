@@ -16,9 +16,12 @@
 //!
 //! Beyond the reference: the iteration starts from a coarse-to-fine
 //! solution (the same problem solved on a 2× pyramid, each level
-//! initialised from the one below; the coarsest from a push-pull fill)
-//! instead of from the sparse data, so far fewer full-resolution
-//! iterations reach the same energy. [`TgvReport::energy`] is `E(u, v)`
+//! initialised from the one below through a joint-bilateral 2× upsampling
+//! on the guide, [`TgvParams::level_guide_sigma`]; the coarsest from a
+//! push-pull fill) instead of from the sparse data, so far fewer
+//! full-resolution iterations reach the same energy. Colour guides
+//! ([`tgv_upsample_multichannel`]) steer the tensor through the colour
+//! structure tensor. [`TgvReport::energy`] is `E(u, v)`
 //! above, evaluated on the normalised depth.
 //!
 //! Implementation: `f32` structure-of-arrays buffers allocated once per
