@@ -27,6 +27,9 @@ struct Args {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Turn off the plane refit of seal-search candidates (comparison).
+    #[arg(long)]
+    no_refine: bool,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -36,7 +39,7 @@ fn main() -> anyhow::Result<()> {
     for u in &mut rig.units {
         u.color = CameraIntrinsics::new(fx, fx, 319.5, 239.5, 640, 480)?;
     }
-    let params = GraspParams::default();
+    let params = GraspParams { refine_on_plane: !args.no_refine, ..GraspParams::default() };
     let (mut times, mut found) = (Vec::new(), 0usize);
     for k in 0..args.scenes {
         let kind = if k % 2 == 0 { SceneKind::Shelf } else { SceneKind::Tote };

@@ -368,6 +368,66 @@ impl Ctx<'_> {
     }
 }
 
+impl Ctx<'_> {
+    /// Re-fits a seal-search candidate to the surface under its cup: the
+    /// least-squares plane of the target points within the cup radius gives
+    /// the approach (against its normal, with the shelf's clamp) and the
+    /// contact (projected onto it). A per-pixel normal on noisy depth tilts
+    /// the disc off the surface; the plane over the whole disc does not.
+    /// `None` (keep the candidate) with fewer than 10 points or a refit
+    /// more than 75° off (the per-pixel normal of a noisy sensor can be
+    /// that far off; a refit across an edge fails the seal check anyway).
+    fn refine_on_plane(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
+        let r = self.params.cup_radius_m;
+        let cam = self.input.intrinsics;
+        let camera_from_container = self.container_from_camera.inverse();
+        let c_cam = camera_from_container * c;
+        let uv = cam.project(&c_cam)?;
+        let footprint = c_cam.z.max(0.05) / cam.fx();
+        let rad = ((r / footprint) * 1.2 + 2.0).min(400.0) as i64;
+        let (w, h) = (cam.width() as i64, cam.height() as i64);
+        let (u0, v0) = (uv.x.round() as i64, uv.y.round() as i64);
+        let (mut sum, mut pts) = (Vector3::zeros(), Vec::new());
+        // Every other pixel is plenty for a plane once the disc spans
+        // more than ~16 pixels.
+        let stride = if rad >= 8 { 2 } else { 1 };
+        for y in ((v0 - rad).max(0)..=(v0 + rad).min(h - 1)).step_by(stride) {
+            for x in ((u0 - rad).max(0)..=(u0 + rad).min(w - 1)).step_by(stride) {
+                let k = self.cloud.index[(y * w + x) as usize];
+                if k == u32::MAX {
+                    continue;
+                }
+                let q = self.cloud.target[k as usize].2;
+                if (q - c).norm_squared() <= r * r {
+                    sum += q.coords;
+                    pts.push(q);
+                }
+            }
+        }
+        if pts.len() < 10 {
+            return None;
+        }
+        let mean = sum / pts.len() as f64;
+        let mut cov = Matrix3::zeros();
+        for q in &pts {
+            let d = q.coords - mean;
+            cov += d * d.transpose();
+        }
+        let eig = cov.symmetric_eigen();
+        let (imin, _) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+        let mut n: Vector3<f64> = eig.eigenvectors.column(imin).into_owned();
+        if n.dot(&a.into_inner()) > 0.0 {
+            n = -n;
+        }
+        let a_new = self.approach_from_normal(n)?;
+        if a_new.dot(a) < (75f64).to_radians().cos() {
+            return None;
+        }
+        let c_new = c - n * (c.coords - mean).dot(&n);
+        Some((c_new, a_new))
+    }
+}
+
 /// RMS distance of points from their least-squares plane (0 for < 3 points).
 fn plane_rms(pts: &[Point3<f64>]) -> f64 {
     if pts.len() < 3 {
@@ -557,7 +617,9 @@ pub fn select_grasps(
         for k in ks {
             let t = &ctx.cloud.target[k];
             if let Some(a) = ctx.normal_cont(t.0).and_then(|nn| ctx.approach_from_normal(nn)) {
-                raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, a));
+                let (c, a) =
+                    if params.refine_on_plane { ctx.refine_on_plane(&t.2, &a).unwrap_or((t.2, a)) } else { (t.2, a) };
+                raw_candidates.push((Heuristic::SealSearch, order.len(), c, a));
                 // A suction cup complies with a tilted surface: also try the
                 // preferred axes when the surface faces one of them.
                 for ax in &axes {

@@ -101,6 +101,10 @@ pub struct GraspParams {
     /// A depth jump between neighbouring target pixels larger than this is
     /// a boundary for the interior points, m.
     pub depth_step_m: f64,
+    /// Re-fit every seal-search candidate to the least-squares plane of the
+    /// target points under its cup (approach against the plane's normal,
+    /// contact on the plane) before scoring it.
+    pub refine_on_plane: bool,
     /// At most this many (clear, sealing) candidates are returned.
     pub max_candidates: usize,
     /// Seal search also tries the end effector's preferred axes (down; into
@@ -130,9 +134,10 @@ impl Default for GraspParams {
             max_blocking_points: 10,
             seal_search_samples: 32,
             interior_samples: 16,
+            refine_on_plane: true,
             depth_step_m: 0.01,
             max_candidates: 5,
-            max_axis_tilt_rad: 0.6,
+            max_axis_tilt_rad: 0.0,
             use_seal_score: true,
         }
     }

@@ -216,3 +216,59 @@ fn missing_depth_inside_the_mask_still_supports_the_cup() {
     let top = without.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
     assert!(top.parts.support < 0.9, "support without hole filling {}", top.parts.support);
 }
+
+#[test]
+fn plane_refit_aligns_seal_search_with_a_noisy_surface() {
+    // The flat box in the tote, seen by the SR300 model with its depth
+    // noise: per-pixel normals scatter, the plane under the cup does not.
+    let obj = flat_box(0.0, 0.0, 0.3);
+    let mut scene = Scene::generate(SceneKind::Tote, 1);
+    scene.objects = vec![obj];
+    let rig = Rig::dual_sr300(SensorParams::default());
+    let frame = render(&scene, &rig, &look_at(Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3), Vector3::y()), 5);
+    let u = frame.units.into_iter().next().unwrap();
+    let container = Container {
+        world_from_container: scene.container.world_from_container,
+        size_m: scene.container.size_m,
+        kind: ContainerKind::Tote,
+    };
+    let unit = &rig.units[0];
+    let registered = rgbd_fusion::reproject_depth(
+        &u.depth_sensor,
+        &unit.depth,
+        &unit.color,
+        &unit.color_from_depth,
+        &rgbd_fusion::ReprojectOptions::default(),
+    )
+    .unwrap();
+    let mask = mask_of(&u);
+    let input = GraspInput {
+        mask: &mask,
+        depth: &registered,
+        intrinsics: &unit.color,
+        world_from_camera: u.world_from_color,
+        container: &container,
+    };
+    // Seal search only (no heuristics), every candidate kept.
+    let settings = ObjectSettings { heuristics: Some(vec![]), ..Default::default() };
+    let tilt = |refine: bool| {
+        let p = GraspParams {
+            refine_on_plane: refine,
+            min_support: 0.0,
+            max_plane_rms_m: 1.0,
+            max_blocking_points: usize::MAX,
+            max_candidates: 1000,
+            ..Default::default()
+        };
+        let c = select_grasps(&input, &settings, &p).unwrap();
+        let mut t: Vec<f64> =
+            c.iter().map(|c| c.approach_world.z.clamp(-1.0, 1.0).acos().to_degrees() - 180.0).map(f64::abs).collect();
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    let (refit, raw) = (tilt(true), tilt(false));
+    eprintln!("median tilt from vertical: refit {refit:.2}°, per-pixel normals {raw:.2}°");
+    // Measured: 1.3° against 37° (SR300 noise at 0.7 m).
+    assert!(refit < 3.0, "refit tilt {refit}°");
+    assert!(refit < 0.25 * raw, "refit {refit}° vs per-pixel {raw}°");
+}
