@@ -59,6 +59,7 @@ mod error;
 mod interior;
 #[cfg(feature = "ur10")]
 pub mod reach;
+mod seal;
 pub mod select;
 pub mod settings;
 mod sweep;
