@@ -26,7 +26,9 @@
 use std::time::Instant;
 
 use clap::Parser;
-use grasp_select::{Container, ContainerKind, GraspCandidate, GraspInput, GraspParams, ObjectSettings, select_grasps};
+use grasp_select::{
+    Container, ContainerKind, GraspCandidate, GraspError, GraspInput, GraspParams, ObjectSettings, select_grasps,
+};
 use nalgebra::{Point3, Vector3};
 use rgbd_fusion::{ReprojectOptions, reproject_depth};
 use scene_sim::render::{Rig, render, sample_view};
@@ -72,23 +74,28 @@ struct TrueSurface<'a> {
 }
 
 impl<'a> TrueSurface<'a> {
+    /// [`TrueSurface::success`] of a selected candidate.
+    fn accepts(&self, c: &GraspCandidate, cup_radius: f64, strict: bool) -> bool {
+        self.success(c.contact_world, &c.approach_world.into_inner(), cup_radius, strict)
+    }
     fn new(object: &'a SceneObject) -> Self {
         TrueSurface { object }
     }
     fn distance(&self, p: Point3<f64>) -> f64 {
         self.object.mesh.distance_to(&self.object.world_from_object, p)
     }
-    /// Ground-truth success of a candidate: contact ≤ 5 mm from the true
-    /// surface and ≥ 90 % of the cup disc supported. `strict`: a disc point
+    /// Ground-truth success of a grasp at `contact` along `approach`: the
+    /// contact ≤ 5 mm from the true surface and ≥ 90 % of the cup disc
+    /// supported. `strict`: a disc point
     /// is supported when the true surface crosses the approach line within
     /// ±4 mm of it (the cup lip touches the object there); otherwise when
     /// it is within 4 mm of the surface in any direction, which also counts
     /// disc points hanging over an object's edge.
-    fn success(&self, c: &GraspCandidate, cup_radius: f64, strict: bool) -> bool {
-        if self.distance(c.contact_world) > 0.005 {
+    fn success(&self, contact: Point3<f64>, approach: &Vector3<f64>, cup_radius: f64, strict: bool) -> bool {
+        if self.distance(contact) > 0.005 {
             return false;
         }
-        let n = c.approach_world.into_inner();
+        let n = *approach;
         let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let u = n.cross(&t).normalize();
         let v = n.cross(&u);
@@ -107,7 +114,7 @@ impl<'a> TrueSurface<'a> {
             for i in 0..k {
                 let a = i as f64 / k as f64 * std::f64::consts::TAU;
                 total += 1;
-                ok += supported(c.contact_world + u * (r * a.cos()) + v * (r * a.sin())) as usize;
+                ok += supported(contact + u * (r * a.cos()) + v * (r * a.sin())) as usize;
             }
         }
         ok as f64 >= 0.9 * total as f64
@@ -145,26 +152,13 @@ fn sealable(
         };
         let Some(n) = (r - l).cross(&(d - u)).try_normalize(1e-12) else { return false };
         let n = if n.dot(&c.coords) > 0.0 { -n } else { n };
-        let approach = nalgebra::Unit::new_normalize(world_from_camera.rotation * -n);
-        let candidate = GraspCandidate {
-            contact_world: world_from_camera * c,
-            approach_world: approach,
-            finger_axis_world: approach,
-            heuristic: grasp_select::Heuristic::SealSearch,
-            score: 0.0,
-            parts: grasp_select::ScoreParts {
-                support: 0.0,
-                plane_rms_m: 0.0,
-                blocking_points: 0,
-                hits_container: false,
-                bend_rad: 0.0,
-                heuristic_rank: 0,
-            },
-            seals: true,
-            clear: true,
-        };
-        truth.success(&candidate, cup_radius, strict)
+        truth.success(world_from_camera * c, &(world_from_camera.rotation * -n), cup_radius, strict)
     })
+}
+
+/// The error's variant name (`NoSeal`, `AllBlocked`, …).
+fn failure_kind(e: &GraspError) -> String {
+    format!("{e:?}").split([' ', '{']).next().unwrap_or("").to_owned()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -263,9 +257,9 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &ideal {
                 Ok(c) => {
-                    let good = truth.success(&c[0], seal.cup_radius_m, true);
+                    let good = truth.accepts(&c[0], seal.cup_radius_m, true);
                     ok_ideal += good as usize;
-                    lenient_ideal += truth.success(&c[0], seal.cup_radius_m, false) as usize;
+                    lenient_ideal += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "ideal wrong {kind:?} {}: contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
@@ -286,14 +280,7 @@ fn main() {
                             (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
                         );
                         let p = GraspParams { use_seal_score: false, seal_search_samples: 48, ..seal.clone() };
-                        let input = GraspInput {
-                            mask: &mask,
-                            depth: &u.depth_exact_color,
-                            intrinsics: &unit.color,
-                            world_from_camera: u.world_from_color,
-                            container: &container,
-                        };
-                        if let Ok(c) = select_grasps(&input, &settings, &p) {
+                        if let Ok(c) = run(&u.depth_exact_color, &p) {
                             for c in c.iter().filter(|c| c.seals).take(3) {
                                 let l = container.world_from_container.inverse() * c.contact_world;
                                 eprintln!(
@@ -308,9 +295,7 @@ fn main() {
                             }
                         }
                     }
-                    *failures
-                        .entry(format!("ideal {}", format!("{e:?}").split([' ', '{']).next().unwrap_or("")))
-                        .or_default() += 1
+                    *failures.entry(format!("ideal {}", failure_kind(e))).or_default() += 1
                 }
             }
             let t0 = Instant::now();
@@ -318,9 +303,9 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &real {
                 Ok(c) => {
-                    let good = truth.success(&c[0], seal.cup_radius_m, true);
+                    let good = truth.accepts(&c[0], seal.cup_radius_m, true);
                     ok_real += good as usize;
-                    lenient_real += truth.success(&c[0], seal.cup_radius_m, false) as usize;
+                    lenient_real += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "real fail: contact dist {:.4} parts {:?} h {:?}",
@@ -330,15 +315,11 @@ fn main() {
                         );
                     }
                 }
-                Err(e) => {
-                    *failures
-                        .entry(format!("realistic {}", format!("{e:?}").split([' ', '{']).next().unwrap_or("")))
-                        .or_default() += 1
-                }
+                Err(e) => *failures.entry(format!("realistic {}", failure_kind(e))).or_default() += 1,
             }
             if let Some(first) = run(&u.depth_exact_color, &plain).ok().and_then(|c| c.first().copied()) {
-                ok_plain += truth.success(&first, plain.cup_radius_m, true) as usize;
-                lenient_plain += truth.success(&first, plain.cup_radius_m, false) as usize;
+                ok_plain += truth.accepts(&first, plain.cup_radius_m, true) as usize;
+                lenient_plain += truth.accepts(&first, plain.cup_radius_m, false) as usize;
             }
         }
     }
