@@ -126,9 +126,7 @@ impl Ctx<'_> {
         }
         (covered as f64 / total.max(1) as f64, plane_rms(&disc))
     }
-}
 
-impl Ctx<'_> {
     /// Re-fits a seal-search candidate to the surface under its cup: the
     /// least-squares plane of the target points within the cup radius gives
     /// the approach (against its normal, with the shelf's clamp) and the
@@ -151,7 +149,7 @@ impl Ctx<'_> {
         let rad = ((r / footprint) * 1.2 + 2.0).min(400.0) as i64;
         let (w, h) = (cam.width() as i64, cam.height() as i64);
         let (u0, v0) = (uv.x.round() as i64, uv.y.round() as i64);
-        let (mut sum, mut pts) = (Vector3::zeros(), Vec::new());
+        let mut pts = Vec::new();
         // Every other pixel is plenty for a plane once the disc spans
         // more than ~16 pixels.
         let stride = if rad >= 8 { 2 } else { 1 };
@@ -163,7 +161,6 @@ impl Ctx<'_> {
                 }
                 let q = self.cloud.target[k as usize].2;
                 if (q - c).norm_squared() <= r * r {
-                    sum += q.coords;
                     pts.push(q);
                 }
             }
@@ -171,15 +168,8 @@ impl Ctx<'_> {
         if pts.len() < 10 {
             return None;
         }
-        let mean = sum / pts.len() as f64;
-        let mut cov = Matrix3::zeros();
-        for q in &pts {
-            let d = q.coords - mean;
-            cov += d * d.transpose();
-        }
-        let eig = cov.symmetric_eigen();
-        let (imin, _) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
-        let mut n: Vector3<f64> = eig.eigenvectors.column(imin).into_owned();
+        let fit = PlaneFit::of(&pts)?;
+        let mut n = fit.normal;
         if n.dot(&a.into_inner()) > 0.0 {
             n = -n;
         }
@@ -187,23 +177,41 @@ impl Ctx<'_> {
         if a_new.dot(a) < (75f64).to_radians().cos() {
             return None;
         }
-        let c_new = c - n * (c.coords - mean).dot(&n);
+        let c_new = c - n * (c.coords - fit.mean).dot(&n);
         Some((c_new, a_new))
     }
 }
 
+/// Least-squares plane of a point set.
+struct PlaneFit {
+    /// Centroid.
+    mean: Vector3<f64>,
+    /// Unit normal (eigenvector of the smallest covariance eigenvalue).
+    normal: Vector3<f64>,
+    /// RMS distance of the points from the plane.
+    rms: f64,
+}
+
+impl PlaneFit {
+    /// `None` for fewer than 3 points.
+    fn of(pts: &[Point3<f64>]) -> Option<PlaneFit> {
+        if pts.len() < 3 {
+            return None;
+        }
+        let n = pts.len() as f64;
+        let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+        let mut cov = Matrix3::zeros();
+        for p in pts {
+            let d = p.coords - mean;
+            cov += d * d.transpose();
+        }
+        let eig = (cov / n).symmetric_eigen();
+        let (imin, &lmin) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+        Some(PlaneFit { mean, normal: eig.eigenvectors.column(imin).into_owned(), rms: lmin.max(0.0).sqrt() })
+    }
+}
+
 /// RMS distance of points from their least-squares plane (0 for < 3 points).
-pub(crate) fn plane_rms(pts: &[Point3<f64>]) -> f64 {
-    if pts.len() < 3 {
-        return 0.0;
-    }
-    let n = pts.len() as f64;
-    let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
-    let mut cov = Matrix3::zeros();
-    for p in pts {
-        let d = p.coords - mean;
-        cov += d * d.transpose();
-    }
-    let eig = (cov / n).symmetric_eigen();
-    eig.eigenvalues.min().max(0.0).sqrt()
+fn plane_rms(pts: &[Point3<f64>]) -> f64 {
+    PlaneFit::of(pts).map_or(0.0, |f| f.rms)
 }

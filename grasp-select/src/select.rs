@@ -467,7 +467,7 @@ pub fn select_grasps(
         c.parts.hits_container = cl.hits_container;
         c.parts.bend_rad = cl.bend_rad;
         c.finger_axis_world = Unit::new_normalize(cwr * cl.finger_axis.into_inner());
-        c.clear = !cl.hits_container && cl.blocking <= params.max_blocking_points;
+        c.clear = cl.is_clear(params);
     };
     if !params.use_seal_score {
         out.iter_mut().for_each(clearance);

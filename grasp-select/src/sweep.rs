@@ -31,7 +31,7 @@ pub(crate) struct Clearance {
 }
 
 impl Clearance {
-    fn is_clear(&self, params: &GraspParams) -> bool {
+    pub(crate) fn is_clear(&self, params: &GraspParams) -> bool {
         !self.hits_container && self.blocking <= params.max_blocking_points
     }
 }
