@@ -27,13 +27,26 @@ fn object(mesh: Mesh, pose: Isometry3<f64>, half: Vector3<f64>) -> SceneObject {
     }
 }
 
-/// Renders `obj` alone in a container of `kind`, camera at `eye` looking at `target`.
+/// Renders `obj` alone in a container of `kind`, camera at `eye` looking at
+/// `target`, with the ideal sensor.
 fn setup(kind: SceneKind, obj: SceneObject, eye: Point3<f64>, target: Point3<f64>) -> (UnitFrame, Container, Rig) {
+    setup_with(kind, obj, eye, target, SensorParams::ideal(), 0)
+}
+
+/// [`setup`] with the given sensor model and noise seed.
+fn setup_with(
+    kind: SceneKind,
+    obj: SceneObject,
+    eye: Point3<f64>,
+    target: Point3<f64>,
+    sensor: SensorParams,
+    noise_seed: u64,
+) -> (UnitFrame, Container, Rig) {
     let mut scene = Scene::generate(kind, 1);
     scene.objects = vec![obj];
-    let rig = Rig::dual_sr300(SensorParams::ideal());
+    let rig = Rig::dual_sr300(sensor);
     let up = if kind == SceneKind::Tote { Vector3::y() } else { Vector3::z() };
-    let frame = render(&scene, &rig, &look_at(eye, target, up), 0);
+    let frame = render(&scene, &rig, &look_at(eye, target, up), noise_seed);
     let container = Container {
         world_from_container: scene.container.world_from_container,
         size_m: scene.container.size_m,
@@ -222,16 +235,9 @@ fn plane_refit_aligns_seal_search_with_a_noisy_surface() {
     // The flat box in the tote, seen by the SR300 model with its depth
     // noise: per-pixel normals scatter, the plane under the cup does not.
     let obj = flat_box(0.0, 0.0, 0.3);
-    let mut scene = Scene::generate(SceneKind::Tote, 1);
-    scene.objects = vec![obj];
-    let rig = Rig::dual_sr300(SensorParams::default());
-    let frame = render(&scene, &rig, &look_at(Point3::new(0.0, 0.0, 1.0), Point3::new(0.0, 0.0, 0.3), Vector3::y()), 5);
-    let u = frame.units.into_iter().next().unwrap();
-    let container = Container {
-        world_from_container: scene.container.world_from_container,
-        size_m: scene.container.size_m,
-        kind: ContainerKind::Tote,
-    };
+    let eye = Point3::new(0.0, 0.0, 1.0);
+    let (u, container, rig) =
+        setup_with(SceneKind::Tote, obj, eye, Point3::new(0.0, 0.0, 0.3), SensorParams::default(), 5);
     let unit = &rig.units[0];
     let registered = rgbd_fusion::reproject_depth(
         &u.depth_sensor,
