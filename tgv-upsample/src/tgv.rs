@@ -366,6 +366,20 @@ fn downsample_mean(g: &Plane) -> Plane {
     Plane::new(nw, nh, gv).expect("size")
 }
 
+/// For each of `n_out` output samples (pixel centres aligned with `n_src`
+/// source samples): the two source samples around it and the weight of the
+/// second, `(i0, i1, t)`; clamped at the borders.
+fn bilinear_taps(n_out: usize, n_src: usize) -> Vec<(usize, usize, f32)> {
+    let scale = n_src as f32 / n_out as f32;
+    (0..n_out)
+        .map(|i| {
+            let f = ((i as f32 + 0.5) * scale - 0.5).clamp(0.0, (n_src - 1) as f32);
+            let i0 = f as usize;
+            (i0, (i0 + 1).min(n_src - 1), f - i0 as f32)
+        })
+        .collect()
+}
+
 /// Joint-bilateral 2× upsampling of a coarse level: each fine pixel takes
 /// the 2 × 2 coarse pixels around it with their bilinear weights times a
 /// guide-similarity weight (fine guide at the pixel against the coarse
@@ -377,18 +391,7 @@ pub(crate) fn upsample_guided(coarse: &Plane, coarse_guide: &[Plane], fine_guide
     let (cw, ch) = coarse.size();
     let (fw, fh) = fine_guide[0].size();
     let inv_r = -0.5 / (sigma * sigma);
-    // Coarse sample pairs and bilinear weights per fine column / row.
-    let pairs = |n_fine: usize, n_coarse: usize| -> Vec<(usize, usize, f32)> {
-        let scale = n_coarse as f32 / n_fine as f32;
-        (0..n_fine)
-            .map(|i| {
-                let f = ((i as f32 + 0.5) * scale - 0.5).clamp(0.0, (n_coarse - 1) as f32);
-                let i0 = f as usize;
-                (i0, (i0 + 1).min(n_coarse - 1), f - i0 as f32)
-            })
-            .collect()
-    };
-    let (cols, rows) = (pairs(fw, cw), pairs(fh, ch));
+    let (cols, rows) = (bilinear_taps(fw, cw), bilinear_taps(fh, ch));
     let mut out = vec![0.0f32; fw * fh];
     out.par_chunks_mut(fw).enumerate().for_each(|(y, row)| {
         let (y0, y1, ty) = rows[y];
@@ -423,23 +426,11 @@ pub(crate) fn upsample_guided(coarse: &Plane, coarse_guide: &[Plane], fine_guide
 pub(crate) fn upsample_bilinear(p: &Plane, w: usize, h: usize) -> Plane {
     use rayon::prelude::*;
     let (pw, ph) = p.size();
-    let sx = pw as f32 / w as f32;
-    let sy = ph as f32 / h as f32;
-    // Source column pairs and weights are the same on every row.
-    let cols: Vec<(usize, usize, f32)> = (0..w)
-        .map(|x| {
-            let fx = ((x as f32 + 0.5) * sx - 0.5).clamp(0.0, (pw - 1) as f32);
-            let x0 = fx as usize;
-            (x0, (x0 + 1).min(pw - 1), fx - x0 as f32)
-        })
-        .collect();
+    let (cols, rows) = (bilinear_taps(w, pw), bilinear_taps(h, ph));
     let src = p.as_slice();
     let mut out = vec![0.0f32; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let fy = ((y as f32 + 0.5) * sy - 0.5).clamp(0.0, (ph - 1) as f32);
-        let y0 = fy as usize;
-        let y1 = (y0 + 1).min(ph - 1);
-        let ty = fy - y0 as f32;
+        let (y0, y1, ty) = rows[y];
         let (r0, r1) = (&src[y0 * pw..(y0 + 1) * pw], &src[y1 * pw..(y1 + 1) * pw]);
         for (o, &(x0, x1, tx)) in row.iter_mut().zip(&cols) {
             let top = r0[x0] * (1.0 - tx) + r0[x1] * tx;
