@@ -81,8 +81,10 @@ fn synthetic_scene(w: usize, h: usize) -> (Plane, Plane) {
 }
 
 /// A scene-sim shelf frame seen by the upper SR300 with its colour camera
-/// set to `w × h`: exact depth (every pixel has depth: the bin's walls and
-/// floor fill the view) and the grey guide.
+/// set to `w × h` (square pixels, the same horizontal field of view; not
+/// `CameraIntrinsics::scaled`, which would keep the 16:9 view and squash the
+/// pixels): exact depth (0 where the view has no surface, about 13 % of
+/// this frame) and the grey guide.
 fn scene_sim_frame(w: usize, h: usize) -> (Plane, Plane) {
     use scene_sim::render::{Rig, render, sample_view};
     use scene_sim::scene::{Scene, SceneKind};
@@ -205,8 +207,8 @@ fn main() {
         level_guide_sigma: args.level_guide_sigma,
         ..Default::default()
     };
-    // Pixels without true depth (none in these frames, but a real view can
-    // see past the container) get no data and no error.
+    // Pixels without true depth (the scene-sim view sees past the shelf at
+    // its bottom) get no data and no error.
     let inpaint = |name: &str, depth: &Plane, guide: &Plane| {
         let weight = Plane::from_fn(w2, h2, |x, y| if depth.at(x, y) > 0.0 { mask.at(x, y) } else { 0.0 });
         let mut times = Vec::new();
