@@ -60,6 +60,8 @@ pub(crate) fn tensor_from_guides(guides: &[Plane], beta: f32, gamma: f32) -> Ten
                     jxy += gx * gy;
                     (gx1, gy1) = (gx, gy);
                 }
+                // One channel: the gradient's own direction (the eigenvector
+                // below equals it only up to rounding).
                 let (mag, nx, ny) = if smooth.len() == 1 {
                     let mag = (jxx + jyy).sqrt();
                     if mag < 1e-8 { (mag, 1.0, 0.0) } else { (mag, gx1 / mag, gy1 / mag) }
