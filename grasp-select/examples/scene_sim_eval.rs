@@ -8,18 +8,20 @@
 //! Targets: objects with visible fraction ≥ 0.3 in the upper SR300 colour
 //! camera, alternating shelf and tote scenes. A target succeeds when the
 //! best candidate's contact lies ≤ 5 mm from the true target surface and
-//! ≥ 90 % of the 3 cm cup disc (plane ⊥ approach at the contact, 60 ring
-//! samples) is supported: the true surface crosses the approach line
-//! within ±4 mm of the sample. `distance_criterion` repeats every figure
-//! with the looser test "sample within 4 mm of the surface in any
-//! direction", which also accepts samples hanging over an object's edge
-//! (the criterion of earlier versions of this example). "ideal" uses exact depth, "realistic"
-//! the SR300 sensor depth registered into the colour camera;
-//! "heuristics_only_ideal" the robot's plain heuristics (first candidate,
-//! no seal score) on exact depth; "sealable_ideal" the fraction of targets
-//! with at least one ground-truth sealing contact among up to 400 visible
-//! pixels approached along their true normal (an upper bound for any
-//! selector, clearance ignored).
+//! ≥ 90 % of the 3 cm cup disc (plane ⊥ approach at the contact, 64
+//! area-uniform samples on a Vogel spiral) is supported: the true surface
+//! crosses the approach line within ±4 mm of the sample.
+//!
+//! - "ideal": exact depth; "realistic": the SR300 sensor depth registered
+//!   into the colour camera; "heuristics_only_ideal": the robot's plain
+//!   heuristics (first candidate, no seal score) on exact depth.
+//! - "sealable_ideal": the fraction of targets with at least one
+//!   ground-truth sealing contact among up to 400 visible pixels, each
+//!   approached along its true normal and not from below (an upper bound
+//!   for any selector from this view, clearance ignored).
+//! - `distance_criterion` repeats every figure with the looser test
+//!   "sample within 4 mm of the surface in any direction", which also
+//!   accepts samples hanging over an object's edge.
 //!
 //! `EVAL_DEBUG=1` prints the candidates of failed targets to stderr.
 
@@ -69,6 +71,11 @@ struct Args {
     min_support: Option<f64>,
 }
 
+/// Ground-truth cup-disc samples: area-uniform, so the support is the
+/// supported fraction of the disc's area (rings of equal spacing with the
+/// last one on the rim would weigh the rim about twice).
+const DISC_SAMPLES: usize = 64;
+
 struct TrueSurface<'a> {
     object: &'a SceneObject,
 }
@@ -108,31 +115,24 @@ impl<'a> TrueSurface<'a> {
             (-4..=4).any(|k| self.distance(p + n * (k as f64 * 0.001)) <= 0.001)
         };
         let (mut total, mut ok) = (0, 0);
-        for ring in 1..=4 {
-            let r = cup_radius * ring as f64 / 4.0;
-            let k = 6 * ring;
-            for i in 0..k {
-                let a = i as f64 / k as f64 * std::f64::consts::TAU;
-                total += 1;
-                ok += supported(contact + u * (r * a.cos()) + v * (r * a.sin())) as usize;
-            }
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        for i in 0..DISC_SAMPLES {
+            let r = cup_radius * ((i as f64 + 0.5) / DISC_SAMPLES as f64).sqrt();
+            let a = i as f64 * golden;
+            total += 1;
+            ok += supported(contact + u * (r * a.cos()) + v * (r * a.sin())) as usize;
         }
         ok as f64 >= 0.9 * total as f64
     }
 }
 
 /// Whether any visible target pixel is a ground-truth sealing contact when
-/// approached along its true (exact-depth) normal: an upper bound on what
-/// any selector can reach for this target, ignoring clearance.
-fn sealable(
-    truth: &TrueSurface<'_>,
-    mask: &[f32],
-    depth: &rgbd_fusion::DepthImage,
-    cam: &rgbd_fusion::CameraIntrinsics,
-    world_from_camera: &nalgebra::Isometry3<f64>,
-    cup_radius: f64,
-    strict: bool,
-) -> bool {
+/// approached along its true (exact-depth) normal, not from below: an upper
+/// bound on what any selector can reach for this target from this view,
+/// ignoring clearance.
+fn sealable(truth: &TrueSurface<'_>, view: &GraspInput<'_>, cup_radius: f64, strict: bool) -> bool {
+    let (mask, depth, cam) = (view.mask, view.depth, view.intrinsics);
+    let (world_from_camera, world_from_container) = (view.world_from_camera, view.container.world_from_container);
     let (w, h) = (depth.width() as usize, depth.height() as usize);
     let pixels: Vec<usize> = (0..w * h).filter(|&i| mask[i] > 0.5 && depth.as_slice()[i] > 0.0).collect();
     let step = (pixels.len() / 400).max(1);
@@ -152,7 +152,12 @@ fn sealable(
         };
         let Some(n) = (r - l).cross(&(d - u)).try_normalize(1e-12) else { return false };
         let n = if n.dot(&c.coords) > 0.0 { -n } else { n };
-        truth.success(world_from_camera * c, &(world_from_camera.rotation * -n), cup_radius, strict)
+        let approach = world_from_camera.rotation * -n;
+        // The end effector cannot push upwards from below a surface.
+        if (world_from_container.rotation.inverse() * approach).z > 1e-6 {
+            return false;
+        }
+        truth.success(world_from_camera * c, &approach, cup_radius, strict)
     })
 }
 
@@ -239,18 +244,16 @@ fn main() {
                 };
                 select_grasps(&input, &settings, params)
             };
-            let can_seal = |strict| {
-                sealable(
-                    &truth,
-                    &mask,
-                    &u.depth_exact_color,
-                    &unit.color,
-                    &u.world_from_color,
-                    seal.cup_radius_m,
-                    strict,
-                )
+            let exact_view = GraspInput {
+                mask: &mask,
+                depth: &u.depth_exact_color,
+                intrinsics: &unit.color,
+                world_from_camera: u.world_from_color,
+                container: &container,
             };
-            n_sealable += can_seal(true) as usize;
+            let can_seal = |strict| sealable(&truth, &exact_view, seal.cup_radius_m, strict);
+            let feasible = can_seal(true);
+            n_sealable += feasible as usize;
             n_sealable_lenient += can_seal(false) as usize;
             let t0 = Instant::now();
             let ideal = run(&u.depth_exact_color, &seal);
@@ -262,7 +265,7 @@ fn main() {
                     lenient_ideal += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
-                            "ideal wrong {kind:?} {}: contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
+                            "ideal wrong #{n} {kind:?} {} (sealable {feasible}): contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
                             o.class_name,
                             truth.distance(c[0].contact_world),
                             c[0].parts,
@@ -274,7 +277,7 @@ fn main() {
                 Err(e) => {
                     if std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
-                            "ideal fail {kind:?} {}: {e} vis {:.2} obj_z {:.2?}",
+                            "ideal fail #{n} {kind:?} {} (sealable {feasible}): {e} vis {:.2} obj_z {:.2?}",
                             o.class_name,
                             t.visible_fraction,
                             (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
