@@ -16,10 +16,16 @@
 //!   robot's order (shelf: objects below 8 cm top first; tote: centre
 //!   first) or a per-object list ([`ObjectSettings::apc2016`] ships the
 //!   release's hints).
-//! - Beyond the heuristics: a **suction-seal score** for every candidate
-//!   (fraction of the 3 cm cup disc supported by the target's points, plane
-//!   fit residual in the disc), extra candidates found by sampling the
-//!   surface ([`Heuristic::SealSearch`]), and a **clearance check** of the
+//! - Beyond the heuristics: a **suction-seal score** for every candidate —
+//!   the fraction of the 3 cm cup disc under which the observed target
+//!   surface crosses the approach line within a band (a z-buffer test
+//!   against the depth image, so a disc hanging over an edge or hidden
+//!   behind another object is not supported), and the plane-fit residual
+//!   of the surface under it; extra candidates found by sampling the
+//!   surface ([`Heuristic::SealSearch`]: refit to the plane under the cup,
+//!   slid to the middle of the area supporting it, with a dense second
+//!   round when nothing clear seals); [`evaluate_grasps`] scores grasps from
+//!   elsewhere the same way; and a **clearance check** of the
 //!   end effector's swept volume against the container's walls and lip
 //!   (parry3d) and the other objects' points. The swept volume follows the
 //!   linear + rotary suction finger: straight along the approach, or bent
@@ -65,5 +71,5 @@ pub mod settings;
 mod sweep;
 
 pub use error::{GraspError, Result};
-pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, select_grasps};
+pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, evaluate_grasps, select_grasps};
 pub use settings::{GraspParams, Heuristic, ObjectSettings};

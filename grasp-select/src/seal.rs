@@ -5,126 +5,88 @@ use nalgebra::{Matrix3, Point3, Unit, Vector3};
 
 use crate::select::Ctx;
 
+/// Grid points across the cup disc's diameter for the seal estimate
+/// (about π/4 · 17² ≈ 225 samples inside the disc).
+pub(crate) const DISC_GRID: usize = 16;
+
 impl Ctx<'_> {
-    /// Cup-disc support and plane RMS of a candidate (container frame),
-    /// from the target pixels in a window around the contact's projection:
-    /// the disc (plane ⊥ approach) is split into cells of about 1.6 pixel
-    /// footprints; a cell is supported when a target point within
-    /// `support_band_m` of the disc plane falls into it, or — with
-    /// [`GraspParams::missing_depth_supports`] — when its centre projects
-    /// onto a masked pixel without depth (the mask says the object is
-    /// there; the sensor did not measure it).
-    pub(crate) fn seal(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> (f64, f64) {
+    /// Cup-disc support and plane RMS of a candidate (container frame).
+    ///
+    /// The disc (radius `cup_radius_m`, plane ⊥ approach through the
+    /// contact) is sampled on a grid of about [`DISC_GRID`]² points. A
+    /// sample is supported when the observed surface crosses the approach
+    /// line through it within `support_band_m` of the disc — the point
+    /// `support_band_m` outside the disc is in front of the surface the
+    /// camera sees there and the point as far inside is behind it (a
+    /// z-buffer test against the depth image) — and the pixel on the
+    /// sample's line of sight is the target's. So a sample hanging over an
+    /// edge is unsupported whatever the camera sees behind it, and a
+    /// sample hidden by another object is unsupported too: from one view
+    /// the selector cannot tell. The z-buffer test allows
+    /// `depth_tolerance_m` of depth noise. With `missing_depth_supports` a masked
+    /// pixel without depth supports its sample (the mask says the object is
+    /// there; the sensor did not measure it). The RMS is that of the
+    /// supporting samples' surface points from their plane.
+    pub(crate) fn seal(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> SealEstimate {
         let p = self.params;
         let n = -a.into_inner();
         let r = p.cup_radius_m;
-        let (u, v) = {
-            let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
-            let u = n.cross(&t).normalize();
-            (u, n.cross(&u))
-        };
+        let band = p.support_band_m;
         let cam = self.input.intrinsics;
+        let (w, h) = (cam.width() as i64, cam.height() as i64);
         let camera_from_container = self.container_from_camera.inverse();
         let c_cam = camera_from_container * c;
-        let n_cam = camera_from_container.rotation * n;
-        let cos = n_cam.dot(&(-c_cam.coords).normalize()).abs().max(0.3);
-        let footprint = c_cam.z.max(0.05) / cam.fx();
-        let cell = (1.6 * footprint / cos).max(0.002);
-        let half_px = 0.5 * footprint / cos;
-        let reach = r + half_px + 0.5 * cell;
-        let cells = (r / cell).ceil() as i64;
-        let side = (2 * cells + 1) as usize;
-        let mut hit = vec![false; side * side];
-        let mut disc = Vec::new();
-        let (w, h) = (cam.width() as i64, cam.height() as i64);
-        let Some(uv) = cam.project(&c_cam) else { return (0.0, f64::INFINITY) };
-        // Scan the bounding box of the disc's projection (its rim points
-        // along ±u, ±v and the diagonals, plus the pixel footprint and a
-        // 2-pixel margin); a tilted disc projects to a narrow ellipse.
-        let reach_px = (reach / footprint).min(400.0);
-        let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (uv.x, uv.x, uv.y, uv.y);
-        for k in 0..8 {
-            let ang = k as f64 * std::f64::consts::FRAC_PI_4;
-            let rim = camera_from_container * (c + (u * ang.cos() + v * ang.sin()) * reach);
-            match cam.project(&rim) {
-                Some(px) => {
-                    (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(px.x), x_hi.max(px.x), y_lo.min(px.y), y_hi.max(px.y));
-                }
-                None => {
-                    (x_lo, x_hi) = (uv.x - reach_px, uv.x + reach_px);
-                    (y_lo, y_hi) = (uv.y - reach_px, uv.y + reach_px);
-                    break;
-                }
-            }
-        }
-        // The octagon through the rim points misses ~8 % of the circle's
-        // extent: widen by that and 2 px.
-        let (mx, my) = (0.08 * (x_hi - x_lo) + 2.0, 0.08 * (y_hi - y_lo) + 2.0);
-        let clamp_x = |t: f64| (t.round() as i64).clamp(0, w - 1);
-        let clamp_y = |t: f64| (t.round() as i64).clamp(0, h - 1);
-        let (xa, xb) =
-            (clamp_x((x_lo - mx).max(uv.x - reach_px - 2.0)), clamp_x((x_hi + mx).min(uv.x + reach_px + 2.0)));
-        let (ya, yb) =
-            (clamp_y((y_lo - my).max(uv.y - reach_px - 2.0)), clamp_y((y_hi + my).min(uv.y + reach_px + 2.0)));
-        for y in ya..=yb {
-            for x in xa..=xb {
-                let k = self.cloud.index[(y * w + x) as usize];
-                if k == u32::MAX {
-                    continue;
-                }
-                let q = self.cloud.target[k as usize].2;
-                let d = q - c;
-                if d.dot(&n).abs() > p.support_band_m {
-                    continue;
-                }
-                let (du, dv) = (d.dot(&u), d.dot(&v));
-                let rr = du * du + dv * dv;
-                if rr > reach * reach {
-                    continue;
-                }
-                if rr <= r * r {
-                    disc.push(q);
-                }
-                // The pixel covers about ±half_px around its point: mark
-                // every cell that square overlaps, so the mask's boundary
-                // pixels (centres half a pixel inside the true edge) do not
-                // shrink the support.
-                let span = |t: f64| {
-                    let lo = ((t - half_px - 0.5 * cell) / cell).ceil() as i64;
-                    let hi = ((t + half_px + 0.5 * cell) / cell).floor() as i64;
-                    (lo + cells, hi + cells)
-                };
-                let ((u0, u1), (v0, v1)) = (span(du), span(dv));
-                for iv in v0.max(0)..=v1.min(side as i64 - 1) {
-                    for iu in u0.max(0)..=u1.min(side as i64 - 1) {
-                        hit[iv as usize * side + iu as usize] = true;
-                    }
-                }
-            }
-        }
-        let mut total = 0usize;
-        let mut covered = 0usize;
+        let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let u = n.cross(&t).normalize();
+        let v = n.cross(&u);
+        let rot = camera_from_container.rotation;
+        let (cu, cv, cn) = (rot * u, rot * v, rot * n);
         let depth = self.input.depth.as_slice();
-        let missing_supports = |du: f64, dv: f64| {
-            let Some(px) = cam.project(&(camera_from_container * (c + u * du + v * dv))) else { return false };
+        let pixel = |q: &Point3<f64>| -> Option<usize> {
+            let px = cam.project(q)?;
             let (x, y) = (px.x.round() as i64, px.y.round() as i64);
-            if x < 0 || y < 0 || x >= w || y >= h {
-                return false;
-            }
-            let i = (y * w + x) as usize;
-            self.mask[i] && depth[i] <= 0.0
+            (x >= 0 && y >= 0 && x < w && y < h).then(|| (y * w + x) as usize)
         };
-        for iv in 0..side {
-            for iu in 0..side {
-                let (du, dv) = ((iu as f64 - cells as f64) * cell, (iv as f64 - cells as f64) * cell);
-                if du * du + dv * dv <= r * r {
-                    total += 1;
-                    let hit = hit[iv * side + iu] || (p.missing_depth_supports && missing_supports(du, dv));
-                    covered += hit as usize;
+        // In front of the observed surface (or where nothing was measured).
+        let tau = p.depth_tolerance_m;
+        let in_front = |q: &Point3<f64>| pixel(q).is_none_or(|i| depth[i] <= 0.0 || q.z < depth[i] as f64 + tau);
+        let behind = |q: &Point3<f64>| {
+            pixel(q).is_some_and(|i| {
+                if depth[i] > 0.0 {
+                    q.z > depth[i] as f64 - tau
+                } else {
+                    p.missing_depth_supports && self.surface_mask[i]
+                }
+            })
+        };
+        let step = r / (DISC_GRID as f64 / 2.0);
+        let half = (DISC_GRID / 2) as i64;
+        let (mut total, mut covered) = (0usize, 0usize);
+        let mut disc = Vec::with_capacity(DISC_GRID * DISC_GRID);
+        for iv in -half..=half {
+            for iu in -half..=half {
+                let (du, dv) = (iu as f64 * step, iv as f64 * step);
+                if du * du + dv * dv > r * r {
+                    continue;
+                }
+                total += 1;
+                let s_cam = c_cam + cu * du + cv * dv;
+                let Some(i) = pixel(&s_cam) else { continue };
+                let k = self.cloud.surface_index[i];
+                if k == u32::MAX {
+                    covered += (p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0) as usize;
+                    continue;
+                }
+                let (outside, inside) = (s_cam + cn * band, s_cam - cn * band);
+                if in_front(&outside) && behind(&inside) {
+                    covered += 1;
+                    disc.push(self.cloud.surface[k as usize]);
                 }
             }
         }
-        (covered as f64 / total.max(1) as f64, plane_rms(&disc))
+        let centroid = (!disc.is_empty())
+            .then(|| Point3::from(disc.iter().fold(Vector3::zeros(), |acc, q| acc + q.coords) / disc.len() as f64));
+        SealEstimate { support: covered as f64 / total.max(1) as f64, plane_rms_m: plane_rms(&disc), centroid }
     }
 
     /// Re-fits a seal-search candidate to the surface under its cup: the
@@ -155,11 +117,11 @@ impl Ctx<'_> {
         let stride = if rad >= 8 { 2 } else { 1 };
         for y in ((v0 - rad).max(0)..=(v0 + rad).min(h - 1)).step_by(stride) {
             for x in ((u0 - rad).max(0)..=(u0 + rad).min(w - 1)).step_by(stride) {
-                let k = self.cloud.index[(y * w + x) as usize];
+                let k = self.cloud.surface_index[(y * w + x) as usize];
                 if k == u32::MAX {
                     continue;
                 }
-                let q = self.cloud.target[k as usize].2;
+                let q = self.cloud.surface[k as usize];
                 if (q - c).norm_squared() <= r * r {
                     pts.push(q);
                 }
@@ -180,6 +142,16 @@ impl Ctx<'_> {
         let c_new = c - n * (c.coords - fit.mean).dot(&n);
         Some((c_new, a_new))
     }
+}
+
+/// The seal estimate of one cup placement.
+pub(crate) struct SealEstimate {
+    /// Fraction of the disc samples supported.
+    pub(crate) support: f64,
+    /// RMS of the supporting surface points from their plane, m.
+    pub(crate) plane_rms_m: f64,
+    /// Mean of the supporting surface points (container frame).
+    pub(crate) centroid: Option<Point3<f64>>,
 }
 
 /// Least-squares plane of a point set.

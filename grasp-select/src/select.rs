@@ -100,6 +100,12 @@ pub(crate) struct Cloud {
     /// container's walls and floor are left out (the walls are checked as
     /// boxes).
     pub(crate) others: Vec<Point3<f64>>,
+    /// The surface the seal estimate sees (container frame): the points of
+    /// the whole mask ([`GraspParams::seal_on_full_mask`]) or of the eroded
+    /// one.
+    pub(crate) surface: Vec<Point3<f64>>,
+    /// Pixel index → index into `surface` (`u32::MAX` = none).
+    pub(crate) surface_index: Vec<u32>,
 }
 
 fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
@@ -163,8 +169,9 @@ pub(crate) struct Ctx<'a> {
     pub(crate) cloud: Cloud,
     pub(crate) container_from_world: Isometry3<f64>,
     pub(crate) container_from_camera: Isometry3<f64>,
-    /// The target mask after erosion.
-    pub(crate) mask: Vec<bool>,
+    /// The mask of the surface the seal estimate sees (see
+    /// [`Cloud::surface`]).
+    pub(crate) surface_mask: Vec<bool>,
     pub(crate) walls: Vec<(Pose, Cuboid)>,
 }
 
@@ -261,22 +268,14 @@ fn to_pose(iso: &Isometry3<f64>) -> Pose {
     )
 }
 
-/// Selects ranked suction grasps for one target.
-///
-/// With [`GraspParams::use_seal_score`] (default) only candidates whose cup
-/// seals and whose approach is clear are returned, best first. Without it,
-/// the robot's plain heuristics: every candidate in heuristic order.
-///
-/// # Errors
-/// [`GraspError::SizeMismatch`] / [`GraspError::NonFinite`] for bad input,
-/// [`GraspError::EmptyMask`], [`GraspError::NoValidDepth`],
-/// [`GraspError::NoSeal`] (e.g. an object narrower than the cup),
-/// [`GraspError::AllBlocked`].
-pub fn select_grasps(
-    input: &GraspInput<'_>,
+/// Checks the input and builds the selection context: the eroded mask, the
+/// target's and the other objects' points, the container's walls, the
+/// heuristic order and the object height.
+fn prepare<'a>(
+    input: &'a GraspInput<'a>,
     object: &ObjectSettings,
-    params: &GraspParams,
-) -> Result<Vec<GraspCandidate>> {
+    params: &'a GraspParams,
+) -> Result<(Ctx<'a>, Vec<Heuristic>, f64)> {
     let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
     if input.mask.len() != w * h {
         return Err(GraspError::SizeMismatch(format!("mask has {} values, depth is {w}x{h}", input.mask.len())));
@@ -303,7 +302,14 @@ pub fn select_grasps(
     }
     let container_from_world = input.container.world_from_container.inverse();
     let container_from_camera = container_from_world * input.world_from_camera;
-    let mut cloud = Cloud { target: Vec::new(), index: vec![u32::MAX; w * h], others: Vec::new() };
+    let full_surface = params.seal_on_full_mask && object.erode_px > 0;
+    let mut cloud = Cloud {
+        target: Vec::new(),
+        index: vec![u32::MAX; w * h],
+        others: Vec::new(),
+        surface: Vec::new(),
+        surface_index: vec![u32::MAX; w * h],
+    };
     let half = input.container.size_m * 0.5;
     // Rigid transforms as matrix + translation (cheaper per point than the
     // quaternion form), and per-pixel rays (pixel centres, distortion handled
@@ -326,7 +332,8 @@ pub fn select_grasps(
         for (x, &z) in row.iter().enumerate() {
             let i = y * w + x;
             let others_sample = !raw[i] && x % 2 == 0 && y % 2 == 0;
-            if z <= 0.0 || !(mask[i] || others_sample) {
+            let surface = if full_surface { raw[i] } else { mask[i] };
+            if z <= 0.0 || !(surface || mask[i] || others_sample) {
                 continue;
             }
             let pc = if plain {
@@ -335,10 +342,14 @@ pub fn select_grasps(
                 cam.back_project(Point2::new(x as f64, y as f64), z as f64)
             };
             let q = Point3::from(r_cc * pc.coords + t_cc);
+            if surface {
+                cloud.surface_index[i] = cloud.surface.len() as u32;
+                cloud.surface.push(q);
+            }
             if mask[i] {
                 cloud.index[i] = cloud.target.len() as u32;
                 cloud.target.push((i, pc, q));
-            } else {
+            } else if !raw[i] {
                 // Other objects lie inside the container, clear of its walls
                 // (which the capsule-vs-wall test covers); points on or
                 // beyond the walls, floor, shelf ceiling, or in front of a
@@ -375,124 +386,239 @@ pub fn select_grasps(
             )
         })
         .collect();
-    let ctx = Ctx { input, params, cloud, container_from_world, container_from_camera, mask, walls };
-    // (heuristic, rank, contact, approach) in the container frame.
-    type Raw = (Heuristic, usize, Point3<f64>, Unit<Vector3<f64>>);
-    let mut raw_candidates: Vec<Raw> = Vec::new();
+    let surface_mask = if full_surface { raw } else { mask };
+    let ctx = Ctx { input, params, cloud, container_from_world, container_from_camera, surface_mask, walls };
+    Ok((ctx, order, object_height))
+}
+
+/// Selects ranked suction grasps for one target.
+///
+/// With [`GraspParams::use_seal_score`] (default) only candidates whose cup
+/// seals and whose approach is clear are returned, best first. Without it,
+/// the robot's plain heuristics: every candidate in heuristic order.
+///
+/// # Errors
+/// [`GraspError::SizeMismatch`] / [`GraspError::NonFinite`] for bad input,
+/// [`GraspError::EmptyMask`], [`GraspError::NoValidDepth`],
+/// [`GraspError::NoSeal`] (e.g. an object narrower than the cup),
+/// [`GraspError::AllBlocked`].
+pub fn select_grasps(
+    input: &GraspInput<'_>,
+    object: &ObjectSettings,
+    params: &GraspParams,
+) -> Result<Vec<GraspCandidate>> {
+    let (ctx, order, object_height) = prepare(input, object, params)?;
+    let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
+    let (depth, cam) = (input.depth.as_slice(), input.intrinsics);
+    let mut raw_candidates: Vec<RawCandidate> = Vec::new();
     for (rank, hh) in order.iter().enumerate() {
         let c = match hh {
             Heuristic::Top => ctx.top(object.top_grasp_high, object_height),
             Heuristic::Center => ctx.center(),
-            Heuristic::SealSearch => None,
+            Heuristic::SealSearch | Heuristic::Given => None,
         };
         if let Some((p, a)) = c {
             raw_candidates.push((*hh, rank, p, a));
         }
     }
-    if params.use_seal_score {
-        let n = ctx.cloud.target.len();
-        let step = (n / params.seal_search_samples.max(1)).max(1);
+    if !params.use_seal_score {
+        let mut out: Vec<GraspCandidate> = raw_candidates.into_iter().map(|r| ctx.scored(r)).collect();
+        out.iter_mut().for_each(|c| ctx.check_clearance(c));
+        return Ok(out);
+    }
+    let n = ctx.cloud.target.len();
+    // Uniform samples of the surface, then its most interior points
+    // (where a cup disc fits best), 1 cm apart at the median depth.
+    let step = (n / params.seal_search_samples.max(1)).max(1);
+    let mut ks: Vec<usize> = (step / 2..n).step_by(step).collect();
+    if params.interior_samples > 0 {
+        let mut zs: Vec<f64> = ctx.cloud.target.iter().map(|t| t.1.z).collect();
+        let z_med = percentile(&mut zs, 0.5).max(0.05);
+        let spacing_px = (0.01 * cam.fx() / z_med).round().max(1.0) as usize;
+        let interior = crate::interior::interior_pixels(
+            &ctx.cloud.index,
+            depth,
+            w,
+            h,
+            params.depth_step_m as f32,
+            params.interior_samples,
+            spacing_px,
+        );
+        ks.extend(interior.into_iter().map(|i| ctx.cloud.index[i] as usize));
+    }
+    ctx.seal_search(&ks, order.len(), &mut raw_candidates);
+    let mut round = ctx.rank(raw_candidates);
+    if round.kept.is_empty() && params.fallback_samples > 0 {
+        // Nothing clear and sealing: search the surface densely (narrow
+        // faces and crowded objects have few good spots).
+        let step = (n / params.fallback_samples).max(1);
+        let ks: Vec<usize> = (step / 3..n).step_by(step).collect();
+        let mut more = Vec::new();
+        ctx.seal_search(&ks, order.len(), &mut more);
+        let second = ctx.rank(more);
+        round = Round {
+            kept: second.kept,
+            sealing: round.sealing + second.sealing,
+            best_support: round.best_support.max(second.best_support),
+        };
+    }
+    if round.sealing == 0 {
+        return Err(GraspError::NoSeal { best_support: round.best_support, required: params.min_support });
+    }
+    if round.kept.is_empty() {
+        return Err(GraspError::AllBlocked { candidates: round.sealing });
+    }
+    Ok(round.kept)
+}
+
+/// Scores grasps the caller proposes (e.g. from a learned grasp network or
+/// a teleoperator) with the same seal estimate and swept-volume clearance
+/// check that [`select_grasps`] applies to its own candidates, in the given
+/// order: each comes back with [`Heuristic::Given`], its score parts, and
+/// `seals` / `clear` set (nothing is dropped or re-ranked).
+/// `contact_world` is the point the cup touches, `approach_world` the
+/// direction it moves in (normalised here).
+///
+/// # Errors
+/// The input errors of [`select_grasps`], and [`GraspError::NonFinite`] for
+/// a non-finite or zero-length grasp.
+pub fn evaluate_grasps(
+    input: &GraspInput<'_>,
+    object: &ObjectSettings,
+    params: &GraspParams,
+    grasps: &[(Point3<f64>, Vector3<f64>)],
+) -> Result<Vec<GraspCandidate>> {
+    let (ctx, _, _) = prepare(input, object, params)?;
+    let cfw = ctx.container_from_world;
+    grasps
+        .iter()
+        .map(|(p, a)| {
+            let approach = Unit::try_new(cfw.rotation * a, 1e-12)
+                .filter(|a| a.iter().chain(p.iter()).all(|v| v.is_finite()))
+                .ok_or_else(|| GraspError::NonFinite("grasp contact or approach".into()))?;
+            let mut c = ctx.scored((Heuristic::Given, 0, cfw * p, approach));
+            ctx.check_clearance(&mut c);
+            Ok(c)
+        })
+        .collect()
+}
+
+/// A proposed grasp before scoring: (heuristic, its rank in the object's
+/// order, contact, approach), container frame.
+type RawCandidate = (Heuristic, usize, Point3<f64>, Unit<Vector3<f64>>);
+
+/// The outcome of scoring one set of candidates.
+struct Round {
+    /// Clear, sealing candidates, best first (at most `max_candidates`).
+    kept: Vec<GraspCandidate>,
+    /// Number of sealing candidates.
+    sealing: usize,
+    /// Best cup-disc support among all candidates.
+    best_support: f64,
+}
+
+impl Ctx<'_> {
+    /// Seal-search candidates at the target points `ks` (indices into the
+    /// cloud): approach against the pixel normal, refit to the plane under
+    /// the cup, and the preferred axes when the surface faces one.
+    fn seal_search(&self, ks: &[usize], rank: usize, out: &mut Vec<RawCandidate>) {
+        let params = self.params;
         // The end effector's preferred approach axes (container frame):
         // straight down, and into the shelf through its opening.
         let mut axes = vec![-Vector3::z_axis()];
-        if input.container.kind == ContainerKind::Shelf {
+        if self.input.container.kind == ContainerKind::Shelf {
             axes.push(Vector3::x_axis());
         }
         let max_tilt = params.max_axis_tilt_rad.cos();
-        // Uniform samples of the surface, then its most interior points
-        // (where a cup disc fits best), 1 cm apart at the median depth.
-        let mut ks: Vec<usize> = (step / 2..n).step_by(step).collect();
-        if params.interior_samples > 0 {
-            let mut zs: Vec<f64> = ctx.cloud.target.iter().map(|t| t.1.z).collect();
-            let z_med = percentile(&mut zs, 0.5).max(0.05);
-            let spacing_px = (0.01 * cam.fx() / z_med).round().max(1.0) as usize;
-            let interior = crate::interior::interior_pixels(
-                &ctx.cloud.index,
-                depth,
-                w,
-                h,
-                params.depth_step_m as f32,
-                params.interior_samples,
-                spacing_px,
-            );
-            ks.extend(interior.into_iter().map(|i| ctx.cloud.index[i] as usize));
-        }
-        for k in ks {
-            let t = &ctx.cloud.target[k];
-            if let Some(a) = ctx.normal_cont(t.0).and_then(|nn| ctx.approach_from_normal(nn)) {
+        for &k in ks {
+            let t = &self.cloud.target[k];
+            if let Some(a) = self.normal_cont(t.0).and_then(|nn| self.approach_from_normal(nn)) {
                 let (c, a) =
-                    if params.refine_on_plane { ctx.refine_on_plane(&t.2, &a).unwrap_or((t.2, a)) } else { (t.2, a) };
-                raw_candidates.push((Heuristic::SealSearch, order.len(), c, a));
+                    if params.refine_on_plane { self.refine_on_plane(&t.2, &a).unwrap_or((t.2, a)) } else { (t.2, a) };
+                out.push((Heuristic::SealSearch, rank, c, a));
                 // A suction cup complies with a tilted surface: also try the
                 // preferred axes when the surface faces one of them.
                 for ax in &axes {
                     if a.dot(ax) >= max_tilt && a.dot(ax) < 1.0 - 1e-9 {
-                        raw_candidates.push((Heuristic::SealSearch, order.len(), t.2, *ax));
+                        out.push((Heuristic::SealSearch, rank, t.2, *ax));
                     }
                 }
             }
         }
     }
-    let cwr = input.container.world_from_container.rotation;
-    let mut out: Vec<GraspCandidate> = raw_candidates
-        .into_iter()
-        .map(|(heuristic, rank, p, a)| {
-            let (support, rms) = ctx.seal(&p, &a);
-            let seals = support >= params.min_support && rms <= params.max_plane_rms_m;
-            let score = support - 10.0 * rms - 0.02 * rank as f64;
-            GraspCandidate {
-                contact_world: ctx.world(&p),
-                approach_world: Unit::new_normalize(cwr * a.into_inner()),
-                finger_axis_world: Unit::new_normalize(cwr * a.into_inner()),
-                heuristic,
-                score,
-                parts: ScoreParts {
-                    support,
-                    plane_rms_m: rms,
-                    blocking_points: 0,
-                    hits_container: false,
-                    bend_rad: 0.0,
-                    heuristic_rank: rank,
-                },
-                seals,
-                clear: false,
+
+    /// The candidate with its seal estimate and score (clearance unchecked).
+    fn scored(&self, (heuristic, rank, p, a): RawCandidate) -> GraspCandidate {
+        let params = self.params;
+        let cwr = self.input.container.world_from_container.rotation;
+        let mut p = p;
+        let mut est = self.seal(&p, &a);
+        // Seal search may slide the cup towards the middle of the area that
+        // supports it (a narrow face, a disc half over an edge).
+        if heuristic == Heuristic::SealSearch {
+            for _ in 0..params.recentre_steps {
+                let Some(centroid) = est.centroid.filter(|_| est.support < 1.0 && est.support >= 0.3) else { break };
+                let moved = self.seal(&centroid, &a);
+                if moved.support <= est.support {
+                    break;
+                }
+                (p, est) = (centroid, moved);
             }
-        })
-        .collect();
-    let clearance = |c: &mut GraspCandidate| {
-        let p = ctx.container_from_world * c.contact_world;
-        let a = Unit::new_normalize(ctx.container_from_world.rotation * c.approach_world.into_inner());
-        let cl = ctx.clearance(&p, &a);
+        }
+        let (support, rms) = (est.support, est.plane_rms_m);
+        let seals = support >= params.min_support && rms <= params.max_plane_rms_m;
+        let score = support - 10.0 * rms - 0.02 * rank as f64;
+        let approach_world = Unit::new_normalize(cwr * a.into_inner());
+        GraspCandidate {
+            contact_world: self.world(&p),
+            approach_world,
+            finger_axis_world: approach_world,
+            heuristic,
+            score,
+            parts: ScoreParts {
+                support,
+                plane_rms_m: rms,
+                blocking_points: 0,
+                hits_container: false,
+                bend_rad: 0.0,
+                heuristic_rank: rank,
+            },
+            seals,
+            clear: false,
+        }
+    }
+
+    /// Fills in the candidate's clearance (swept volume) fields.
+    fn check_clearance(&self, c: &mut GraspCandidate) {
+        let p = self.container_from_world * c.contact_world;
+        let a = Unit::new_normalize(self.container_from_world.rotation * c.approach_world.into_inner());
+        let cl = self.clearance(&p, &a);
         c.parts.blocking_points = cl.blocking;
         c.parts.hits_container = cl.hits_container;
         c.parts.bend_rad = cl.bend_rad;
+        let cwr = self.input.container.world_from_container.rotation;
         c.finger_axis_world = Unit::new_normalize(cwr * cl.finger_axis.into_inner());
-        c.clear = cl.is_clear(params);
-    };
-    if !params.use_seal_score {
-        out.iter_mut().for_each(clearance);
-        return Ok(out);
+        c.clear = cl.is_clear(self.params);
     }
-    if !out.iter().any(|c| c.seals) {
-        let best = out.iter().map(|c| c.parts.support).fold(0.0, f64::max);
-        return Err(GraspError::NoSeal { best_support: best, required: params.min_support });
-    }
-    out.retain(|c| c.seals);
-    out.sort_by(|a, b| b.score.total_cmp(&a.score));
-    // Clearance only for the best sealing candidates, until enough are clear.
-    let sealing = out.len();
-    let mut kept = Vec::new();
-    for mut c in out {
-        clearance(&mut c);
-        if c.clear {
-            kept.push(c);
-            if kept.len() >= params.max_candidates {
-                break;
+
+    /// Scores the candidates, keeps the sealing ones best first and checks
+    /// their clearance until `max_candidates` are clear.
+    fn rank(&self, raw: Vec<RawCandidate>) -> Round {
+        let mut out: Vec<GraspCandidate> = raw.into_iter().map(|r| self.scored(r)).collect();
+        let best_support = out.iter().map(|c| c.parts.support).fold(0.0, f64::max);
+        out.retain(|c| c.seals);
+        out.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let sealing = out.len();
+        let mut kept = Vec::new();
+        for mut c in out {
+            self.check_clearance(&mut c);
+            if c.clear {
+                kept.push(c);
+                if kept.len() >= self.params.max_candidates {
+                    break;
+                }
             }
         }
+        Round { kept, sealing, best_support }
     }
-    if kept.is_empty() {
-        return Err(GraspError::AllBlocked { candidates: sealing });
-    }
-    Ok(kept)
 }

@@ -11,6 +11,8 @@ pub enum Heuristic {
     /// This crate's addition: the best-sealing point found by sampling the
     /// object's surface.
     SealSearch,
+    /// Supplied by the caller and only scored ([`crate::evaluate_grasps`]).
+    Given,
 }
 
 /// Per-object grasp settings (the robot's per-object YAML hints).
@@ -70,6 +72,20 @@ pub struct GraspParams {
     /// Points within this distance of the disc plane count as support, m
     /// (4 mm: about what a bellows cup's lip bridges).
     pub support_band_m: f64,
+    /// The seal estimate sees the whole mask as the object's surface; the
+    /// erosion ([`ObjectSettings::erode_px`]) only keeps candidate contacts
+    /// and the heuristics away from the mask boundary. `false`: the eroded
+    /// mask everywhere (for segmentations that bleed past the object).
+    pub seal_on_full_mask: bool,
+    /// Depth noise the seal's z-buffer test allows, m: a disc sample is
+    /// supported when the point `support_band_m` outside the disc is in
+    /// front of the observed surface and the point as far inside behind
+    /// it, each within this tolerance.
+    pub depth_tolerance_m: f64,
+    /// Times a seal-search candidate's cup may slide to the mean of the
+    /// surface points supporting it while that raises its support (0 =
+    /// never).
+    pub recentre_steps: usize,
     /// A masked pixel without depth supports the cup disc (the mask says
     /// the object is there; the sensor did not measure it).
     pub missing_depth_supports: bool,
@@ -98,6 +114,11 @@ pub struct GraspParams {
     /// Extra [`Heuristic::SealSearch`] candidates at the target's most
     /// interior points (farthest from its mask boundary and depth steps).
     pub interior_samples: usize,
+    /// When the first round (heuristics, seal search, interior points)
+    /// finds no clear, sealing candidate, seal search samples this many
+    /// more surface points (narrow faces and crowded objects have few good
+    /// spots); 0 = no second round.
+    pub fallback_samples: usize,
     /// A depth jump between neighbouring target pixels larger than this is
     /// a boundary for the interior points, m.
     pub depth_step_m: f64,
@@ -124,6 +145,9 @@ impl Default for GraspParams {
             min_support: 0.9,
             max_plane_rms_m: 0.003,
             support_band_m: 0.004,
+            seal_on_full_mask: true,
+            depth_tolerance_m: 0.002,
+            recentre_steps: 2,
             missing_depth_supports: true,
             sweep_radius_m: 0.02,
             finger_radius_m: 0.015,
@@ -136,6 +160,7 @@ impl Default for GraspParams {
             interior_samples: 16,
             refine_on_plane: true,
             depth_step_m: 0.01,
+            fallback_samples: 512,
             max_candidates: 5,
             max_axis_tilt_rad: 0.0,
             use_seal_score: true,
