@@ -263,9 +263,12 @@ fn place(rng: &mut Rng, placer: &Placer, c: &Container, h: &Vector3<f64>) -> Opt
         let cub = Cuboid::new(Vector::new(h.x as f32 + 0.001, h.y as f32 + 0.001, h.z as f32 + 0.001));
         for _ in 0..80 {
             if !placer.collides(&to_pose(&iso), &cub) {
-                // Must stay below the container's top.
+                // Must stay below the container's top: a shelf bin's
+                // ceiling (rising in steps must not carry the object through
+                // it to rest on top), a tote's rim plus 5 cm of heap.
                 let top = lowest_z(&iso, h) + 2.0 * (iso.translation.vector.z - lowest_z(&iso, h));
-                if top <= floor_z + cs.z + 0.05 {
+                let limit = if c.open_side == OpenSide::Front { cs.z } else { cs.z + 0.05 };
+                if top <= floor_z + limit {
                     return Some(iso);
                 }
                 break;
@@ -488,6 +491,25 @@ mod tests {
                 }
                 let low = lowest_z(&s.objects[i].world_from_object, &s.objects[i].half_extents_m);
                 assert!(low >= floor - 1e-6, "below the floor");
+            }
+        }
+    }
+
+    #[test]
+    fn shelf_objects_stay_under_the_bin_ceiling() {
+        // Rising until free once carried objects through the ceiling to
+        // rest on top of it.
+        for seed in 0..40 {
+            let s = Scene::generate(SceneKind::Shelf, seed);
+            let ceiling = s.container.world_from_container.translation.vector.z + s.container.size_m.z;
+            for o in &s.objects {
+                let low = lowest_z(&o.world_from_object, &o.half_extents_m);
+                let top = low + 2.0 * (o.world_from_object.translation.vector.z - low);
+                assert!(
+                    top <= ceiling + 1e-6,
+                    "seed {seed}: {} reaches {top:.3} above the ceiling {ceiling:.3}",
+                    o.class_name
+                );
             }
         }
     }
