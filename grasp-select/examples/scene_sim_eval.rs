@@ -66,6 +66,12 @@ struct Args {
     /// Override the sweep radius, m (diagnostics).
     #[arg(long)]
     sweep_radius: Option<f64>,
+    /// Override the fallback seal-search samples (diagnostics).
+    #[arg(long)]
+    fallback: Option<usize>,
+    /// Override the floor margin, m (diagnostics; negative keeps floor points).
+    #[arg(long, allow_hyphen_values = true)]
+    floor_margin: Option<f64>,
     /// Override the minimum cup-disc support (diagnostics).
     #[arg(long)]
     min_support: Option<f64>,
@@ -194,6 +200,12 @@ fn main() {
     if let Some(b) = args.support_band {
         seal.support_band_m = b;
     }
+    if let Some(f) = args.fallback {
+        seal.fallback_samples = f;
+    }
+    if let Some(m) = args.floor_margin {
+        seal.floor_margin_m = m;
+    }
     if let Some(m) = args.min_support {
         seal.min_support = m;
     }
@@ -311,7 +323,8 @@ fn main() {
                     lenient_real += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
-                            "real fail: contact dist {:.4} parts {:?} h {:?}",
+                            "real wrong #{n} {kind:?} {}: contact dist {:.4} parts {:?} h {:?}",
+                            o.class_name,
                             truth.distance(c[0].contact_world),
                             c[0].parts,
                             c[0].heuristic

@@ -342,6 +342,11 @@ fn prepare<'a>(
                 cam.back_project(Point2::new(x as f64, y as f64), z as f64)
             };
             let q = Point3::from(r_cc * pc.coords + t_cc);
+            if q.z < params.floor_margin_m && (surface || mask[i]) {
+                // The container's floor seen through or past the target
+                // (a transparent object, a mask bleeding onto the floor).
+                continue;
+            }
             if surface {
                 cloud.surface_index[i] = cloud.surface.len() as u32;
                 cloud.surface.push(q);

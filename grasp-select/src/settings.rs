@@ -77,6 +77,10 @@ pub struct GraspParams {
     /// and the heuristics away from the mask boundary. `false`: the eroded
     /// mask everywhere (for segmentations that bleed past the object).
     pub seal_on_full_mask: bool,
+    /// Masked points less than this above the container's floor are the
+    /// floor (seen through a transparent object, or a mask bleeding onto
+    /// it) and are left out, m; a negative value keeps them.
+    pub floor_margin_m: f64,
     /// Depth noise the seal's z-buffer test allows, m: a disc sample is
     /// supported when the point `support_band_m` outside the disc is in
     /// front of the observed surface and the point as far inside behind
@@ -146,6 +150,7 @@ impl Default for GraspParams {
             max_plane_rms_m: 0.003,
             support_band_m: 0.004,
             seal_on_full_mask: true,
+            floor_margin_m: 0.003,
             depth_tolerance_m: 0.002,
             recentre_steps: 2,
             missing_depth_supports: true,
