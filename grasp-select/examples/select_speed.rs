@@ -30,6 +30,9 @@ struct Args {
     /// Turn off the plane refit of seal-search candidates (comparison).
     #[arg(long)]
     no_refine: bool,
+    /// Turn off the dense second seal-search round (comparison).
+    #[arg(long)]
+    no_fallback: bool,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -39,8 +42,11 @@ fn main() -> anyhow::Result<()> {
     for u in &mut rig.units {
         u.color = CameraIntrinsics::new(fx, fx, 319.5, 239.5, 640, 480)?;
     }
-    let params = GraspParams { refine_on_plane: !args.no_refine, ..GraspParams::default() };
-    let (mut times, mut found) = (Vec::new(), 0usize);
+    let mut params = GraspParams { refine_on_plane: !args.no_refine, ..GraspParams::default() };
+    if args.no_fallback {
+        params.fallback_samples = 0;
+    }
+    let (mut times, mut prepare, mut found) = (Vec::new(), Vec::new(), 0usize);
     for k in 0..args.scenes {
         let kind = if k % 2 == 0 { SceneKind::Shelf } else { SceneKind::Tote };
         let scene = Scene::generate(kind, 1000 + k);
@@ -64,33 +70,43 @@ fn main() -> anyhow::Result<()> {
                 container: &container,
             };
             let settings = ObjectSettings::apc2016(o.class_name);
-            let mut t_obj = Vec::new();
+            let (mut t_obj, mut t_prep) = (Vec::new(), Vec::new());
             let mut ok = false;
             for _ in 0..args.repeats.max(1) {
                 let t0 = Instant::now();
                 ok = select_grasps(&input, &settings, &params).is_ok();
                 t_obj.push(t0.elapsed().as_secs_f64() * 1e3);
+                // Scoring no grasp: the input checks, erosion and point
+                // clouds every selection starts with.
+                let t0 = Instant::now();
+                let _ = grasp_select::evaluate_grasps(&input, &settings, &params, &[]);
+                t_prep.push(t0.elapsed().as_secs_f64() * 1e3);
             }
             t_obj.sort_by(f64::total_cmp);
+            t_prep.sort_by(f64::total_cmp);
             times.push(t_obj[t_obj.len() / 2]);
+            prepare.push(t_prep[t_prep.len() / 2]);
             found += ok as usize;
         }
     }
     times.sort_by(f64::total_cmp);
-    let pct = |q: f64| times[((times.len() - 1) as f64 * q) as usize];
+    prepare.sort_by(f64::total_cmp);
+    let pct = |v: &[f64], q: f64| v[((v.len() - 1) as f64 * q) as usize];
     if args.json {
         println!(
-            "{{\"targets\": {}, \"with_grasp\": {found}, \"median_ms\": {:.2}, \"p90_ms\": {:.2}}}",
+            "{{\"targets\": {}, \"with_grasp\": {found}, \"median_ms\": {:.2}, \"p90_ms\": {:.2}, \"prepare_median_ms\": {:.2}}}",
             times.len(),
-            pct(0.5),
-            pct(0.9)
+            pct(&times, 0.5),
+            pct(&times, 0.9),
+            pct(&prepare, 0.5)
         );
     } else {
         println!(
-            "{} targets ({found} with a grasp): median {:.2} ms, p90 {:.2} ms per target",
+            "{} targets ({found} with a grasp): median {:.2} ms, p90 {:.2} ms per target; preparation (checks, erosion, point clouds) median {:.2} ms",
             times.len(),
-            pct(0.5),
-            pct(0.9)
+            pct(&times, 0.5),
+            pct(&times, 0.9),
+            pct(&prepare, 0.5)
         );
     }
     Ok(())

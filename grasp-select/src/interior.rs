@@ -1,15 +1,18 @@
 //! Interior points of the target: where a suction cup disc is most likely
 //! to fit (far from the mask boundary and from depth discontinuities).
 
+use crate::pixels::PixelIndex;
+
 /// Chamfer (3-4) distance, in units of ⅓ pixel, of every target pixel to
 /// the nearest pixel that is not target or lies across a depth step larger
 /// than `step_m` from its neighbour; then up to `k` pixels, most interior
 /// first, each at least `spacing_px` from those already picked. Returns
 /// pixel indices.
 ///
-/// `index[i] != u32::MAX` marks target pixels; `depth` is row-major metres.
+/// Pixels with an entry in `index` are the target's; `depth` is the
+/// row-major `w × h` image, metres.
 pub(crate) fn interior_pixels(
-    index: &[u32],
+    index: &PixelIndex,
     depth: &[f32],
     w: usize,
     h: usize,
@@ -20,14 +23,7 @@ pub(crate) fn interior_pixels(
     if k == 0 {
         return Vec::new();
     }
-    let (mut x0, mut x1, mut y0, mut y1) = (w, 0, h, 0);
-    for (i, _) in index.iter().enumerate().filter(|(_, v)| **v != u32::MAX) {
-        let (x, y) = (i % w, i / w);
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
-    }
-    if x0 > x1 {
-        return Vec::new();
-    }
+    let Some((x0, y0, x1, y1)) = index.bbox() else { return Vec::new() };
     // Work in the bounding box plus a one-pixel border of "outside".
     let (bw, bh) = (x1 - x0 + 3, y1 - y0 + 3);
     const FAR: u32 = u32::MAX / 2;
@@ -36,16 +32,20 @@ pub(crate) fn interior_pixels(
         for bx in 1..bw - 1 {
             let (x, y) = (x0 + bx - 1, y0 + by - 1);
             let i = y * w + x;
-            if index[i] == u32::MAX {
+            let (xi, yi) = (x as i64, y as i64);
+            if index.get(xi, yi) == PixelIndex::NONE {
                 continue;
             }
             let z = depth[i];
             // A depth step to a 4-neighbour makes this pixel a boundary.
-            let step = |j: usize| index[j] != u32::MAX && (depth[j] - z).abs() > step_m;
-            let on_step = (x > 0 && step(i - 1))
-                || (x + 1 < w && step(i + 1))
-                || (y > 0 && step(i - w))
-                || (y + 1 < h && step(i + w));
+            let step = |dx: i64, dy: i64| {
+                let j = (i as i64 + dy * w as i64 + dx) as usize;
+                index.get(xi + dx, yi + dy) != PixelIndex::NONE && (depth[j] - z).abs() > step_m
+            };
+            let on_step = (x > 0 && step(-1, 0))
+                || (x + 1 < w && step(1, 0))
+                || (y > 0 && step(0, -1))
+                || (y + 1 < h && step(0, 1));
             if !on_step {
                 d[by * bw + bx] = FAR;
             }
@@ -108,11 +108,11 @@ mod tests {
         let (w, h) = (40, 30);
         // A 20 × 20 square at (10..30, 5..25) whose left quarter is 5 cm
         // nearer: its centre is in the right part's middle, not at x = 20.
-        let mut index = vec![u32::MAX; w * h];
+        let mut index = PixelIndex::new(10, 5, 29, 24);
         let mut depth = vec![0.0f32; w * h];
         for y in 5..25 {
             for x in 10..30 {
-                index[y * w + x] = 0;
+                index.set(x, y, 0);
                 depth[y * w + x] = if x < 15 { 0.95 } else { 1.0 };
             }
         }
@@ -126,6 +126,6 @@ mod tests {
         let p = interior_pixels(&index, &depth, w, h, 0.01, 2, 6);
         let d2 = (p[0] % w).abs_diff(p[1] % w).pow(2) + (p[0] / w).abs_diff(p[1] / w).pow(2);
         assert!(d2 >= 36);
-        assert!(interior_pixels(&vec![u32::MAX; w * h], &depth, w, h, 0.01, 3, 1).is_empty());
+        assert!(interior_pixels(&PixelIndex::new(1, 1, 0, 0), &depth, w, h, 0.01, 3, 1).is_empty());
     }
 }

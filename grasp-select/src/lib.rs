@@ -63,6 +63,7 @@
 
 mod error;
 mod interior;
+mod pixels;
 #[cfg(feature = "ur10")]
 pub mod reach;
 mod seal;

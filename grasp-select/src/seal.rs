@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, Point3, Unit, Vector3};
 
+use crate::pixels::PixelIndex;
 use crate::select::Ctx;
 
 /// Grid points across the cup disc's diameter for the seal estimate
@@ -42,16 +43,17 @@ impl Ctx<'_> {
         let rot = camera_from_container.rotation;
         let (cu, cv, cn) = (rot * u, rot * v, rot * n);
         let depth = self.input.depth.as_slice();
-        let pixel = |q: &Point3<f64>| -> Option<usize> {
+        let pixel = |q: &Point3<f64>| -> Option<(i64, i64, usize)> {
             let px = cam.project(q)?;
             let (x, y) = (px.x.round() as i64, px.y.round() as i64);
-            (x >= 0 && y >= 0 && x < w && y < h).then(|| (y * w + x) as usize)
+            (x >= 0 && y >= 0 && x < w && y < h).then(|| (x, y, (y * w + x) as usize))
         };
         // In front of the observed surface (or where nothing was measured).
         let tau = p.depth_tolerance_m;
-        let in_front = |q: &Point3<f64>| pixel(q).is_none_or(|i| depth[i] <= 0.0 || q.z < depth[i] as f64 + tau);
+        let in_front =
+            |q: &Point3<f64>| pixel(q).is_none_or(|(_, _, i)| depth[i] <= 0.0 || q.z < depth[i] as f64 + tau);
         let behind = |q: &Point3<f64>| {
-            pixel(q).is_some_and(|i| {
+            pixel(q).is_some_and(|(_, _, i)| {
                 if depth[i] > 0.0 {
                     q.z > depth[i] as f64 - tau
                 } else {
@@ -71,9 +73,9 @@ impl Ctx<'_> {
                 }
                 total += 1;
                 let s_cam = c_cam + cu * du + cv * dv;
-                let Some(i) = pixel(&s_cam) else { continue };
-                let k = self.cloud.surface_index[i];
-                if k == u32::MAX {
+                let Some((x, y, i)) = pixel(&s_cam) else { continue };
+                let k = self.cloud.surface_index.get(x, y);
+                if k == PixelIndex::NONE {
                     covered += (p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0) as usize;
                     continue;
                 }
@@ -117,8 +119,8 @@ impl Ctx<'_> {
         let stride = if rad >= 8 { 2 } else { 1 };
         for y in ((v0 - rad).max(0)..=(v0 + rad).min(h - 1)).step_by(stride) {
             for x in ((u0 - rad).max(0)..=(u0 + rad).min(w - 1)).step_by(stride) {
-                let k = self.cloud.surface_index[(y * w + x) as usize];
-                if k == u32::MAX {
+                let k = self.cloud.surface_index.get(x, y);
+                if k == PixelIndex::NONE {
                     continue;
                 }
                 let q = self.cloud.surface[k as usize];

@@ -7,6 +7,7 @@ use parry3d::shape::Cuboid;
 use rgbd_fusion::{CameraIntrinsics, DepthImage};
 
 use crate::error::{GraspError, Result};
+use crate::pixels::PixelIndex;
 use crate::settings::{GraspParams, Heuristic, ObjectSettings};
 
 /// Shelf bin or tote.
@@ -94,9 +95,9 @@ pub struct GraspCandidate {
 pub(crate) struct Cloud {
     /// Masked pixels with depth: (pixel index, camera point, container point).
     pub(crate) target: Vec<(usize, Point3<f64>, Point3<f64>)>,
-    /// Pixel index → index into `target` (`u32::MAX` = none).
-    pub(crate) index: Vec<u32>,
-    /// Other objects' valid points (world), subsampled; points on the
+    /// Pixel → index into `target`.
+    pub(crate) index: PixelIndex,
+    /// Other objects' valid points (container frame), subsampled; points on the
     /// container's walls and floor are left out (the walls are checked as
     /// boxes).
     pub(crate) others: Vec<Point3<f64>>,
@@ -104,8 +105,8 @@ pub(crate) struct Cloud {
     /// the whole mask ([`GraspParams::seal_on_full_mask`]) or of the eroded
     /// one.
     pub(crate) surface: Vec<Point3<f64>>,
-    /// Pixel index → index into `surface` (`u32::MAX` = none).
-    pub(crate) surface_index: Vec<u32>,
+    /// Pixel → index into `surface`.
+    pub(crate) surface_index: PixelIndex,
 }
 
 fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
@@ -172,6 +173,7 @@ pub(crate) struct Ctx<'a> {
     /// The mask of the surface the seal estimate sees (see
     /// [`Cloud::surface`]).
     pub(crate) surface_mask: Vec<bool>,
+    /// The container's walls (and shelf lip) as boxes, container frame.
     pub(crate) walls: Vec<(Pose, Cuboid)>,
 }
 
@@ -293,7 +295,14 @@ fn prepare<'a>(
         return Err(GraspError::InvalidParameter("cup and sweep radii must be positive".into()));
     }
     let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
-    if !raw.iter().any(|&b| b) {
+    // The mask's bounding box: target and surface points lie inside it.
+    let (mut bx0, mut by0, mut bx1, mut by1) = (w, h, 0, 0);
+    for (y, row) in raw.chunks_exact(w).enumerate() {
+        if let (Some(a), Some(b)) = (row.iter().position(|&v| v), row.iter().rposition(|&v| v)) {
+            (bx0, bx1, by0, by1) = (bx0.min(a), bx1.max(b), by0.min(y), by1.max(y));
+        }
+    }
+    if bx0 > bx1 {
         return Err(GraspError::EmptyMask);
     }
     let mut mask = erode(&raw, w, h, object.erode_px);
@@ -305,10 +314,10 @@ fn prepare<'a>(
     let full_surface = params.seal_on_full_mask && object.erode_px > 0;
     let mut cloud = Cloud {
         target: Vec::new(),
-        index: vec![u32::MAX; w * h],
+        index: PixelIndex::new(bx0, by0, bx1, by1),
         others: Vec::new(),
         surface: Vec::new(),
-        surface_index: vec![u32::MAX; w * h],
+        surface_index: PixelIndex::new(bx0, by0, bx1, by1),
     };
     let half = input.container.size_m * 0.5;
     // Rigid transforms as matrix + translation (cheaper per point than the
@@ -316,7 +325,6 @@ fn prepare<'a>(
     // by the intrinsics) only for the pixels that are used.
     let affine = |iso: &Isometry3<f64>| (iso.rotation.to_rotation_matrix().into_inner(), iso.translation.vector);
     let (r_cc, t_cc) = affine(&container_from_camera);
-    let (r_wc, t_wc) = affine(&input.world_from_camera);
     let depth = input.depth.as_slice();
     let cam = input.intrinsics;
     // Ray components per column / row for distortion-free cameras.
@@ -325,48 +333,60 @@ fn prepare<'a>(
         (0..h).map(|y| (y as f64 - cam.cy()) / cam.fy()).collect(),
     );
     let plain = cam.distortion().is_none();
-    let shelf = input.container.kind == ContainerKind::Shelf;
-    let front = if shelf { -half.x } else { -half.x + 0.01 };
-    for y in 0..h {
-        let row = &depth[y * w..(y + 1) * w];
-        for (x, &z) in row.iter().enumerate() {
+    let camera_point = |x: usize, y: usize, z: f32| {
+        if plain {
+            Point3::new(ray_x[x] * z as f64, ray_y[y] * z as f64, z as f64)
+        } else {
+            cam.back_project(Point2::new(x as f64, y as f64), z as f64)
+        }
+    };
+    // The target (eroded mask) and the surface the seal estimate sees.
+    for y in by0..=by1 {
+        for x in bx0..=bx1 {
             let i = y * w + x;
-            let others_sample = !raw[i] && x % 2 == 0 && y % 2 == 0;
-            let surface = if full_surface { raw[i] } else { mask[i] };
-            if z <= 0.0 || !(surface || mask[i] || others_sample) {
+            let (z, surface) = (depth[i], if full_surface { raw[i] } else { mask[i] });
+            if z <= 0.0 || !(surface || mask[i]) {
                 continue;
             }
-            let pc = if plain {
-                Point3::new(ray_x[x] * z as f64, ray_y[y] * z as f64, z as f64)
-            } else {
-                cam.back_project(Point2::new(x as f64, y as f64), z as f64)
-            };
+            let pc = camera_point(x, y, z);
             let q = Point3::from(r_cc * pc.coords + t_cc);
-            if q.z < params.floor_margin_m && (surface || mask[i]) {
+            if q.z < params.floor_margin_m {
                 // The container's floor seen through or past the target
                 // (a transparent object, a mask bleeding onto the floor).
                 continue;
             }
             if surface {
-                cloud.surface_index[i] = cloud.surface.len() as u32;
+                cloud.surface_index.set(x, y, cloud.surface.len() as u32);
                 cloud.surface.push(q);
             }
             if mask[i] {
-                cloud.index[i] = cloud.target.len() as u32;
+                cloud.index.set(x, y, cloud.target.len() as u32);
                 cloud.target.push((i, pc, q));
-            } else if !raw[i] {
-                // Other objects lie inside the container, clear of its walls
-                // (which the capsule-vs-wall test covers); points on or
-                // beyond the walls, floor, shelf ceiling, or in front of a
-                // shelf bin's opening are the container or its surroundings.
-                let inside = q.z > 0.01
-                    && q.y.abs() < half.y - 0.01
-                    && q.x < half.x - 0.01
-                    && q.x > front
-                    && (!shelf || q.z < input.container.size_m.z - 0.01);
-                if inside {
-                    cloud.others.push(Point3::from(r_wc * pc.coords + t_wc));
-                }
+            }
+        }
+    }
+    // Other objects, every other pixel in both directions. They lie inside
+    // the container, clear of its walls (which the capsule-vs-wall test
+    // covers); points on or beyond the walls, floor, shelf ceiling, or in
+    // front of a shelf bin's opening are the container or its surroundings.
+    let shelf = input.container.kind == ContainerKind::Shelf;
+    let front = if shelf { -half.x } else { -half.x + 0.01 };
+    for y in (0..h).step_by(2) {
+        for x in (0..w).step_by(2) {
+            let i = y * w + x;
+            let z = depth[i];
+            if z <= 0.0 || raw[i] {
+                continue;
+            }
+            let pc = camera_point(x, y, z);
+            let q = Point3::from(r_cc * pc.coords + t_cc);
+            let inside = q.z > 0.01
+                && q.y.abs() < half.y - 0.01
+                && q.x < half.x - 0.01
+                && q.x > front
+                && (!shelf || q.z < input.container.size_m.z - 0.01);
+            if inside {
+                cloud.others.push(q);
             }
         }
     }
@@ -386,7 +406,7 @@ fn prepare<'a>(
         .into_iter()
         .map(|(c, hh)| {
             (
-                to_pose(&(input.container.world_from_container * nalgebra::Translation3::from(c))),
+                to_pose(&Isometry3::from(nalgebra::Translation3::from(c))),
                 Cuboid::new(Vector::new(hh.x as f32, hh.y as f32, hh.z as f32)),
             )
         })
@@ -449,7 +469,7 @@ pub fn select_grasps(
             params.interior_samples,
             spacing_px,
         );
-        ks.extend(interior.into_iter().map(|i| ctx.cloud.index[i] as usize));
+        ks.extend(interior.into_iter().map(|i| ctx.cloud.index.get((i % w) as i64, (i / w) as i64) as usize));
     }
     ctx.seal_search(&ks, order.len(), &mut raw_candidates);
     let mut round = ctx.rank(raw_candidates);

@@ -156,9 +156,7 @@ impl Ctx<'_> {
     /// inside them (counted up to `max_blocking_points + 1`: beyond that the
     /// sweep is blocked anyway).
     fn segments_clearance(&self, segs: &[(Point3<f64>, Point3<f64>, f64)]) -> (usize, bool) {
-        let world: Vec<(Point3<f64>, Point3<f64>, f64)> =
-            segs.iter().map(|(a, b, r)| (self.world(a), self.world(b), *r)).collect();
-        let hits = world.iter().any(|&(a0, a1, rad)| {
+        let hits = segs.iter().any(|&(a0, a1, rad)| {
             let cap = Capsule::new(
                 Vector::new(a0.x as f32, a0.y as f32, a0.z as f32),
                 Vector::new(a1.x as f32, a1.y as f32, a1.z as f32),
@@ -175,7 +173,7 @@ impl Ctx<'_> {
         }
         let cap_count = self.params.max_blocking_points.saturating_add(1);
         let mut blocking = 0;
-        for &(a0, a1, rad) in &world {
+        for &(a0, a1, rad) in segs {
             let axis = a1 - a0;
             let len2 = axis.norm_squared().max(1e-12);
             let (lo, hi) = (a0.inf(&a1) - Vector3::repeat(rad), a0.sup(&a1) + Vector3::repeat(rad));
