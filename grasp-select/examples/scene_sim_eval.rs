@@ -66,6 +66,15 @@ struct Args {
     /// Override the sweep radius, m (diagnostics).
     #[arg(long)]
     sweep_radius: Option<f64>,
+    /// Override the recentring steps (diagnostics).
+    #[arg(long)]
+    recentre_steps: Option<usize>,
+    /// Override the interior samples (diagnostics).
+    #[arg(long)]
+    interior_samples: Option<usize>,
+    /// Override the seal's depth tolerance, m (diagnostics).
+    #[arg(long)]
+    depth_tolerance: Option<f64>,
     /// Override the fallback seal-search samples (diagnostics).
     #[arg(long)]
     fallback: Option<usize>,
@@ -199,6 +208,15 @@ fn main() {
     }
     if let Some(b) = args.support_band {
         seal.support_band_m = b;
+    }
+    if let Some(r) = args.recentre_steps {
+        seal.recentre_steps = r;
+    }
+    if let Some(k) = args.interior_samples {
+        seal.interior_samples = k;
+    }
+    if let Some(t) = args.depth_tolerance {
+        seal.depth_tolerance_m = t;
     }
     if let Some(f) = args.fallback {
         seal.fallback_samples = f;

@@ -152,7 +152,7 @@ impl Default for GraspParams {
             seal_on_full_mask: true,
             floor_margin_m: 0.003,
             depth_tolerance_m: 0.002,
-            recentre_steps: 2,
+            recentre_steps: 4,
             missing_depth_supports: true,
             sweep_radius_m: 0.02,
             finger_radius_m: 0.015,
