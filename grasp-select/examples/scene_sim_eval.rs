@@ -13,8 +13,8 @@
 //! crosses the approach line within ±4 mm of the sample.
 //!
 //! - "ideal": exact depth; "realistic": the SR300 sensor depth registered
-//!   into the colour camera; "heuristics_only_ideal": the robot's plain
-//!   heuristics (first candidate, no seal score) on exact depth.
+//!   into the colour camera; "heuristics_only_ideal" / "_realistic": the
+//!   robot's plain heuristics (first candidate, no seal score) on either.
 //! - "sealable_ideal": the fraction of targets with at least one
 //!   ground-truth sealing contact among up to 400 visible pixels, each
 //!   approached along its true normal and not from below (an upper bound
@@ -234,6 +234,7 @@ fn main() {
     let (mut n, mut ok_ideal, mut ok_real, mut ok_plain) = (0usize, 0usize, 0usize, 0usize);
     let (mut n_sealable, mut n_sealable_lenient) = (0usize, 0usize);
     let (mut lenient_ideal, mut lenient_real, mut lenient_plain) = (0usize, 0usize, 0usize);
+    let mut ok_plain_real = 0usize;
     let mut times = Vec::new();
     let mut failures: std::collections::BTreeMap<String, usize> = Default::default();
     let mut k = 0u64;
@@ -355,6 +356,9 @@ fn main() {
                 ok_plain += truth.accepts(&first, plain.cup_radius_m, true) as usize;
                 lenient_plain += truth.accepts(&first, plain.cup_radius_m, false) as usize;
             }
+            if let Some(first) = run(&registered, &plain).ok().and_then(|c| c.first().copied()) {
+                ok_plain_real += truth.accepts(&first, plain.cup_radius_m, true) as usize;
+            }
         }
     }
     let f = |ok: usize| ok as f64 / n.max(1) as f64;
@@ -362,6 +366,7 @@ fn main() {
         "ideal": {"success": f(ok_ideal), "targets": n},
         "realistic": {"success": f(ok_real), "targets": n},
         "heuristics_only_ideal": {"success": f(ok_plain), "targets": n},
+        "heuristics_only_realistic": {"success": f(ok_plain_real), "targets": n},
         "sealable_ideal": f(n_sealable),
         "distance_criterion": {
             "ideal": f(lenient_ideal),
