@@ -4,9 +4,10 @@
 mod common;
 
 use common::{exact_input, flat_box, mask_of, object, setup};
-use grasp_select::{GraspError, GraspParams, Heuristic, ObjectSettings, evaluate_grasps, select_grasps};
+use grasp_select::{Container, GraspError, GraspParams, Heuristic, ObjectSettings, evaluate_grasps, select_grasps};
 use nalgebra::{Isometry3, Point3, Vector3};
 use scene_sim::mesh::Mesh;
+use scene_sim::render::{Rig, UnitFrame};
 use scene_sim::scene::SceneKind;
 
 #[test]
@@ -53,13 +54,18 @@ fn given_grasps_must_be_finite() {
     }
 }
 
+/// A 2 cm high bar of half extents `half` lying on the tote floor (z = 0.3)
+/// at `(x, y)`, seen from 0.6 m above.
+fn tote_bar(half: Vector3<f64>, x: f64, y: f64) -> (UnitFrame, Container, Rig) {
+    let obj = object(Mesh::cuboid(half.cast()), Isometry3::translation(x, y, 0.3 + half.z), half);
+    setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 0.9), Point3::new(0.0, 0.0, 0.3))
+}
+
 #[test]
 fn seal_search_finds_the_centre_line_of_a_narrow_face() {
     // A 20 × 3.4 × 2 cm bar in the tote: a 3 cm cup seals fully only
     // within ±2 mm of its centre line (y = 0.01).
-    let half = Vector3::new(0.1, 0.017, 0.01);
-    let obj = object(Mesh::cuboid(half.cast()), Isometry3::translation(0.0, 0.01, 0.31), half);
-    let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 0.9), Point3::new(0.0, 0.0, 0.3));
+    let (u, container, rig) = tote_bar(Vector3::new(0.1, 0.017, 0.01), 0.0, 0.01);
     let mask = mask_of(&u);
     let input = exact_input(&mask, &u, &rig, &container);
     let search_only = ObjectSettings { heuristics: Some(vec![]), ..Default::default() };
@@ -74,9 +80,7 @@ fn recentring_or_a_dense_second_round_find_a_narrow_face() {
     // A 3.1 cm wide bar (centre line x = 0.01): of four seal-search samples
     // none seals where it lands; sliding each cup to the middle of its
     // supported area makes them seal.
-    let half = Vector3::new(0.0155, 0.1, 0.01);
-    let obj = object(Mesh::cuboid(half.cast()), Isometry3::translation(0.01, 0.0, 0.31), half);
-    let (u, container, rig) = setup(SceneKind::Tote, obj, Point3::new(0.0, 0.0, 0.9), Point3::new(0.0, 0.0, 0.3));
+    let (u, container, rig) = tote_bar(Vector3::new(0.0155, 0.1, 0.01), 0.01, 0.0);
     let mask = mask_of(&u);
     let input = exact_input(&mask, &u, &rig, &container);
     let search_only = ObjectSettings { heuristics: Some(vec![]), ..Default::default() };
