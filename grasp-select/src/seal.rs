@@ -6,15 +6,16 @@ use nalgebra::{Matrix3, Point3, Unit, Vector3};
 use crate::pixels::PixelIndex;
 use crate::select::Ctx;
 
-/// Grid points across the cup disc's diameter for the seal estimate
-/// (about π/4 · 17² ≈ 225 samples inside the disc).
+/// Grid steps across the cup disc's diameter for the seal estimate: a
+/// square grid of spacing `cup_radius_m / 8`, about π · 8² ≈ 200 samples
+/// inside the disc.
 pub(crate) const DISC_GRID: usize = 16;
 
 impl Ctx<'_> {
     /// Cup-disc support and plane RMS of a candidate (container frame).
     ///
     /// The disc (radius `cup_radius_m`, plane ⊥ approach through the
-    /// contact) is sampled on a grid of about [`DISC_GRID`]² points. A
+    /// contact) is sampled on a square grid ([`DISC_GRID`] steps across). A
     /// sample is supported when the observed surface crosses the approach
     /// line through it within `support_band_m` of the disc — the point
     /// `support_band_m` outside the disc is in front of the surface the

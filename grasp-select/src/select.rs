@@ -291,9 +291,7 @@ fn prepare<'a>(
     if !pose_is_finite(&input.world_from_camera) || !pose_is_finite(&input.container.world_from_container) {
         return Err(GraspError::NonFinite("pose".into()));
     }
-    if !(params.cup_radius_m > 0.0 && params.sweep_radius_m > 0.0 && params.min_support.is_finite()) {
-        return Err(GraspError::InvalidParameter("cup and sweep radii must be positive".into()));
-    }
+    params.validate()?;
     let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
     // The mask's bounding box: target and surface points lie inside it.
     let (mut bx0, mut by0, mut bx1, mut by1) = (w, h, 0, 0);

@@ -1,5 +1,7 @@
 //! Per-object settings and selection parameters.
 
+use crate::error::{GraspError, Result};
+
 /// A way of proposing a grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -170,5 +172,51 @@ impl Default for GraspParams {
             max_axis_tilt_rad: 0.0,
             use_seal_score: true,
         }
+    }
+}
+
+impl GraspParams {
+    /// Checks every value: a mask threshold in `(0, 1]`, positive radii,
+    /// finite non-negative lengths, bands, tolerances and angles, a finite
+    /// floor margin (negative keeps floor points), `min_support` in
+    /// `[0, 1]`.
+    ///
+    /// # Errors
+    /// [`GraspError::InvalidParameter`] naming the first bad value.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str| Err(GraspError::InvalidParameter(name.into()));
+        if !(self.mask_threshold > 0.0 && self.mask_threshold <= 1.0) {
+            return bad("mask_threshold must be in (0, 1]");
+        }
+        for (name, v) in [("cup_radius_m", self.cup_radius_m), ("sweep_radius_m", self.sweep_radius_m)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(&format!("{name} must be positive"));
+            }
+        }
+        let non_negative = [
+            ("low_object_m", self.low_object_m),
+            ("max_plane_rms_m", self.max_plane_rms_m),
+            ("support_band_m", self.support_band_m),
+            ("depth_tolerance_m", self.depth_tolerance_m),
+            ("finger_radius_m", self.finger_radius_m),
+            ("sweep_length_m", self.sweep_length_m),
+            ("cup_length_m", self.cup_length_m),
+            ("max_bend_rad", self.max_bend_rad),
+            ("max_entry_tilt_rad", self.max_entry_tilt_rad),
+            ("depth_step_m", self.depth_step_m),
+            ("max_axis_tilt_rad", self.max_axis_tilt_rad),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(&format!("{name} must be finite and non-negative"));
+            }
+        }
+        if !self.floor_margin_m.is_finite() {
+            return bad("floor_margin_m must be finite");
+        }
+        if !(0.0..=1.0).contains(&self.min_support) {
+            return bad("min_support must be in [0, 1]");
+        }
+        Ok(())
     }
 }

@@ -98,6 +98,19 @@ fn bad_inputs_are_errors() {
     nan[5] = f32::NAN;
     let input = GraspInput { mask: &nan, ..input };
     assert!(matches!(select_grasps(&input, &s, &p), Err(GraspError::NonFinite(_))));
+    // Parameters: NaN, negative or out-of-range values are named.
+    let input = GraspInput { mask: &full, ..input };
+    for bad in [
+        GraspParams { depth_tolerance_m: f64::NAN, ..Default::default() },
+        GraspParams { support_band_m: -0.001, ..Default::default() },
+        GraspParams { cup_radius_m: 0.0, ..Default::default() },
+        GraspParams { min_support: 1.5, ..Default::default() },
+        GraspParams { mask_threshold: 0.0, ..Default::default() },
+        GraspParams { floor_margin_m: f64::INFINITY, ..Default::default() },
+    ] {
+        assert!(matches!(select_grasps(&input, &s, &bad), Err(GraspError::InvalidParameter(_))), "{bad:?}");
+    }
+    assert!(GraspParams::default().validate().is_ok());
 }
 
 #[test]
