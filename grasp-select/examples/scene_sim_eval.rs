@@ -87,8 +87,9 @@ struct Args {
 }
 
 /// Ground-truth cup-disc samples: area-uniform, so the support is the
-/// supported fraction of the disc's area (rings of equal spacing with the
-/// last one on the rim would weigh the rim about twice).
+/// supported fraction of the disc's area (on four rings of 6, 12, 18 and 24
+/// samples with the last on the rim, the rim ring stands for the outer
+/// eighth of the radius, 23 % of the area, but carries 40 % of the samples).
 const DISC_SAMPLES: usize = 64;
 
 struct TrueSurface<'a> {
