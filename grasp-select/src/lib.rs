@@ -64,6 +64,7 @@
 mod error;
 mod interior;
 mod pixels;
+mod rank;
 #[cfg(feature = "ur10")]
 pub mod reach;
 mod seal;
