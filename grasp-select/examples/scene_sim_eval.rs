@@ -66,6 +66,9 @@ struct Args {
     /// Override the sweep radius, m (diagnostics).
     #[arg(long)]
     sweep_radius: Option<f64>,
+    /// Override the unmeasured-support cap (diagnostics).
+    #[arg(long)]
+    max_unmeasured: Option<f64>,
     /// Override the recentring steps (diagnostics).
     #[arg(long)]
     recentre_steps: Option<usize>,
@@ -209,6 +212,9 @@ fn main() {
     }
     if let Some(b) = args.support_band {
         seal.support_band_m = b;
+    }
+    if let Some(m) = args.max_unmeasured {
+        seal.max_unmeasured_support = m;
     }
     if let Some(r) = args.recentre_steps {
         seal.recentre_steps = r;

@@ -64,7 +64,7 @@ impl Ctx<'_> {
         };
         let step = r / (DISC_GRID as f64 / 2.0);
         let half = (DISC_GRID / 2) as i64;
-        let (mut total, mut covered) = (0usize, 0usize);
+        let (mut total, mut covered, mut unmeasured) = (0usize, 0usize, 0usize);
         let mut disc = Vec::with_capacity(DISC_GRID * DISC_GRID);
         for iv in -half..=half {
             for iu in -half..=half {
@@ -77,7 +77,7 @@ impl Ctx<'_> {
                 let Some((x, y, i)) = pixel(&s_cam) else { continue };
                 let k = self.cloud.surface_index.get(x, y);
                 if k == PixelIndex::NONE {
-                    covered += (p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0) as usize;
+                    unmeasured += (p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0) as usize;
                     continue;
                 }
                 let (outside, inside) = (s_cam + cn * band, s_cam - cn * band);
@@ -89,7 +89,10 @@ impl Ctx<'_> {
         }
         let centroid = (!disc.is_empty())
             .then(|| Point3::from(disc.iter().fold(Vector3::zeros(), |acc, q| acc + q.coords) / disc.len() as f64));
-        SealEstimate { support: covered as f64 / total.max(1) as f64, plane_rms_m: plane_rms(&disc), centroid }
+        // Unmeasured samples count up to `max_unmeasured_support` of the disc.
+        let total = total.max(1) as f64;
+        let unmeasured = (unmeasured as f64 / total).min(p.max_unmeasured_support);
+        SealEstimate { support: covered as f64 / total + unmeasured, plane_rms_m: plane_rms(&disc), centroid }
     }
 
     /// Re-fits a seal-search candidate to the surface under its cup: the

@@ -92,6 +92,14 @@ pub struct GraspParams {
     /// surface points supporting it while that raises its support (0 =
     /// never).
     pub recentre_steps: usize,
+    /// At most this fraction of the disc may be supported by masked pixels
+    /// without depth (`missing_depth_supports`; 1 = no cap). A cap keeps a
+    /// black or transparent object the sensor barely measures from sealing
+    /// wherever its mask is, at the price of grasps on surfaces whose depth
+    /// is merely sparse (colour-registered depth has holes): on the
+    /// SR300 evaluation (seed 7) 0.5 turned 15 of 44 wrong grasps into
+    /// typed failures but lost 17 of 226 good ones.
+    pub max_unmeasured_support: f64,
     /// A masked pixel without depth supports the cup disc (the mask says
     /// the object is there; the sensor did not measure it).
     pub missing_depth_supports: bool,
@@ -156,6 +164,7 @@ impl Default for GraspParams {
             depth_tolerance_m: 0.002,
             recentre_steps: 4,
             missing_depth_supports: true,
+            max_unmeasured_support: 1.0,
             sweep_radius_m: 0.02,
             finger_radius_m: 0.015,
             sweep_length_m: 0.3,
@@ -198,6 +207,7 @@ impl GraspParams {
             ("max_plane_rms_m", self.max_plane_rms_m),
             ("support_band_m", self.support_band_m),
             ("depth_tolerance_m", self.depth_tolerance_m),
+            ("max_unmeasured_support", self.max_unmeasured_support),
             ("finger_radius_m", self.finger_radius_m),
             ("sweep_length_m", self.sweep_length_m),
             ("cup_length_m", self.cup_length_m),

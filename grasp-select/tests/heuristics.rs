@@ -172,11 +172,38 @@ fn missing_depth_inside_the_mask_still_supports_the_cup() {
     let with = select_grasps(&input, &settings, &GraspParams::default()).unwrap();
     let top = with.iter().find(|c| c.heuristic == Heuristic::Top).expect("the top grasp is kept");
     assert!(top.parts.support > 0.95, "support {}", top.parts.support);
-    // Without counting masked holes, the disc over the hole loses ~45 %.
-    let strict = GraspParams { missing_depth_supports: false, ..Default::default() };
-    let without = select_grasps(&input, &settings, &GraspParams { use_seal_score: false, ..strict }).unwrap();
+    // Without counting masked holes, the disc loses the part over the hole:
+    // the fraction of the 3 cm disc at the top grasp's contact that lies
+    // within the 2 cm hole (the top grasp snaps next to the hole).
+    let strict = GraspParams { missing_depth_supports: false, use_seal_score: false, ..Default::default() };
+    let without = select_grasps(&input, &settings, &strict).unwrap();
     let top = without.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
-    assert!(top.parts.support < 0.9, "support without hole filling {}", top.parts.support);
+    let c = top.contact_world;
+    let (mut n, mut in_hole) = (0, 0);
+    for i in -100..=100 {
+        for j in -100..=100 {
+            let (dx, dy) = (i as f64 * 0.00015, j as f64 * 0.00015);
+            if dx.hypot(dy) <= 0.015 {
+                n += 1;
+                in_hole += ((c.x + dx).hypot(c.y + dy) < 0.01) as usize;
+            }
+        }
+    }
+    let f = in_hole as f64 / n as f64;
+    assert!(f > 0.2, "the disc covers {f} of the hole");
+    assert!(
+        (top.parts.support - (1.0 - f)).abs() < 0.04,
+        "support without hole filling {} vs {}",
+        top.parts.support,
+        1.0 - f
+    );
+    // With the unmeasured part capped at 15 % of the disc.
+    let capped = GraspParams { max_unmeasured_support: 0.15, ..strict.clone() };
+    let capped = GraspParams { missing_depth_supports: true, ..capped };
+    let c = select_grasps(&input, &settings, &capped).unwrap();
+    let top = c.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
+    let expected = 1.0 - f + f.min(0.15);
+    assert!((top.parts.support - expected).abs() < 0.04, "capped support {} vs {expected}", top.parts.support);
 }
 
 #[test]
