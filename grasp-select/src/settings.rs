@@ -71,8 +71,9 @@ pub struct GraspParams {
     pub min_support: f64,
     /// Maximum RMS distance of the disc points from their plane, m.
     pub max_plane_rms_m: f64,
-    /// Points within this distance of the disc plane count as support, m
-    /// (4 mm: about what a bellows cup's lip bridges).
+    /// A disc sample is supported when the observed surface crosses its
+    /// approach line within this distance of the disc plane, m (4 mm:
+    /// about what a bellows cup's lip bridges).
     pub support_band_m: f64,
     /// The seal estimate sees the whole mask as the object's surface; the
     /// erosion ([`ObjectSettings::erode_px`]) only keeps candidate contacts
