@@ -52,10 +52,9 @@ impl Ctx<'_> {
     }
 
     /// The candidate with its seal estimate and score (clearance unchecked).
-    pub(crate) fn scored(&self, (heuristic, rank, p, a): RawCandidate) -> GraspCandidate {
+    pub(crate) fn scored(&self, (heuristic, rank, mut p, a): RawCandidate) -> GraspCandidate {
         let params = self.params;
         let cwr = self.input.container.world_from_container.rotation;
-        let mut p = p;
         let mut est = self.seal(&p, &a);
         // Seal search may slide the cup towards the middle of the area that
         // supports it (a narrow face, a disc half over an edge).

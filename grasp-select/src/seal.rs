@@ -36,7 +36,7 @@ impl Ctx<'_> {
         let band = p.support_band_m;
         let cam = self.input.intrinsics;
         let (w, h) = (cam.width() as i64, cam.height() as i64);
-        let camera_from_container = self.container_from_camera.inverse();
+        let camera_from_container = self.camera_from_container;
         let c_cam = camera_from_container * c;
         let t = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
         let u = n.cross(&t).normalize();
@@ -53,14 +53,10 @@ impl Ctx<'_> {
         let tau = p.depth_tolerance_m;
         let in_front =
             |q: &Point3<f64>| pixel(q).is_none_or(|(_, _, i)| depth[i] <= 0.0 || q.z < depth[i] as f64 + tau);
+        // A masked pixel without depth that may stand for the surface.
+        let masked_hole = |i: usize| p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0;
         let behind = |q: &Point3<f64>| {
-            pixel(q).is_some_and(|(_, _, i)| {
-                if depth[i] > 0.0 {
-                    q.z > depth[i] as f64 - tau
-                } else {
-                    p.missing_depth_supports && self.surface_mask[i]
-                }
-            })
+            pixel(q).is_some_and(|(_, _, i)| if depth[i] > 0.0 { q.z > depth[i] as f64 - tau } else { masked_hole(i) })
         };
         let step = r / (DISC_GRID as f64 / 2.0);
         let half = (DISC_GRID / 2) as i64;
@@ -77,7 +73,7 @@ impl Ctx<'_> {
                 let Some((x, y, i)) = pixel(&s_cam) else { continue };
                 let k = self.cloud.surface_index.get(x, y);
                 if k == PixelIndex::NONE {
-                    unmeasured += (p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0) as usize;
+                    unmeasured += masked_hole(i) as usize;
                     continue;
                 }
                 let (outside, inside) = (s_cam + cn * band, s_cam - cn * band);
@@ -87,8 +83,7 @@ impl Ctx<'_> {
                 }
             }
         }
-        let centroid = (!disc.is_empty())
-            .then(|| Point3::from(disc.iter().fold(Vector3::zeros(), |acc, q| acc + q.coords) / disc.len() as f64));
+        let centroid = mean(&disc).map(Point3::from);
         // Unmeasured samples count up to `max_unmeasured_support` of the disc.
         let total = total.max(1) as f64;
         let unmeasured = (unmeasured as f64 / total).min(p.max_unmeasured_support);
@@ -110,8 +105,7 @@ impl Ctx<'_> {
     ) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
         let r = self.params.cup_radius_m;
         let cam = self.input.intrinsics;
-        let camera_from_container = self.container_from_camera.inverse();
-        let c_cam = camera_from_container * c;
+        let c_cam = self.camera_from_container * c;
         let uv = cam.project(&c_cam)?;
         let footprint = c_cam.z.max(0.05) / cam.fx();
         let rad = ((r / footprint) * 1.2 + 2.0).min(400.0) as i64;
@@ -177,7 +171,7 @@ impl PlaneFit {
             return None;
         }
         let n = pts.len() as f64;
-        let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+        let mean = mean(pts)?;
         let mut cov = Matrix3::zeros();
         for p in pts {
             let d = p.coords - mean;
@@ -187,6 +181,11 @@ impl PlaneFit {
         let (imin, &lmin) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
         Some(PlaneFit { mean, normal: eig.eigenvectors.column(imin).into_owned(), rms: lmin.max(0.0).sqrt() })
     }
+}
+
+/// Mean of a point set (`None` when empty).
+fn mean(pts: &[Point3<f64>]) -> Option<Vector3<f64>> {
+    (!pts.is_empty()).then(|| pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / pts.len() as f64)
 }
 
 /// RMS distance of points from their least-squares plane (0 for < 3 points).

@@ -110,15 +110,17 @@ pub(crate) struct Cloud {
     pub(crate) surface_index: PixelIndex,
 }
 
-fn erode(mask: &[bool], w: usize, h: usize, radius: usize) -> Vec<bool> {
+/// Erodes `mask` (`w × h`) by `radius` pixels (8-neighbourhood); only its
+/// bounding box `(x0, y0, x1, y1)` (inclusive) can change.
+fn erode(
+    mask: &[bool],
+    w: usize,
+    h: usize,
+    (x0, y0, x1, y1): (usize, usize, usize, usize),
+    radius: usize,
+) -> Vec<bool> {
     let mut m = mask.to_vec();
-    // Only the mask's bounding box can change.
-    let (mut x0, mut x1, mut y0, mut y1) = (w, 0, h, 0);
-    for (i, _) in mask.iter().enumerate().filter(|(_, b)| **b) {
-        let (x, y) = (i % w, i / w);
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
-    }
-    if x0 > x1 {
+    if radius == 0 {
         return m;
     }
     let mut src = m.clone();
@@ -170,7 +172,7 @@ pub(crate) struct Ctx<'a> {
     pub(crate) params: &'a GraspParams,
     pub(crate) cloud: Cloud,
     pub(crate) container_from_world: Isometry3<f64>,
-    pub(crate) container_from_camera: Isometry3<f64>,
+    pub(crate) camera_from_container: Isometry3<f64>,
     /// The mask of the surface the seal estimate sees (see
     /// [`Cloud::surface`]).
     pub(crate) surface_mask: Vec<bool>,
@@ -304,7 +306,7 @@ fn prepare<'a>(
     if bx0 > bx1 {
         return Err(GraspError::EmptyMask);
     }
-    let mut mask = erode(&raw, w, h, object.erode_px);
+    let mut mask = erode(&raw, w, h, (bx0, by0, bx1, by1), object.erode_px);
     if !mask.iter().any(|&b| b) {
         mask = raw.clone();
     }
@@ -411,7 +413,8 @@ fn prepare<'a>(
         })
         .collect();
     let surface_mask = if full_surface { raw } else { mask };
-    let ctx = Ctx { input, params, cloud, container_from_world, container_from_camera, surface_mask, walls };
+    let camera_from_container = container_from_camera.inverse();
+    let ctx = Ctx { input, params, cloud, container_from_world, camera_from_container, surface_mask, walls };
     Ok((ctx, order, object_height))
 }
 
