@@ -180,6 +180,24 @@ fn sealable(truth: &TrueSurface<'_>, view: &GraspInput<'_>, cup_radius: f64, str
     })
 }
 
+/// Targets whose best candidate passes the strict and the looser
+/// (distance) ground-truth test.
+#[derive(Default)]
+struct Tally {
+    strict: usize,
+    lenient: usize,
+}
+
+impl Tally {
+    /// Counts `best` under both tests; returns whether it passes the strict one.
+    fn count(&mut self, truth: &TrueSurface<'_>, best: &GraspCandidate, cup_radius: f64) -> bool {
+        let good = truth.accepts(best, cup_radius, true);
+        self.strict += good as usize;
+        self.lenient += truth.accepts(best, cup_radius, false) as usize;
+        good
+    }
+}
+
 /// The error's variant name (`NoSeal`, `AllBlocked`, …).
 fn failure_kind(e: &GraspError) -> String {
     format!("{e:?}").split([' ', '{']).next().unwrap_or("").to_owned()
@@ -238,10 +256,10 @@ fn main() {
         seal.max_plane_rms_m = b;
     }
     let plain = GraspParams { use_seal_score: false, ..Default::default() };
-    let (mut n, mut ok_ideal, mut ok_real, mut ok_plain) = (0usize, 0usize, 0usize, 0usize);
+    let mut n = 0usize;
     let (mut n_sealable, mut n_sealable_lenient) = (0usize, 0usize);
-    let (mut lenient_ideal, mut lenient_real, mut lenient_plain) = (0usize, 0usize, 0usize);
-    let mut ok_plain_real = 0usize;
+    let (mut ideal_ok, mut real_ok, mut plain_ok, mut plain_real_ok) =
+        (Tally::default(), Tally::default(), Tally::default(), Tally::default());
     let mut times = Vec::new();
     let mut failures: std::collections::BTreeMap<String, usize> = Default::default();
     let mut k = 0u64;
@@ -272,22 +290,15 @@ fn main() {
             let mask: Vec<f32> = u.instance.iter().map(|&i| (i == o.instance_id) as u8 as f32).collect();
             let settings = ObjectSettings::apc2016(o.class_name);
             let truth = TrueSurface::new(o);
-            let run = |depth: &rgbd_fusion::DepthImage, params: &GraspParams| {
-                let input = GraspInput {
-                    mask: &mask,
-                    depth,
-                    intrinsics: &unit.color,
-                    world_from_camera: u.world_from_color,
-                    container: &container,
-                };
-                select_grasps(&input, &settings, params)
-            };
             let exact_view = GraspInput {
                 mask: &mask,
                 depth: &u.depth_exact_color,
                 intrinsics: &unit.color,
                 world_from_camera: u.world_from_color,
                 container: &container,
+            };
+            let run = |depth: &rgbd_fusion::DepthImage, params: &GraspParams| {
+                select_grasps(&GraspInput { depth, ..exact_view }, &settings, params)
             };
             let can_seal = |strict| sealable(&truth, &exact_view, seal.cup_radius_m, strict);
             let feasible = can_seal(true);
@@ -298,9 +309,7 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &ideal {
                 Ok(c) => {
-                    let good = truth.accepts(&c[0], seal.cup_radius_m, true);
-                    ok_ideal += good as usize;
-                    lenient_ideal += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
+                    let good = ideal_ok.count(&truth, &c[0], seal.cup_radius_m);
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "ideal wrong #{n} {kind:?} {} (sealable {feasible}): contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
@@ -320,7 +329,8 @@ fn main() {
                             t.visible_fraction,
                             (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
                         );
-                        let p = GraspParams { use_seal_score: false, seal_search_samples: 48, ..seal.clone() };
+                        // The heuristics' candidates that seal, with their clearance.
+                        let p = GraspParams { use_seal_score: false, ..seal.clone() };
                         if let Ok(c) = run(&u.depth_exact_color, &p) {
                             for c in c.iter().filter(|c| c.seals).take(3) {
                                 let l = container.world_from_container.inverse() * c.contact_world;
@@ -344,9 +354,7 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &real {
                 Ok(c) => {
-                    let good = truth.accepts(&c[0], seal.cup_radius_m, true);
-                    ok_real += good as usize;
-                    lenient_real += truth.accepts(&c[0], seal.cup_radius_m, false) as usize;
+                    let good = real_ok.count(&truth, &c[0], seal.cup_radius_m);
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "real wrong #{n} {kind:?} {}: contact dist {:.4} parts {:?} h {:?}",
@@ -359,26 +367,25 @@ fn main() {
                 }
                 Err(e) => *failures.entry(format!("realistic {}", failure_kind(e))).or_default() += 1,
             }
-            if let Some(first) = run(&u.depth_exact_color, &plain).ok().and_then(|c| c.first().copied()) {
-                ok_plain += truth.accepts(&first, plain.cup_radius_m, true) as usize;
-                lenient_plain += truth.accepts(&first, plain.cup_radius_m, false) as usize;
-            }
-            if let Some(first) = run(&registered, &plain).ok().and_then(|c| c.first().copied()) {
-                ok_plain_real += truth.accepts(&first, plain.cup_radius_m, true) as usize;
+            for (depth, tally) in [(&u.depth_exact_color, &mut plain_ok), (&registered, &mut plain_real_ok)] {
+                if let Some(first) = run(depth, &plain).ok().and_then(|c| c.first().copied()) {
+                    tally.count(&truth, &first, plain.cup_radius_m);
+                }
             }
         }
     }
     let f = |ok: usize| ok as f64 / n.max(1) as f64;
     let json = serde_json::json!({
-        "ideal": {"success": f(ok_ideal), "targets": n},
-        "realistic": {"success": f(ok_real), "targets": n},
-        "heuristics_only_ideal": {"success": f(ok_plain), "targets": n},
-        "heuristics_only_realistic": {"success": f(ok_plain_real), "targets": n},
+        "ideal": {"success": f(ideal_ok.strict), "targets": n},
+        "realistic": {"success": f(real_ok.strict), "targets": n},
+        "heuristics_only_ideal": {"success": f(plain_ok.strict), "targets": n},
+        "heuristics_only_realistic": {"success": f(plain_real_ok.strict), "targets": n},
         "sealable_ideal": f(n_sealable),
         "distance_criterion": {
-            "ideal": f(lenient_ideal),
-            "realistic": f(lenient_real),
-            "heuristics_only_ideal": f(lenient_plain),
+            "ideal": f(ideal_ok.lenient),
+            "realistic": f(real_ok.lenient),
+            "heuristics_only_ideal": f(plain_ok.lenient),
+            "heuristics_only_realistic": f(plain_real_ok.lenient),
             "sealable_ideal": f(n_sealable_lenient),
         },
         "ms_per_target": median(times),
