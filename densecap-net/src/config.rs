@@ -1,0 +1,182 @@
+//! [`DenseCapConfig`]: everything that defines a detector, serialised as
+//! `config.json` in a model directory.
+
+use serde::{Deserialize, Serialize};
+
+use crate::anchors::scaled_anchors;
+use crate::error::DetectError;
+use crate::roi::DENSECAP_ROI_SIZE;
+
+/// Which pretrained backbone extracts the stride-16 features.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BackboneKind {
+    /// EfficientNet-Lite0 to `stage4` (stride 16, 112 channels), ImageNet
+    /// weights from `scripts/fetch-weights.sh`: the CPU default.
+    EfficientNetLite0,
+    /// VGG-16 to `conv5_3` (stride 16, 512 channels), the paper's network;
+    /// weights are the user's torchvision `.pth` (not obtainable here).
+    Vgg16,
+}
+
+impl BackboneKind {
+    /// Channels of the stride-16 feature map.
+    pub fn channels(self) -> usize {
+        match self {
+            Self::EfficientNetLite0 => 112,
+            Self::Vgg16 => 512,
+        }
+    }
+}
+
+/// How depth enters the detector (paper Fig. 4–5). The options combine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct DepthOptions {
+    /// HHA average-pooled to the feature grid and concatenated to the
+    /// features (3 more channels).
+    pub hha_concat: bool,
+    /// A second backbone on the HHA image (initialised from the RGB
+    /// weights), its features concatenated (as many channels again).
+    pub hha_cnn: bool,
+    /// RGB-D segment proposals ([`rgbd_fusion::rgbd_proposals`]) added to the
+    /// RPN's proposals at test time.
+    pub external_proposals: bool,
+}
+
+impl DepthOptions {
+    /// Whether the network needs an HHA image.
+    pub fn needs_hha(&self) -> bool {
+        self.hha_concat || self.hha_cnn
+    }
+}
+
+/// Proposal and output limits (DenseCap's test-time defaults where named).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InferenceParams {
+    /// RPN boxes kept by objectness before NMS.
+    pub pre_nms_top: usize,
+    /// RPN NMS IoU (DenseCap: 0.7).
+    pub rpn_nms_iou: f32,
+    /// Proposals passed to the recognition head (DenseCap: 1000).
+    pub proposals: usize,
+    /// Smallest proposal side in input pixels.
+    pub min_box_px: f32,
+    /// Final per-class NMS IoU (DenseCap: 0.3).
+    pub final_nms_iou: f32,
+    /// Detections returned per image at most.
+    pub max_detections: usize,
+    /// Detections below this score are dropped.
+    pub min_score: f32,
+}
+
+impl Default for InferenceParams {
+    fn default() -> Self {
+        Self {
+            pre_nms_top: 6000,
+            rpn_nms_iou: 0.7,
+            proposals: 1000,
+            min_box_px: 4.0,
+            final_nms_iou: 0.3,
+            max_detections: 100,
+            min_score: 1e-3,
+        }
+    }
+}
+
+/// A detector's definition: backbone, classes, input size, anchors, depth
+/// use and inference limits. Saved as `config.json` of a model directory;
+/// a model whose config differs from the one asked for is a typed error.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DenseCapConfig {
+    /// Feature extractor.
+    pub backbone: BackboneKind,
+    /// Object class names (class id = index); background is implicit.
+    pub classes: Vec<String>,
+    /// The input's longest side in pixels (the image is scaled to it; paper: 720).
+    pub longest_side_px: usize,
+    /// Anchor sizes `(w, h)` in input pixels.
+    pub anchors: Vec<(f32, f32)>,
+    /// RoI samples per side (DenseCap: 7).
+    pub roi_size: usize,
+    /// Dropout in the recognition head (released: 0.5).
+    pub dropout: f64,
+    /// Depth options.
+    pub depth: DepthOptions,
+    /// Test-time limits.
+    pub inference: InferenceParams,
+}
+
+/// Feature stride of both backbones.
+pub const FEATURE_STRIDE: usize = 16;
+/// The paper's input size (longest side, px).
+pub const PAPER_LONGEST_SIDE_PX: usize = 720;
+
+impl DenseCapConfig {
+    /// The CPU default: EfficientNet-Lite0, 720 px, DenseCap anchors, 300
+    /// proposals into the head (a third of DenseCap's 1000, for speed on a
+    /// CPU: the head costs ≈ 11 MFLOP per proposal).
+    pub fn fast(classes: Vec<String>) -> Self {
+        Self {
+            backbone: BackboneKind::EfficientNetLite0,
+            classes,
+            longest_side_px: PAPER_LONGEST_SIDE_PX,
+            anchors: scaled_anchors(PAPER_LONGEST_SIDE_PX),
+            roi_size: DENSECAP_ROI_SIZE,
+            dropout: 0.5,
+            depth: DepthOptions::default(),
+            inference: InferenceParams { proposals: 300, ..InferenceParams::default() },
+        }
+    }
+
+    /// The paper's configuration: VGG-16 to conv5_3, 720 px, 1000 proposals.
+    pub fn paper(classes: Vec<String>) -> Self {
+        Self { backbone: BackboneKind::Vgg16, inference: InferenceParams::default(), ..Self::fast(classes) }
+    }
+
+    /// Channels of the features the RPN and the RoI sampler see.
+    pub fn feature_channels(&self) -> usize {
+        let c = self.backbone.channels();
+        c + if self.depth.hha_cnn { c } else { 0 } + if self.depth.hha_concat { 3 } else { 0 }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<(), DetectError> {
+        let bad = |field, message: String| Err(DetectError::InvalidConfig { field, message });
+        if self.classes.is_empty() {
+            return bad("classes", "at least one class is needed".into());
+        }
+        if self.longest_side_px < 2 * FEATURE_STRIDE {
+            return bad("longest_side_px", format!("{} is below {}", self.longest_side_px, 2 * FEATURE_STRIDE));
+        }
+        if self.anchors.is_empty() || self.anchors.iter().any(|&(w, h)| !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0)) {
+            return bad("anchors", "need at least one anchor with finite positive sizes".into());
+        }
+        if self.roi_size == 0 {
+            return bad("roi_size", "must be ≥ 1".into());
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return bad("dropout", format!("{} is not in [0, 1)", self.dropout));
+        }
+        let p = &self.inference;
+        for (field, v) in [("inference.rpn_nms_iou", p.rpn_nms_iou), ("inference.final_nms_iou", p.final_nms_iou)] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(field, format!("{v} is not in [0, 1]"));
+            }
+        }
+        if p.proposals == 0 || p.pre_nms_top == 0 || p.max_detections == 0 {
+            return bad("inference", "proposals, pre_nms_top and max_detections must be ≥ 1".into());
+        }
+        if !p.min_box_px.is_finite() || !p.min_score.is_finite() {
+            return bad("inference", "min_box_px and min_score must be finite".into());
+        }
+        Ok(())
+    }
+
+    /// The network input size `(w, h)` for an image of `width × height`.
+    pub fn input_size(&self, width: u32, height: u32) -> (usize, usize) {
+        let s = self.longest_side_px as f64 / width.max(height).max(1) as f64;
+        (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
+    }
+}

@@ -1,0 +1,164 @@
+//! Labelled frames from folders in the APC 2016 vision-toolbox layout (the
+//! shared real APC bin, `scene-sim` data sets, a user's own recordings):
+//! `frame-N.color.png`, registered `frame-N.depth.png`, `cam.info.txt` and
+//! `segm/frame-N.segm.png` (value = 6 × 1-based class index into the data
+//! set's full class list, 0 = background). When an `instance/` folder
+//! exists (scene-sim writes one), every instance is its own box; otherwise
+//! all pixels of a class form one box (the toolbox's one-object-per-class
+//! bins).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use rgbd_fusion::datasets::apc::ApcScene;
+use rgbd_fusion::io::read_gray8_png;
+use rgbd_fusion::hha::hha_gupta;
+use rgbd_fusion::{DepthImage, RgbImage};
+
+use crate::boxes::{BoxXyxy, boxes_of_labels};
+use crate::error::DetectError;
+use crate::metrics::GroundTruth;
+
+/// The toolbox's label scale: stored value = 6 × class index.
+pub const TOOLBOX_LABEL_SCALE: u8 = 6;
+
+/// One labelled frame.
+#[derive(Debug, Clone)]
+pub struct LabelledFrame {
+    /// Id (running over everything loaded).
+    pub image_id: u64,
+    /// Frame name, e.g. `frame-000003`.
+    pub name: String,
+    /// Colour.
+    pub rgb: RgbImage,
+    /// Registered depth.
+    pub depth: DepthImage,
+    /// HHA of the registered depth, when asked for.
+    pub hha: Option<RgbImage>,
+    /// `(class id, box)` per object (class id = index into the class list).
+    pub objects: Vec<(usize, BoxXyxy)>,
+    /// Classes the container is known to hold (`cam.info.txt`'s object
+    /// list, mapped to class ids), for the informed setting.
+    pub known: BTreeSet<usize>,
+}
+
+impl LabelledFrame {
+    /// The ground truth as metric input.
+    pub fn ground_truth(&self) -> Vec<GroundTruth> {
+        self.objects.iter().map(|&(class, bbox)| GroundTruth { image_id: self.image_id, class, bbox }).collect()
+    }
+}
+
+/// Reads a class list: one name per line, or the first column of a
+/// tab-separated table with a header starting `object` (e.g. the shared
+/// `apc2016-objects.tsv`). Blank lines and `#` comments are skipped.
+///
+/// # Errors
+/// I/O errors; [`DetectError::InvalidInput`] for an empty list.
+pub fn read_class_list(path: impl AsRef<Path>) -> Result<Vec<String>, DetectError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| DetectError::io(path, e))?;
+    let names: Vec<String> = text
+        .lines()
+        .map(|l| l.split('\t').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty() && !l.starts_with('#') && *l != "object")
+        .map(str::to_owned)
+        .collect();
+    if names.is_empty() {
+        return Err(DetectError::InvalidInput(format!("{}: no class names", path.display())));
+    }
+    Ok(names)
+}
+
+/// Loads the frames `range` (indices into the folder's sorted frame list;
+/// `None` = all) of a toolbox-layout folder. Frames whose label file is
+/// missing are skipped (unlabelled). `first_id` is the first image id.
+///
+/// # Errors
+/// Unreadable files, a label value that is not a multiple of 6 or names no
+/// class of `classes`, an object of `cam.info.txt` not in `classes`, sizes
+/// that disagree.
+pub fn load_toolbox_frames(
+    dir: impl AsRef<Path>,
+    classes: &[String],
+    range: Option<std::ops::Range<usize>>,
+    with_hha: bool,
+    first_id: u64,
+) -> Result<Vec<LabelledFrame>, DetectError> {
+    let scene = ApcScene::open(dir.as_ref())?;
+    let known: BTreeSet<usize> = scene
+        .info()
+        .objects
+        .iter()
+        .map(|o| {
+            classes.iter().position(|c| c == o).ok_or_else(|| {
+                DetectError::InvalidInput(format!("{}: object {o} is not in the class list", dir.as_ref().display()))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let range = range.unwrap_or(0..scene.frames().len());
+    let mut out = Vec::new();
+    for index in range {
+        let Some(name) = scene.frames().get(index).cloned() else {
+            return Err(DetectError::InvalidInput(format!(
+                "frame index {index} out of range ({} frames in {})",
+                scene.frames().len(),
+                scene.dir().display()
+            )));
+        };
+        if !scene.dir().join("segm").join(format!("{name}.segm.png")).is_file() {
+            continue;
+        }
+        let rgb = scene.color(index)?;
+        let depth = scene.registered_depth(index)?;
+        let labels = scene.labels(index)?;
+        if (labels.width, labels.height) != (rgb.width(), rgb.height()) {
+            return Err(DetectError::InvalidInput(format!("{name}: labels and colour differ in size")));
+        }
+        let class_of = |v: u8| -> Result<u32, DetectError> {
+            if v == 0 {
+                return Ok(0);
+            }
+            if v % TOOLBOX_LABEL_SCALE != 0 || (v / TOOLBOX_LABEL_SCALE) as usize > classes.len() {
+                return Err(DetectError::InvalidInput(format!(
+                    "{name}: label value {v} is not 6 × a class index of the {} classes",
+                    classes.len()
+                )));
+            }
+            Ok((v / TOOLBOX_LABEL_SCALE) as u32)
+        };
+        let class_map: Vec<u32> = labels.data.iter().map(|&v| class_of(v)).collect::<Result<_, _>>()?;
+        let instance_path = scene.dir().join("instance").join(format!("{name}.instance.png"));
+        let objects = if instance_path.is_file() {
+            let inst = read_gray8_png(&instance_path)?;
+            let ids: Vec<u32> =
+                inst.data.iter().zip(&class_map).map(|(&i, &c)| if c == 0 { 0 } else { i as u32 }).collect();
+            boxes_of_labels(&ids, rgb.width())
+                .into_iter()
+                .filter_map(|(id, b)| {
+                    // The class of an instance: the class of its first labelled pixel.
+                    let p = ids.iter().position(|&v| v == id)?;
+                    Some((class_map[p] as usize - 1, b))
+                })
+                .collect()
+        } else {
+            boxes_of_labels(&class_map, rgb.width()).into_iter().map(|(c, b)| (c as usize - 1, b)).collect()
+        };
+        let hha = if with_hha {
+            let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
+            Some(hha_gupta(&depth, None, &cam)?)
+        } else {
+            None
+        };
+        out.push(LabelledFrame {
+            image_id: first_id + out.len() as u64,
+            name,
+            rgb,
+            depth,
+            hha,
+            objects,
+            known: known.clone(),
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,282 @@
+//! [`DenseCap`]: the trainable detector on stride-16 features — proposals,
+//! RoI sampling, recognition and the final per-class NMS — and its model
+//! directory (`config.json` + `heads.bpk`).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use burn::module::Module;
+use burn::tensor::activation::{sigmoid, softmax};
+use burn::tensor::{Device, Tensor, TensorData};
+
+use crate::anchors::AnchorGrid;
+use crate::boxes::{BoxXyxy, nms};
+use crate::config::{DenseCapConfig, FEATURE_STRIDE};
+use crate::error::DetectError;
+use crate::features::Features;
+use crate::metrics::Detection;
+use crate::net::{DetectorHeads, RecognitionHead, Rpn};
+use crate::roi::{RoiSampler, to_host};
+
+/// File name of the config in a model directory.
+pub const CONFIG_FILE: &str = "config.json";
+/// File name of the trained weights in a model directory (burnpack).
+pub const WEIGHTS_FILE: &str = "heads.bpk";
+
+/// The detector's trainable part with its config.
+#[derive(Debug)]
+pub struct DenseCap {
+    /// What the detector is.
+    pub config: DenseCapConfig,
+    /// RPN and recognition head.
+    pub heads: DetectorHeads,
+}
+
+/// One scored proposal in network-input pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Proposal {
+    /// The box.
+    pub bbox: BoxXyxy,
+    /// RPN objectness probability (1 for external proposals).
+    pub score: f32,
+}
+
+impl DenseCap {
+    /// A detector with freshly initialised heads.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`].
+    pub fn new(config: DenseCapConfig, device: &Device) -> Result<Self, DetectError> {
+        config.validate()?;
+        let c = config.feature_channels();
+        let rpn = Rpn::new(c, config.anchors.len(), device);
+        let head = RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
+        Ok(Self { config, heads: DetectorHeads { rpn, head } })
+    }
+
+    /// The RoI sampler of this config.
+    pub fn roi_sampler(&self) -> RoiSampler {
+        RoiSampler { output_size: self.config.roi_size, stride: FEATURE_STRIDE }
+    }
+
+    /// The anchors on a feature map of `width × height` cells.
+    pub fn anchor_grid(&self, width: usize, height: usize) -> AnchorGrid {
+        AnchorGrid { sizes: self.config.anchors.clone(), width, height, stride: FEATURE_STRIDE }
+    }
+
+    /// Checks that `features` fit this detector.
+    pub(crate) fn check_features(&self, features: &Features) -> Result<(), DetectError> {
+        let [n, c, h, w] = features.tensor.dims();
+        let want = self.config.feature_channels();
+        if n != 1 || c != want || h == 0 || w == 0 {
+            return Err(DetectError::InvalidInput(format!(
+                "features are [{n}, {c}, {h}, {w}]; this detector needs [1, {want}, h, w]"
+            )));
+        }
+        Ok(())
+    }
+
+    /// RPN proposals in network-input pixels: decoded, clipped, small ones
+    /// dropped, NMS at `rpn_nms_iou`, the best `proposals` kept.
+    ///
+    /// # Errors
+    /// Features that do not fit.
+    pub fn proposals(&self, features: &Features) -> Result<Vec<Proposal>, DetectError> {
+        self.check_features(features)?;
+        let [_, _, h, w] = features.tensor.dims();
+        let out = self.heads.rpn.forward(features.tensor.clone());
+        let scores = to_host(&sigmoid(out.objectness))?;
+        let deltas = to_host(&out.box_reg)?;
+        let anchors = self.anchor_grid(w, h).boxes();
+        let p = &self.config.inference;
+        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+        let mut order: Vec<usize> = (0..anchors.len()).filter(|&i| scores[i].is_finite()).collect();
+        order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+        order.truncate(p.pre_nms_top);
+        let mut boxes = Vec::with_capacity(order.len());
+        let mut s = Vec::with_capacity(order.len());
+        for i in order {
+            let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
+            let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
+            if b.is_valid() && b.width() >= p.min_box_px && b.height() >= p.min_box_px {
+                boxes.push(b);
+                s.push(scores[i]);
+            }
+        }
+        let keep = nms(&boxes, &s, p.rpn_nms_iou, p.proposals);
+        Ok(keep.into_iter().map(|i| Proposal { bbox: boxes[i], score: s[i] }).collect())
+    }
+
+    /// Detections in the original image's pixels.
+    ///
+    /// `external` are extra proposals in image pixels (RGB-D segments;
+    /// used when the config's `depth.external_proposals` is set).
+    /// `known`: the informed setting — only these classes compete for each
+    /// box (class distribution renormalised over them and background).
+    ///
+    /// # Errors
+    /// Features that do not fit; non-finite external boxes.
+    pub fn detect(
+        &self,
+        features: &Features,
+        external: &[BoxXyxy],
+        known: Option<&BTreeSet<usize>>,
+        image_id: u64,
+    ) -> Result<Vec<Detection>, DetectError> {
+        let mut props: Vec<BoxXyxy> = self.proposals(features)?.into_iter().map(|p| p.bbox).collect();
+        let (sx, sy) = features.scale_to_image();
+        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+        if self.config.depth.external_proposals {
+            for b in external {
+                if !b.to_array().iter().all(|v| v.is_finite()) {
+                    return Err(DetectError::InvalidInput(format!("external proposal {b:?} is not finite")));
+                }
+                let mut b = b.scaled(1.0 / sx, 1.0 / sy);
+                if features.flipped {
+                    b = b.flipped_x(iw);
+                }
+                let b = b.clip(iw, ih);
+                if b.is_valid() {
+                    props.push(b);
+                }
+            }
+        }
+        if props.is_empty() {
+            return Ok(Vec::new());
+        }
+        let device = features.tensor.device();
+        let r = props.len();
+        let flat: Vec<f32> = props.iter().flat_map(|b| b.to_array()).collect();
+        let boxes = Tensor::<2>::from_data(TensorData::new(flat, [r, 4]), &device);
+        let rois = self.roi_sampler().forward(features.tensor.clone(), boxes)?; // [r, 49, c]
+        let out = self.heads.head.forward(rois);
+        let classes = self.config.classes.len();
+        let mut probs = to_host(&softmax(out.class_logits, 1))?; // [r, classes + 1]
+        let deltas = to_host(&out.box_reg)?; // [r, 4]
+        if let Some(known) = known {
+            restrict_rows(&mut probs, classes, known);
+        }
+        let mut dets: Vec<Detection> = Vec::new();
+        for c in 0..classes {
+            let mut cand_boxes = Vec::new();
+            let mut cand_scores = Vec::new();
+            let mut cand_rows = Vec::new();
+            for i in 0..r {
+                let row = &probs[i * (classes + 1)..(i + 1) * (classes + 1)];
+                let p = row[c + 1];
+                if p < self.config.inference.min_score {
+                    continue;
+                }
+                let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
+                let b = BoxXyxy::decode(&props[i], t).clip(iw, ih);
+                if b.is_valid() {
+                    cand_boxes.push(b);
+                    cand_scores.push(p);
+                    cand_rows.push(i);
+                }
+            }
+            for k in nms(&cand_boxes, &cand_scores, self.config.inference.final_nms_iou, usize::MAX) {
+                let i = cand_rows[k];
+                let mut b = cand_boxes[k];
+                if features.flipped {
+                    b = b.flipped_x(iw);
+                }
+                dets.push(Detection {
+                    image_id,
+                    class: c,
+                    score: cand_scores[k],
+                    bbox: b.scaled(sx, sy).clip(features.image_size.0, features.image_size.1),
+                    class_probs: probs[i * (classes + 1) + 1..(i + 1) * (classes + 1)].to_vec(),
+                });
+            }
+        }
+        dets.sort_by(|a, b| b.score.total_cmp(&a.score));
+        dets.truncate(self.config.inference.max_detections);
+        Ok(dets)
+    }
+
+    /// Saves the model directory `dir` (`config.json` + `heads.bpk`), creating it.
+    ///
+    /// # Errors
+    /// I/O errors.
+    pub fn save(&self, dir: impl AsRef<Path>) -> Result<(), DetectError> {
+        let dir = dir.as_ref();
+        std::fs::create_dir_all(dir).map_err(|e| DetectError::io(dir, e))?;
+        let cfg = dir.join(CONFIG_FILE);
+        let json = serde_json::to_string_pretty(&self.config)
+            .map_err(|e| DetectError::Json { path: cfg.clone(), message: e.to_string() })?;
+        std::fs::write(&cfg, json).map_err(|e| DetectError::io(&cfg, e))?;
+        cnn_backbones::weights::record::save_record(&self.heads, dir.join(WEIGHTS_FILE))?;
+        Ok(())
+    }
+
+    /// Reads only the config of a model directory.
+    ///
+    /// # Errors
+    /// A missing or unparsable `config.json`.
+    pub fn read_config(dir: impl AsRef<Path>) -> Result<DenseCapConfig, DetectError> {
+        let cfg = dir.as_ref().join(CONFIG_FILE);
+        let text = std::fs::read_to_string(&cfg).map_err(|e| DetectError::io(&cfg, e))?;
+        serde_json::from_str(&text).map_err(|e| DetectError::Json { path: cfg, message: e.to_string() })
+    }
+
+    /// Loads a model directory. With `expected`, the stored config must
+    /// have the same backbone, classes, input size, anchors and depth options.
+    ///
+    /// # Errors
+    /// [`DetectError::ModelMismatch`] for another architecture or class list,
+    /// or weights that do not fit the config; I/O and JSON errors.
+    pub fn load(dir: impl AsRef<Path>, expected: Option<&DenseCapConfig>, device: &Device) -> Result<Self, DetectError> {
+        let dir = dir.as_ref();
+        let config = Self::read_config(dir)?;
+        if let Some(e) = expected {
+            let what = [
+                (e.backbone != config.backbone, "backbone"),
+                (e.classes != config.classes, "class list"),
+                (e.longest_side_px != config.longest_side_px, "input size"),
+                (e.anchors != config.anchors, "anchors"),
+                (e.roi_size != config.roi_size, "RoI size"),
+                (e.depth != config.depth, "depth options"),
+            ];
+            let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
+            if !differ.is_empty() {
+                return Err(DetectError::ModelMismatch {
+                    path: dir.to_owned(),
+                    message: format!("the model's {} differ from the ones asked for", differ.join(", ")),
+                });
+            }
+        }
+        let mut model = Self::new(config, device).map_err(|e| DetectError::ModelMismatch {
+            path: dir.join(CONFIG_FILE),
+            message: e.to_string(),
+        })?;
+        cnn_backbones::weights::record::load_record(&mut model.heads, dir.join(WEIGHTS_FILE)).map_err(|e| match e {
+            cnn_backbones::WeightsError::Mismatch(m) => {
+                DetectError::ModelMismatch { path: dir.join(WEIGHTS_FILE), message: m.to_string() }
+            }
+            other => DetectError::Weights(other),
+        })?;
+        Ok(model)
+    }
+
+    /// An inference copy (no autodiff, dropout off).
+    pub fn valid(&self) -> Self {
+        Self { config: self.config.clone(), heads: self.heads.valid() }
+    }
+}
+
+/// Restricts each `[classes + 1]` row of probabilities (background first)
+/// to background and the `known` classes, renormalised.
+fn restrict_rows(probs: &mut [f32], classes: usize, known: &BTreeSet<usize>) {
+    for row in probs.chunks_exact_mut(classes + 1) {
+        for (c, p) in row.iter_mut().enumerate().skip(1) {
+            if !known.contains(&(c - 1)) {
+                *p = 0.0;
+            }
+        }
+        let s: f32 = row.iter().sum();
+        if s > 0.0 {
+            row.iter_mut().for_each(|p| *p /= s);
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! The frozen part: scaling the image to the network input and running the
+//! pretrained backbone(s) to stride 16 ([`FeatureExtractor`]).
+//!
+//! Training fine-tunes nothing here: on two CPU cores a backward pass
+//! through the backbone at 720 px costs far more than the rest of the
+//! network, so its output is computed once per frame (and per flip) and
+//! cached ([`crate::train`]). The trade: the backbone keeps its ImageNet
+//! features (no adaptation of the early and middle layers to the objects),
+//! which the paper's fine-tuning of everything above conv1 had.
+
+use std::path::Path;
+
+use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::{Device, Tensor};
+use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, Vgg16, Vgg16Config};
+use rgbd_fusion::RgbImage;
+
+use crate::config::{BackboneKind, DenseCapConfig, FEATURE_STRIDE};
+use crate::error::DetectError;
+
+/// A pretrained stride-16 feature extractor.
+#[derive(Debug)]
+pub enum BackboneNet {
+    /// EfficientNet-Lite0 (BatchNorm folded).
+    EfficientNet(EfficientNetLite0),
+    /// VGG-16 convolutions.
+    Vgg16(Vgg16),
+}
+
+impl BackboneNet {
+    /// Loads the backbone of `kind` from `weights` (EfficientNet-Lite0: the
+    /// PyPI `.pth`; VGG-16: a torchvision `.pth` or safetensors).
+    ///
+    /// # Errors
+    /// [`DetectError::Weights`] for a missing, corrupt or mismatched file.
+    pub fn load(kind: BackboneKind, weights: &Path, device: &Device) -> Result<Self, DetectError> {
+        Ok(match kind {
+            BackboneKind::EfficientNetLite0 => {
+                let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
+                Self::EfficientNet(EfficientNetLite0::load(weights, cfg, device)?)
+            }
+            BackboneKind::Vgg16 => Self::Vgg16(Vgg16::load(weights, Vgg16Config::default(), device)?),
+        })
+    }
+
+    /// Which kind.
+    pub fn kind(&self) -> BackboneKind {
+        match self {
+            Self::EfficientNet(_) => BackboneKind::EfficientNetLite0,
+            Self::Vgg16(_) => BackboneKind::Vgg16,
+        }
+    }
+
+    fn backbone(&self) -> &dyn Backbone {
+        match self {
+            Self::EfficientNet(n) => n,
+            Self::Vgg16(n) => n,
+        }
+    }
+
+    /// The deepest stride-16 features of a normalised `[1, 3, h, w]` input.
+    fn stride16(&self, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
+        let feats = self.backbone().forward_features(x, FEATURE_STRIDE)?;
+        feats
+            .into_iter()
+            .rev()
+            .find(|f| f.level.stride == FEATURE_STRIDE)
+            .map(|f| f.tensor)
+            .ok_or_else(|| DetectError::InvalidInput("backbone has no stride-16 level".into()))
+    }
+}
+
+/// Stride-16 features of one image.
+#[derive(Debug, Clone)]
+pub struct Features {
+    /// `[1, c, ⌈h/16⌉, ⌈w/16⌉]` (c = [`DenseCapConfig::feature_channels`]).
+    pub tensor: Tensor<4>,
+    /// Network input size `(w, h)` in pixels.
+    pub input_size: (usize, usize),
+    /// Original image size `(w, h)`.
+    pub image_size: (u32, u32),
+    /// Whether the image was mirrored left–right before the backbone.
+    pub flipped: bool,
+}
+
+impl Features {
+    /// `(original / input)` scale per axis, for boxes back to image pixels.
+    pub fn scale_to_image(&self) -> (f32, f32) {
+        (self.image_size.0 as f32 / self.input_size.0 as f32, self.image_size.1 as f32 / self.input_size.1 as f32)
+    }
+}
+
+/// The frozen backbone(s) and input scaling of a detector.
+#[derive(Debug)]
+pub struct FeatureExtractor {
+    rgb: BackboneNet,
+    hha: Option<BackboneNet>,
+    config: DenseCapConfig,
+    device: Device,
+}
+
+impl FeatureExtractor {
+    /// The extractor for `config` from pretrained `weights`; with
+    /// `depth.hha_cnn` a second copy runs on HHA ("initialised from RGB").
+    ///
+    /// # Errors
+    /// Invalid config, or weights that cannot be loaded.
+    pub fn load(config: &DenseCapConfig, weights: &Path, device: &Device) -> Result<Self, DetectError> {
+        config.validate()?;
+        let rgb = BackboneNet::load(config.backbone, weights, device)?;
+        let hha = if config.depth.hha_cnn { Some(BackboneNet::load(config.backbone, weights, device)?) } else { None };
+        Ok(Self { rgb, hha, config: config.clone(), device: device.clone() })
+    }
+
+    /// An extractor from backbones built elsewhere (e.g. a distilled HHA network).
+    ///
+    /// # Errors
+    /// [`DetectError::ModelMismatch`] when a backbone is not of `config.backbone`
+    /// or `hha` is given without `depth.hha_cnn` (or missing with it).
+    pub fn from_backbones(
+        config: &DenseCapConfig,
+        rgb: BackboneNet,
+        hha: Option<BackboneNet>,
+        device: &Device,
+    ) -> Result<Self, DetectError> {
+        config.validate()?;
+        let wrong_kind = rgb.kind() != config.backbone || hha.as_ref().is_some_and(|h| h.kind() != config.backbone);
+        if wrong_kind || hha.is_some() != config.depth.hha_cnn {
+            return Err(DetectError::ModelMismatch {
+                path: "<backbones>".into(),
+                message: format!("backbones do not match {:?} with hha_cnn = {}", config.backbone, config.depth.hha_cnn),
+            });
+        }
+        Ok(Self { rgb, hha, config: config.clone(), device: device.clone() })
+    }
+
+    /// The config this extractor serves.
+    pub fn config(&self) -> &DenseCapConfig {
+        &self.config
+    }
+
+    /// The device it runs on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// A normalised, resized (and optionally mirrored) `[1, 3, h, w]` input.
+    fn input(&self, net: &BackboneNet, img: &RgbImage, flip: bool) -> Result<Tensor<4>, DetectError> {
+        let (w, h) = self.config.input_size(img.width(), img.height());
+        let x = net.backbone().normalization().image_to_tensor(
+            img.as_raw(),
+            img.width() as usize,
+            img.height() as usize,
+            &self.device,
+        )?; // [1, 3, H, W]
+        let x = if (w, h) == (img.width() as usize, img.height() as usize) {
+            x
+        } else {
+            interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w])) // [1, 3, h, w]
+        };
+        Ok(if flip { x.flip([3]) } else { x })
+    }
+
+    /// Features of `rgb` (and `hha`, same size, when the config uses depth).
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidInput`] for an empty image, an HHA image of
+    /// another size, or HHA missing when the config needs it.
+    pub fn extract(&self, rgb: &RgbImage, hha: Option<&RgbImage>, flip: bool) -> Result<Features, DetectError> {
+        if rgb.width() == 0 || rgb.height() == 0 {
+            return Err(DetectError::InvalidInput("empty colour image".into()));
+        }
+        let depth = self.config.depth;
+        let hha = match (depth.needs_hha(), hha) {
+            (true, None) => return Err(DetectError::InvalidInput("this detector needs an HHA image".into())),
+            (true, Some(h)) if (h.width(), h.height()) != (rgb.width(), rgb.height()) => {
+                return Err(DetectError::InvalidInput(format!(
+                    "HHA is {}×{}, colour is {}×{}",
+                    h.width(),
+                    h.height(),
+                    rgb.width(),
+                    rgb.height()
+                )));
+            }
+            (true, h) => h,
+            (false, _) => None,
+        };
+        let input_size = self.config.input_size(rgb.width(), rgb.height());
+        let mut parts = vec![self.rgb.stride16(self.input(&self.rgb, rgb, flip)?)?]; // [1, c, h/16, w/16]
+        let [_, _, fh, fw] = parts[0].dims();
+        if let (Some(net), Some(h)) = (&self.hha, hha) {
+            parts.push(net.stride16(self.input(net, h, flip)?)?);
+        }
+        if let (true, Some(h)) = (depth.hha_concat, hha) {
+            // HHA in [−1, 1], averaged over each feature cell: [1, 3, h/16, w/16].
+            let x = self.input(&self.rgb, h, flip)?;
+            let x = adaptive_avg_pool2d(x, [fh, fw]);
+            parts.push(x);
+        }
+        let tensor = if parts.len() == 1 { parts.pop().expect("one part") } else { Tensor::cat(parts, 1) };
+        Ok(Features { tensor, input_size, image_size: (rgb.width(), rgb.height()), flipped: flip })
+    }
+}

@@ -1,0 +1,156 @@
+//! The trainable networks on top of the frozen backbone: the region
+//! proposal network ([`Rpn`]) and the recognition head ([`RecognitionHead`]),
+//! together [`DetectorHeads`].
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{Dropout, DropoutConfig, Initializer, Linear, LinearConfig, PaddingConfig2d};
+use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::{Device, Tensor};
+
+/// RPN hidden width (DenseCap: a 3 × 3 conv with 256 filters).
+pub const RPN_HIDDEN: usize = 256;
+/// Hidden widths of the released recognition head (fc → 2048 → 1024).
+pub const HEAD_HIDDEN: [usize; 2] = [2048, 1024];
+/// LeakyReLU slope of the released recognition head.
+pub const LEAKY_SLOPE: f64 = 0.1;
+
+/// Region proposal network: 3 × 3 conv (256) + ReLU, then per anchor an
+/// objectness logit and an R-CNN box regression (both 1 × 1 convs; the box
+/// conv starts at zero, so proposals start as the anchors).
+#[derive(Module, Debug)]
+pub struct Rpn {
+    /// 3 × 3 conv, `c → 256`.
+    pub conv: Conv2d,
+    /// 1 × 1 conv, `256 → k` objectness logits.
+    pub objectness: Conv2d,
+    /// 1 × 1 conv, `256 → 4k` box regressions (zero-initialised).
+    pub box_reg: Conv2d,
+}
+
+/// RPN outputs for one image.
+#[derive(Debug, Clone)]
+pub struct RpnOutput {
+    /// `[k·h·w]` objectness logits (anchor order of [`crate::anchors::AnchorGrid::boxes`]).
+    pub objectness: Tensor<1>,
+    /// `[k·h·w, 4]` regressions `t` relative to the anchors.
+    pub box_reg: Tensor<2>,
+}
+
+impl Rpn {
+    /// A fresh RPN for `channels` input channels and `anchors` anchors per cell.
+    pub fn new(channels: usize, anchors: usize, device: &Device) -> Self {
+        let init = Initializer::Normal { mean: 0.0, std: 0.01 };
+        let conv = Conv2dConfig::new([channels, RPN_HIDDEN], [3, 3])
+            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+            .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false })
+            .init(device);
+        let objectness = Conv2dConfig::new([RPN_HIDDEN, anchors], [1, 1]).with_initializer(init).init(device);
+        let box_reg = Conv2dConfig::new([RPN_HIDDEN, 4 * anchors], [1, 1]).with_initializer(Initializer::Zeros).init(device);
+        Self { conv, objectness, box_reg }
+    }
+
+    /// Anchors per cell.
+    pub fn anchors(&self) -> usize {
+        self.objectness.weight.dims()[0]
+    }
+
+    /// `features`: `[1, c, h, w]`.
+    pub fn forward(&self, features: Tensor<4>) -> RpnOutput {
+        let [_, _, h, w] = features.dims();
+        let k = self.anchors();
+        let x = relu(self.conv.forward(features)); // [1, 256, h, w]
+        let objectness = self.objectness.forward(x.clone()).reshape([k * h * w]); // [k·h·w]
+        let box_reg = self
+            .box_reg
+            .forward(x) // [1, 4k, h, w], channel = 4·anchor + coordinate
+            .reshape([k, 4, h * w])
+            .swap_dims(1, 2) // [k, h·w, 4]
+            .reshape([k * h * w, 4]);
+        RpnOutput { objectness, box_reg }
+    }
+}
+
+/// The recognition head of the released classifier: the `7 × 7 × c` RoI
+/// features → fc 2048 → LeakyReLU 0.1 → dropout → fc 1024 → LeakyReLU 0.1
+/// → dropout, then class logits (`classes + 1`, index 0 = background), a
+/// final box refinement (R-CNN `t` relative to the proposal) and an
+/// objectness logit.
+#[derive(Module, Debug)]
+pub struct RecognitionHead {
+    /// First fully connected layer.
+    pub fc1: Linear,
+    /// Second fully connected layer.
+    pub fc2: Linear,
+    /// Class logits (background first).
+    pub classify: Linear,
+    /// Final box refinement (zero-initialised).
+    pub box_reg: Linear,
+    /// Final objectness.
+    pub objectness: Linear,
+    /// Dropout after each hidden layer.
+    pub dropout: Dropout,
+}
+
+/// Recognition head outputs for `r` regions.
+#[derive(Debug, Clone)]
+pub struct HeadOutput {
+    /// `[r, classes + 1]` logits, background first.
+    pub class_logits: Tensor<2>,
+    /// `[r, 4]` box refinements.
+    pub box_reg: Tensor<2>,
+    /// `[r]` objectness logits.
+    pub objectness: Tensor<1>,
+    /// `[r, 1024]` region features (the SVM's input).
+    pub features: Tensor<2>,
+}
+
+impl RecognitionHead {
+    /// A fresh head for RoI features of `input` values and `classes` object classes.
+    pub fn new(input: usize, classes: usize, dropout: f64, device: &Device) -> Self {
+        let small = Initializer::Normal { mean: 0.0, std: 0.01 };
+        let hidden = |i, o| {
+            LinearConfig::new(i, o)
+                .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false })
+                .init(device)
+        };
+        Self {
+            fc1: hidden(input, HEAD_HIDDEN[0]),
+            fc2: hidden(HEAD_HIDDEN[0], HEAD_HIDDEN[1]),
+            classify: LinearConfig::new(HEAD_HIDDEN[1], classes + 1).with_initializer(small.clone()).init(device),
+            box_reg: LinearConfig::new(HEAD_HIDDEN[1], 4).with_initializer(Initializer::Zeros).init(device),
+            objectness: LinearConfig::new(HEAD_HIDDEN[1], 1).with_initializer(small).init(device),
+            dropout: DropoutConfig::new(dropout).init(),
+        }
+    }
+
+    /// Object classes (without background).
+    pub fn classes(&self) -> usize {
+        self.classify.weight.dims()[1] - 1
+    }
+
+    /// `rois`: `[r, s·s, c]` from [`crate::roi::RoiSampler`].
+    pub fn forward(&self, rois: Tensor<3>) -> HeadOutput {
+        let [r, n, c] = rois.dims();
+        let x = rois.reshape([r, n * c]);
+        let x = self.dropout.forward(leaky_relu(self.fc1.forward(x), LEAKY_SLOPE)); // [r, 2048]
+        let features = leaky_relu(self.fc2.forward(x), LEAKY_SLOPE); // [r, 1024]
+        let x = self.dropout.forward(features.clone());
+        HeadOutput {
+            class_logits: self.classify.forward(x.clone()),
+            box_reg: self.box_reg.forward(x.clone()),
+            objectness: self.objectness.forward(x).reshape([r]),
+            features,
+        }
+    }
+}
+
+/// Everything trained on the cached backbone features.
+#[derive(Module, Debug)]
+pub struct DetectorHeads {
+    /// The region proposal network.
+    pub rpn: Rpn,
+    /// The recognition head.
+    pub head: RecognitionHead,
+}
+

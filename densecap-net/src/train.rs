@@ -1,0 +1,477 @@
+//! Training the RPN and the recognition head on cached backbone features.
+//!
+//! The backbone is frozen, so its stride-16 output is computed once per
+//! frame and per flip ([`FeatureCache`]); an epoch then costs only the heads
+//! (≈ 0.1–0.3 s per image on two cores at 720 px instead of seconds).
+//!
+//! Per image and step (one image per batch, as DenseCap):
+//! - **RPN**: anchors with IoU > 0.7 to a ground-truth box (and each
+//!   box's best anchor) are positive, below 0.3 negative; 256 are sampled,
+//!   at most half positive. Losses: logistic objectness (weight 0.1, "mid
+//!   objectness") and smooth-L1 box regression on the positives (0.05).
+//! - **Recognition**: the RPN's current proposals (NMS 0.7, best 300) plus
+//!   the ground-truth boxes; IoU ≥ 0.5 to a ground truth takes its class,
+//!   else background; `head_samples` are sampled with at most
+//!   `head_positive_fraction` positives. Losses: softmax cross-entropy over
+//!   the classes and background (1), smooth-L1 refinement on the positives
+//!   (0.1, "end box-reg"), logistic end objectness (0.1).
+//! - Box-regression weight decay 5e-5 (L2 on both box layers).
+//! - Adam (β 0.9 / 0.999, ε 1e-8) with [`LrSchedule`].
+//!
+//! Deviation from DenseCap, stated: DenseCap feeds the recognition network
+//! the RPN's own sampled boxes and back-propagates through the sampler into
+//! the box coordinates; here the head trains on detached proposals plus
+//! the ground truth (Faster R-CNN's approximate joint training), so the
+//! head sees positives from the first step, and the distribution it is
+//! trained on is the one it sees at test time. [`crate::roi::RoiSampler`]
+//! is differentiable in the boxes all the same.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::activation::log_softmax;
+use burn::tensor::{Device, Int, Tensor, TensorData};
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+use serde::{Deserialize, Serialize};
+
+use crate::boxes::{BoxXyxy, nms};
+use crate::detector::DenseCap;
+use crate::error::DetectError;
+use crate::features::Features;
+use crate::roi::to_host;
+use crate::schedule::LrSchedule;
+
+/// Loss weights (DenseCap's released defaults; classification 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LossWeights {
+    /// RPN box regression ("mid box-reg", 0.05).
+    pub mid_box: f32,
+    /// RPN objectness ("mid objectness", 0.1).
+    pub mid_objectness: f32,
+    /// Final box refinement ("end box-reg", 0.1).
+    pub end_box: f32,
+    /// Final objectness ("end objectness", 0.1).
+    pub end_objectness: f32,
+    /// Classification (1).
+    pub classification: f32,
+    /// L2 weight decay on the box-regression layers (5e-5).
+    pub box_weight_decay: f32,
+}
+
+impl Default for LossWeights {
+    fn default() -> Self {
+        Self {
+            mid_box: 0.05,
+            mid_objectness: 0.1,
+            end_box: 0.1,
+            end_objectness: 0.1,
+            classification: 1.0,
+            box_weight_decay: 5e-5,
+        }
+    }
+}
+
+/// Training options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Passes over the training images.
+    pub epochs: usize,
+    /// Learning-rate schedule.
+    pub lr: LrSchedule,
+    /// Also train on the mirrored images (a second cached feature map per image).
+    pub flips: bool,
+    /// Seed of the sampling and dropout.
+    pub seed: u64,
+    /// RPN boxes sampled per image (DenseCap: 256).
+    pub rpn_samples: usize,
+    /// Largest positive share of them (0.5).
+    pub rpn_positive_fraction: f32,
+    /// Anchor IoU above which an anchor is positive (0.7).
+    pub rpn_positive_iou: f32,
+    /// Anchor IoU below which an anchor is negative (0.3).
+    pub rpn_negative_iou: f32,
+    /// Regions sampled for the recognition head per image.
+    pub head_samples: usize,
+    /// Largest positive share of them.
+    pub head_positive_fraction: f32,
+    /// IoU at which a proposal takes a ground truth's class (0.5).
+    pub head_positive_iou: f32,
+    /// RPN proposals offered to the head sampler.
+    pub head_proposals: usize,
+    /// Loss weights.
+    pub weights: LossWeights,
+}
+
+impl TrainConfig {
+    /// Defaults for a short CPU run of `epochs` epochs: Adam at 1e-4 (the
+    /// paper's 1e-5 fine-tunes a pretrained head; these heads start from
+    /// scratch) on the paper's schedule compressed to `epochs`
+    /// (`epoch_scale = epochs / 100`: the decay to a tenth ends with the run).
+    pub fn short(epochs: usize) -> Self {
+        Self {
+            epochs,
+            lr: LrSchedule { base: 1e-4, epoch_scale: epochs as f64 / 100.0 },
+            flips: true,
+            seed: 1,
+            rpn_samples: 256,
+            rpn_positive_fraction: 0.5,
+            rpn_positive_iou: 0.7,
+            rpn_negative_iou: 0.3,
+            head_samples: 64,
+            head_positive_fraction: 0.25,
+            head_positive_iou: 0.5,
+            head_proposals: 300,
+            weights: LossWeights::default(),
+        }
+    }
+}
+
+/// One training image: its id and its objects (class, box in image pixels).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainTarget {
+    /// Image id.
+    pub image_id: u64,
+    /// `(class id, box)` in the original image's pixels.
+    pub objects: Vec<(usize, BoxXyxy)>,
+}
+
+/// Backbone features of one image kept on the host.
+#[derive(Debug, Clone)]
+pub struct CachedFeatures {
+    data: Vec<f32>,
+    dims: [usize; 4],
+    input_size: (usize, usize),
+    image_size: (u32, u32),
+    flipped: bool,
+}
+
+impl CachedFeatures {
+    /// Copies `f` to the host.
+    ///
+    /// # Errors
+    /// Tensor read-back failures.
+    pub fn new(f: &Features) -> Result<Self, DetectError> {
+        Ok(Self {
+            data: to_host(&f.tensor)?,
+            dims: f.tensor.dims(),
+            input_size: f.input_size,
+            image_size: f.image_size,
+            flipped: f.flipped,
+        })
+    }
+
+    /// Back on `device`.
+    pub fn to_features(&self, device: &Device) -> Features {
+        Features {
+            tensor: Tensor::from_data(TensorData::new(self.data.clone(), self.dims), device),
+            input_size: self.input_size,
+            image_size: self.image_size,
+            flipped: self.flipped,
+        }
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * 4
+    }
+}
+
+/// Cached features of a training set: per image its target and one
+/// (unflipped) or two (with the mirrored) feature maps.
+#[derive(Debug, Clone, Default)]
+pub struct FeatureCache {
+    /// `(target, features)` per image.
+    pub items: Vec<(TrainTarget, Vec<CachedFeatures>)>,
+}
+
+impl FeatureCache {
+    /// Adds one image.
+    pub fn push(&mut self, target: TrainTarget, features: Vec<CachedFeatures>) {
+        self.items.push((target, features));
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.items.iter().flat_map(|(_, f)| f).map(CachedFeatures::bytes).sum()
+    }
+}
+
+/// Progress of a training run, reported after every step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainProgress {
+    /// Epoch (0-based).
+    pub epoch: usize,
+    /// Step within the epoch (1-based).
+    pub step: usize,
+    /// Steps per epoch.
+    pub steps: usize,
+    /// Total loss of this step.
+    pub loss: f32,
+    /// Learning rate of this step.
+    pub lr: f64,
+}
+
+/// What a training run did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Epochs run now (after any resumed ones).
+    pub epochs_run: usize,
+    /// First epoch run now (> 0 after a resume).
+    pub first_epoch: usize,
+    /// Mean loss per epoch run.
+    pub epoch_loss: Vec<f32>,
+    /// Wall time per epoch, seconds.
+    pub epoch_seconds: Vec<f64>,
+}
+
+/// Checkpoint state next to the model files.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CheckpointState {
+    epochs_done: usize,
+    train: TrainConfig,
+}
+
+const STATE_FILE: &str = "train_state.json";
+const OPTIMIZER_FILE: &str = "optimizer.bpk";
+
+/// Trains `model` (its heads must live on an autodiff device, e.g.
+/// `Device::default().autodiff()`) on `cache`.
+///
+/// With `checkpoint`, the model, the optimizer state and the epoch count
+/// are written there after every epoch, and a run finding a checkpoint of
+/// the same config resumes after its last epoch.
+///
+/// # Errors
+/// [`DetectError::NoTrainingData`] for a cache without objects, features
+/// that do not fit the model, checkpoint I/O errors.
+pub fn train(
+    model: &mut DenseCap,
+    cache: &FeatureCache,
+    tc: &TrainConfig,
+    checkpoint: Option<&Path>,
+    mut progress: impl FnMut(&TrainProgress),
+) -> Result<TrainReport, DetectError> {
+    let objects: usize = cache.items.iter().map(|(t, _)| t.objects.len()).sum();
+    if cache.items.is_empty() || objects == 0 {
+        return Err(DetectError::NoTrainingData(format!("{} images with {objects} objects", cache.items.len())));
+    }
+    let device = model.heads.rpn.conv.weight.val().device();
+    if !device.is_autodiff() {
+        return Err(DetectError::InvalidInput("train needs the heads on an autodiff device".into()));
+    }
+    let mut optim = AdamConfig::new().with_beta_1(0.9).with_beta_2(0.999).with_epsilon(1e-8).init();
+    let mut first_epoch = 0;
+    if let Some(dir) = checkpoint
+        && let Some(state) = read_state(dir)?
+    {
+        if state.train != *tc {
+            return Err(DetectError::ModelMismatch {
+                path: dir.join(STATE_FILE),
+                message: "the checkpoint was written with other training options".into(),
+            });
+        }
+        let loaded = DenseCap::load(dir, Some(&model.config), &device)?;
+        model.heads = loaded.heads;
+        optim = optim.load(dir.join(OPTIMIZER_FILE)).map_err(|e| DetectError::ModelMismatch {
+            path: dir.join(OPTIMIZER_FILE),
+            message: e.to_string(),
+        })?;
+        first_epoch = state.epochs_done;
+    }
+    let mut report = TrainReport { epochs_run: 0, first_epoch, epoch_loss: vec![], epoch_seconds: vec![] };
+    let views = if tc.flips { 2 } else { 1 };
+    for epoch in first_epoch..tc.epochs {
+        let start = Instant::now();
+        let mut rng = StdRng::seed_from_u64(tc.seed.wrapping_mul(1_000_003).wrapping_add(epoch as u64));
+        device.seed(rng.random());
+        let mut order: Vec<(usize, usize)> = (0..cache.items.len())
+            .flat_map(|i| (0..views.min(cache.items[i].1.len())).map(move |v| (i, v)))
+            .collect();
+        order.shuffle(&mut rng);
+        let steps = order.len();
+        let mut sum = 0f64;
+        for (k, &(i, v)) in order.iter().enumerate() {
+            let lr = tc.lr.lr(epoch as f64 + k as f64 / steps as f64);
+            let (target, feats) = &cache.items[i];
+            let features = feats[v].to_features(&device);
+            model.check_features(&features)?;
+            let loss = image_loss(model, &features, target, tc, &mut rng)?;
+            let value = to_host(&loss)?.first().copied().unwrap_or(f32::NAN);
+            if !value.is_finite() {
+                return Err(DetectError::InvalidInput(format!("loss became {value} at epoch {epoch}, step {k}")));
+            }
+            let grads = GradientsParams::from_grads(loss.backward(), &model.heads);
+            model.heads = optim.step(lr, model.heads.clone(), grads);
+            sum += value as f64;
+            progress(&TrainProgress { epoch, step: k + 1, steps, loss: value, lr });
+        }
+        report.epochs_run += 1;
+        report.epoch_loss.push((sum / steps.max(1) as f64) as f32);
+        report.epoch_seconds.push(start.elapsed().as_secs_f64());
+        if let Some(dir) = checkpoint {
+            model.save(dir)?;
+            optim.save(dir.join(OPTIMIZER_FILE)).map_err(|e| DetectError::Json {
+                path: dir.join(OPTIMIZER_FILE),
+                message: e.to_string(),
+            })?;
+            write_state(dir, &CheckpointState { epochs_done: epoch + 1, train: tc.clone() })?;
+        }
+    }
+    Ok(report)
+}
+
+fn read_state(dir: &Path) -> Result<Option<CheckpointState>, DetectError> {
+    let p = dir.join(STATE_FILE);
+    if !p.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&p).map_err(|e| DetectError::io(&p, e))?;
+    serde_json::from_str(&text).map(Some).map_err(|e| DetectError::Json { path: p, message: e.to_string() })
+}
+
+fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), DetectError> {
+    let p: PathBuf = dir.join(STATE_FILE);
+    let json = serde_json::to_string_pretty(s).map_err(|e| DetectError::Json { path: p.clone(), message: e.to_string() })?;
+    std::fs::write(&p, json).map_err(|e| DetectError::io(&p, e))
+}
+
+/// Index of the best ground truth and its IoU for every box.
+fn best_match(boxes: &[BoxXyxy], gt: &[BoxXyxy]) -> Vec<(usize, f32)> {
+    boxes
+        .iter()
+        .map(|b| {
+            gt.iter().enumerate().map(|(g, t)| (g, b.iou(t))).fold((0, 0.0), |a, x| if x.1 > a.1 { x } else { a })
+        })
+        .collect()
+}
+
+/// Up to `n` indices: at most `n · fraction` from `pos`, the rest from `neg`.
+fn sample(mut pos: Vec<usize>, mut neg: Vec<usize>, n: usize, fraction: f32, rng: &mut StdRng) -> (Vec<usize>, Vec<usize>) {
+    pos.shuffle(rng);
+    neg.shuffle(rng);
+    pos.truncate(((n as f32 * fraction) as usize).max(1).min(n));
+    neg.truncate(n - pos.len());
+    (pos, neg)
+}
+
+fn int_tensor(v: &[usize], device: &Device) -> Tensor<1, Int> {
+    let d: Vec<i64> = v.iter().map(|&i| i as i64).collect();
+    Tensor::from_data(TensorData::new(d, [v.len()]), device)
+}
+
+fn float_tensor<const D: usize>(v: Vec<f32>, shape: [usize; D], device: &Device) -> Tensor<D> {
+    Tensor::from_data(TensorData::new(v, shape), device)
+}
+
+/// Mean logistic loss of `logits` against 0/1 `targets`.
+fn bce_with_logits(logits: Tensor<1>, targets: Tensor<1>) -> Tensor<1> {
+    // max(x, 0) − x·z + ln(1 + e^−|x|)
+    let softplus = logits.clone().abs().neg().exp().add_scalar(1.0).log();
+    (logits.clone().clamp_min(0.0) - logits * targets + softplus).mean()
+}
+
+/// Smooth-L1 (β = 1) summed over coordinates, averaged over rows.
+fn smooth_l1(pred: Tensor<2>, target: Tensor<2>) -> Tensor<1> {
+    let rows = pred.dims()[0].max(1) as f32;
+    let d = (pred - target).abs();
+    let m = d.clone().clamp_max(1.0);
+    (m.clone() * m.clone() * 0.5 + d - m).sum().div_scalar(rows)
+}
+
+/// The total loss of one image (module doc).
+fn image_loss(
+    model: &DenseCap,
+    features: &Features,
+    target: &TrainTarget,
+    tc: &TrainConfig,
+    rng: &mut StdRng,
+) -> Result<Tensor<1>, DetectError> {
+    let device = features.tensor.device();
+    let [_, _, fh, fw] = features.tensor.dims();
+    let (sx, sy) = features.scale_to_image();
+    let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+    let gt: Vec<BoxXyxy> = target
+        .objects
+        .iter()
+        .map(|(_, b)| {
+            let b = b.scaled(1.0 / sx, 1.0 / sy);
+            if features.flipped { b.flipped_x(iw) } else { b }
+        })
+        .collect();
+    let gt_class: Vec<usize> = target.objects.iter().map(|(c, _)| *c).collect();
+    let w = tc.weights;
+
+    // --- RPN ---
+    let anchors = model.anchor_grid(fw, fh).boxes();
+    let out = model.heads.rpn.forward(features.tensor.clone());
+    let mut matches = best_match(&anchors, &gt);
+    let mut forced = vec![false; anchors.len()];
+    // Each ground truth's best anchor is positive for it, whatever its IoU.
+    for (g, gb) in gt.iter().enumerate() {
+        let best = (0..anchors.len()).max_by(|&a, &b| anchors[a].iou(gb).total_cmp(&anchors[b].iou(gb)));
+        if let Some(a) = best {
+            forced[a] = true;
+            matches[a] = (g, anchors[a].iou(gb));
+        }
+    }
+    let pos: Vec<usize> = (0..anchors.len()).filter(|&a| forced[a] || matches[a].1 > tc.rpn_positive_iou).collect();
+    let neg: Vec<usize> = (0..anchors.len()).filter(|&a| !forced[a] && matches[a].1 < tc.rpn_negative_iou).collect();
+    let (pos, neg) = sample(pos, neg, tc.rpn_samples, tc.rpn_positive_fraction, rng);
+    let sampled: Vec<usize> = pos.iter().chain(&neg).copied().collect();
+    let labels: Vec<f32> = pos.iter().map(|_| 1.0).chain(neg.iter().map(|_| 0.0)).collect();
+    let n = sampled.len();
+    let obj_logits = out.objectness.clone().select(0, int_tensor(&sampled, &device));
+    let mut loss = bce_with_logits(obj_logits, float_tensor(labels, [n], &device)).mul_scalar(w.mid_objectness);
+    if !pos.is_empty() {
+        let pred = out.box_reg.clone().select(0, int_tensor(&pos, &device));
+        let t: Vec<f32> = pos.iter().flat_map(|&a| gt[matches[a].0].encode(&anchors[a])).collect();
+        loss = loss + smooth_l1(pred, float_tensor(t, [pos.len(), 4], &device)).mul_scalar(w.mid_box);
+    }
+
+    // --- Recognition on detached proposals + ground truth ---
+    let scores = to_host(&out.objectness)?;
+    let deltas = to_host(&out.box_reg)?;
+    let mut order: Vec<usize> = (0..anchors.len()).collect();
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+    order.truncate(model.config.inference.pre_nms_top);
+    let mut cands = Vec::new();
+    let mut cand_scores = Vec::new();
+    for i in order {
+        let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
+        let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
+        if b.is_valid() && b.width() >= model.config.inference.min_box_px && b.height() >= model.config.inference.min_box_px {
+            cands.push(b);
+            cand_scores.push(scores[i]);
+        }
+    }
+    let keep = nms(&cands, &cand_scores, model.config.inference.rpn_nms_iou, tc.head_proposals);
+    let mut props: Vec<BoxXyxy> = keep.into_iter().map(|i| cands[i]).collect();
+    props.extend(gt.iter().copied());
+    let pm = best_match(&props, &gt);
+    let hp: Vec<usize> = (0..props.len()).filter(|&i| pm[i].1 >= tc.head_positive_iou).collect();
+    let hn: Vec<usize> = (0..props.len()).filter(|&i| pm[i].1 < tc.head_positive_iou).collect();
+    let (hp, hn) = sample(hp, hn, tc.head_samples, tc.head_positive_fraction, rng);
+    let regions: Vec<usize> = hp.iter().chain(&hn).copied().collect();
+    let r = regions.len();
+    let flat: Vec<f32> = regions.iter().flat_map(|&i| props[i].to_array()).collect();
+    let rois = model.roi_sampler().forward(features.tensor.clone(), float_tensor(flat, [r, 4], &device))?;
+    let head = model.heads.head.forward(rois);
+    let classes: Vec<i64> =
+        hp.iter().map(|&i| gt_class[pm[i].0] as i64 + 1).chain(hn.iter().map(|_| 0)).collect();
+    let class_idx = Tensor::<2, Int>::from_data(TensorData::new(classes, [r, 1]), &device);
+    let ce = log_softmax(head.class_logits, 1).gather(1, class_idx).mean().neg();
+    loss = loss + ce.mul_scalar(w.classification);
+    let end_labels: Vec<f32> = hp.iter().map(|_| 1.0).chain(hn.iter().map(|_| 0.0)).collect();
+    loss = loss + bce_with_logits(head.objectness, float_tensor(end_labels, [r], &device)).mul_scalar(w.end_objectness);
+    if !hp.is_empty() {
+        let rows: Vec<usize> = (0..hp.len()).collect();
+        let pred = head.box_reg.select(0, int_tensor(&rows, &device));
+        let t: Vec<f32> = hp.iter().flat_map(|&i| gt[pm[i].0].encode(&props[i])).collect();
+        loss = loss + smooth_l1(pred, float_tensor(t, [hp.len(), 4], &device)).mul_scalar(w.end_box);
+    }
+    let decay = model.heads.rpn.box_reg.weight.val().powi_scalar(2).sum()
+        + model.heads.head.box_reg.weight.val().powi_scalar(2).sum();
+    Ok(loss + decay.mul_scalar(0.5 * w.box_weight_decay))
+}
