@@ -240,8 +240,9 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 /// `Device::default().autodiff()`) on `cache`.
 ///
 /// With `checkpoint`, the model, the optimizer state and the epoch count
-/// are written there after every epoch, and a run finding a checkpoint of
-/// the same config resumes after its last epoch.
+/// are written there after every epoch, and a run finding a checkpoint
+/// written with the same options (the epoch count aside, so a run can be
+/// extended) resumes after its last epoch.
 ///
 /// # Errors
 /// [`DetectError::NoTrainingData`] for a cache without objects, features
@@ -266,7 +267,7 @@ pub fn train(
     if let Some(dir) = checkpoint
         && let Some(state) = read_state(dir)?
     {
-        if state.train != *tc {
+        if (TrainConfig { epochs: tc.epochs, ..state.train.clone() }) != *tc {
             return Err(DetectError::ModelMismatch {
                 path: dir.join(STATE_FILE),
                 message: "the checkpoint was written with other training options".into(),

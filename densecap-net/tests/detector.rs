@@ -1,0 +1,179 @@
+//! The whole detector on synthetic frames with the real EfficientNet-Lite0
+//! weights: a tiny overfit case, the model directory, checkpoints and bad input.
+//!
+//! Needs `scripts/fetch-weights.sh`; says SKIPPED without the weights (and
+//! fails under CI, where they must be present).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+
+use burn::tensor::Device;
+use densecap_net::anchors::scaled_anchors;
+use densecap_net::data::LabelledFrame;
+use densecap_net::eval::{cache_frames, evaluate};
+use densecap_net::train::{TrainConfig, train};
+use densecap_net::{BoxXyxy, DenseCap, DenseCapConfig, DetectError, FeatureExtractor};
+use rgbd_fusion::{DepthImage, RgbImage};
+
+const SIDE: usize = 320;
+
+fn weights() -> Option<PathBuf> {
+    let p = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);
+    if p.is_file() {
+        return Some(p);
+    }
+    assert!(std::env::var_os("CI").is_none(), "EfficientNet weights missing under CI: {}", p.display());
+    eprintln!("SKIPPED: {} missing (run scripts/fetch-weights.sh)", p.display());
+    None
+}
+
+/// Three classes of flat-coloured boxes on a textured grey background.
+fn frame(id: u64, objects: &[(usize, [u32; 4])]) -> LabelledFrame {
+    const COLOURS: [[u8; 3]; 3] = [[220, 40, 40], [40, 200, 60], [50, 70, 230]];
+    let (w, h) = (320u32, 240u32);
+    let mut rgb = RgbImage::new_black(w, h);
+    for y in 0..h {
+        for x in 0..w {
+            let v = 110 + ((x * 7 + y * 13 + id as u32 * 5) % 23) as u8;
+            rgb.put_pixel(x, y, [v, v, v]);
+        }
+    }
+    for &(c, [x0, y0, x1, y1]) in objects {
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                rgb.put_pixel(x, y, COLOURS[c]);
+            }
+        }
+    }
+    LabelledFrame {
+        image_id: id,
+        name: format!("frame-{id:06}"),
+        rgb,
+        depth: DepthImage::zeros(w, h),
+        hha: None,
+        objects: objects.iter().map(|&(c, b)| (c, BoxXyxy::from_pixel_range(b[0], b[1], b[2], b[3]))).collect(),
+        known: objects.iter().map(|o| o.0).collect(),
+    }
+}
+
+fn frames() -> Vec<LabelledFrame> {
+    vec![
+        frame(0, &[(0, [30, 40, 99, 109]), (1, [150, 120, 279, 179])]),
+        frame(1, &[(2, [200, 20, 249, 139]), (0, [40, 140, 109, 209])]),
+        frame(2, &[(1, [20, 20, 149, 79]), (2, [230, 90, 279, 209]), (0, [120, 140, 189, 209])]),
+        frame(3, &[(2, [60, 60, 109, 179]), (1, [160, 30, 289, 89])]),
+    ]
+}
+
+fn config() -> DenseCapConfig {
+    let mut c = DenseCapConfig::fast(vec!["red".into(), "green".into(), "blue".into()]);
+    c.longest_side_px = SIDE;
+    c.anchors = scaled_anchors(SIDE);
+    c.inference.proposals = 100;
+    c
+}
+
+#[test]
+fn overfits_a_few_frames_and_round_trips_the_model() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let cfg = config();
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let frames = frames();
+    let cache = cache_frames(&extractor, &frames, true, |_, _| {}).unwrap();
+    let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let mut tc = TrainConfig::short(25);
+    tc.lr.base = 2e-4;
+    let report = train(&mut model, &cache, &tc, None, |_| {}).unwrap();
+    assert_eq!(report.epochs_run, 25);
+    assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
+    let model = model.valid();
+    let r = evaluate(&extractor, &model, &frames, |_| Ok(vec![])).unwrap();
+    assert!(r.uninformed_map > 0.95, "overfit mAP {} (informed {})", r.uninformed_map, r.informed_map);
+    assert!(r.f1 > 0.8, "overfit F1 {}", r.f1);
+
+    // The model directory round trip gives the same detections.
+    let dir = std::env::temp_dir().join(format!("densecap-test-{}", std::process::id()));
+    model.save(&dir).unwrap();
+    let loaded = DenseCap::load(&dir, Some(&cfg), &device).unwrap();
+    let feats = extractor.extract(&frames[0].rgb, None, false).unwrap();
+    let a = model.detect(&feats, &[], None, 0).unwrap();
+    let b = loaded.detect(&feats, &[], None, 0).unwrap();
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.class, y.class);
+        assert!((x.score - y.score).abs() < 1e-5 && (x.bbox.x0 - y.bbox.x0).abs() < 1e-3);
+    }
+    // Another class list or another input size: a typed mismatch.
+    let mut other = cfg.clone();
+    other.classes.push("yellow".into());
+    assert!(matches!(DenseCap::load(&dir, Some(&other), &device), Err(DetectError::ModelMismatch { .. })));
+    let mut other = cfg.clone();
+    other.longest_side_px = 720;
+    assert!(matches!(DenseCap::load(&dir, Some(&other), &device), Err(DetectError::ModelMismatch { .. })));
+    // Weights of another architecture under this config: a typed mismatch too.
+    let mut cfg_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).unwrap()).unwrap();
+    cfg_json["classes"] = serde_json::json!(["a", "b"]);
+    std::fs::write(dir.join("config.json"), cfg_json.to_string()).unwrap();
+    assert!(matches!(DenseCap::load(&dir, None, &device), Err(DetectError::ModelMismatch { .. })));
+    std::fs::remove_dir_all(&dir).ok();
+
+    // Informed: only known classes are reported.
+    let known: BTreeSet<usize> = [1].into_iter().collect();
+    let inf = model.detect(&feats, &[], Some(&known), 0).unwrap();
+    assert!(!inf.is_empty() && inf.iter().all(|d| d.class == 1));
+}
+
+#[test]
+fn checkpoints_resume() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let cfg = config();
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let cache = cache_frames(&extractor, &frames()[..1], false, |_, _| {}).unwrap();
+    let dir = std::env::temp_dir().join(format!("densecap-ckpt-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let mut tc = TrainConfig::short(1);
+    tc.flips = false;
+    let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let first = train(&mut model, &cache, &tc, Some(&dir), |_| {}).unwrap();
+    assert_eq!((first.first_epoch, first.epochs_run), (0, 1));
+    tc.epochs = 2;
+    let mut fresh = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let second = train(&mut fresh, &cache, &tc, Some(&dir), |_| {}).unwrap();
+    assert_eq!((second.first_epoch, second.epochs_run), (1, 1));
+    // Other options than the checkpoint's: refused, not silently mixed.
+    tc.seed = 99;
+    let mut again = DenseCap::new(cfg, &device.autodiff()).unwrap();
+    assert!(matches!(train(&mut again, &cache, &tc, Some(&dir), |_| {}), Err(DetectError::ModelMismatch { .. })));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let mut cfg = config();
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    // Empty image.
+    assert!(matches!(extractor.extract(&RgbImage::new_black(0, 0), None, false), Err(DetectError::InvalidInput(_))));
+    // Features of another extractor (HHA concat adds channels) do not fit.
+    let feats = extractor.extract(&frames()[0].rgb, None, false).unwrap();
+    cfg.depth.hha_concat = true;
+    let model = DenseCap::new(cfg.clone(), &device).unwrap();
+    assert!(matches!(model.detect(&feats, &[], None, 0), Err(DetectError::InvalidInput(_))));
+    // An HHA detector without HHA, or with HHA of another size.
+    let hha_extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let rgb = &frames()[0].rgb;
+    assert!(matches!(hha_extractor.extract(rgb, None, false), Err(DetectError::InvalidInput(_))));
+    assert!(hha_extractor.extract(rgb, Some(&RgbImage::new_black(10, 10)), false).is_err());
+    // Invalid configuration.
+    let mut bad = config();
+    bad.classes.clear();
+    assert!(matches!(DenseCap::new(bad, &device), Err(DetectError::InvalidConfig { field: "classes", .. })));
+    // Training without objects.
+    let empty = densecap_net::FeatureCache::default();
+    let mut m = DenseCap::new(config(), &device.autodiff()).unwrap();
+    assert!(matches!(train(&mut m, &empty, &TrainConfig::short(1), None, |_| {}), Err(DetectError::NoTrainingData(_))));
+}
