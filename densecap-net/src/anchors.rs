@@ -91,8 +91,7 @@ fn centered_iou(a: (f32, f32), b: (f32, f32)) -> f32 {
 /// Returns fewer than `k` when there are fewer distinct boxes; empty for no
 /// valid box.
 pub fn kmeans_anchors(boxes: &[BoxXyxy], k: usize, iterations: usize) -> Vec<(f32, f32)> {
-    let mut sizes: Vec<(f32, f32)> =
-        boxes.iter().filter(|b| b.is_valid()).map(|b| (b.width(), b.height())).collect();
+    let mut sizes: Vec<(f32, f32)> = boxes.iter().filter(|b| b.is_valid()).map(|b| (b.width(), b.height())).collect();
     if sizes.is_empty() || k == 0 {
         return Vec::new();
     }

@@ -101,7 +101,12 @@ impl BoxXyxy {
     /// back to the original image: pixel centres scale about the
     /// pixel-grid corner, so `(v + 0.5)·s − 0.5`).
     pub fn scaled(&self, sx: f32, sy: f32) -> Self {
-        Self::new((self.x0 + 0.5) * sx - 0.5, (self.y0 + 0.5) * sy - 0.5, (self.x1 + 0.5) * sx - 0.5, (self.y1 + 0.5) * sy - 0.5)
+        Self::new(
+            (self.x0 + 0.5) * sx - 0.5,
+            (self.y0 + 0.5) * sy - 0.5,
+            (self.x1 + 0.5) * sx - 0.5,
+            (self.y1 + 0.5) * sy - 0.5,
+        )
     }
 
     /// Mirrored left–right in an image `width` pixels wide.

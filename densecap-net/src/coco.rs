@@ -13,7 +13,8 @@ use crate::metrics::{Detection, GroundTruth};
 pub type CocoImage = (u64, u32, u32, String);
 
 fn write_json(path: &Path, v: &Value) -> Result<(), DetectError> {
-    let text = serde_json::to_string(v).map_err(|e| DetectError::Json { path: path.to_owned(), message: e.to_string() })?;
+    let text =
+        serde_json::to_string(v).map_err(|e| DetectError::Json { path: path.to_owned(), message: e.to_string() })?;
     std::fs::write(path, text).map_err(|e| DetectError::io(path, e))
 }
 

@@ -150,7 +150,9 @@ impl DenseCapConfig {
         if self.longest_side_px < 2 * FEATURE_STRIDE {
             return bad("longest_side_px", format!("{} is below {}", self.longest_side_px, 2 * FEATURE_STRIDE));
         }
-        if self.anchors.is_empty() || self.anchors.iter().any(|&(w, h)| !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0)) {
+        if self.anchors.is_empty()
+            || self.anchors.iter().any(|&(w, h)| !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0))
+        {
             return bad("anchors", "need at least one anchor with finite positive sizes".into());
         }
         if self.roi_size == 0 {

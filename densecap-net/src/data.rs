@@ -11,9 +11,9 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use rgbd_fusion::datasets::apc::ApcScene;
-use rgbd_fusion::io::read_gray8_png;
 use rgbd_fusion::hha::hha_gupta;
-use rgbd_fusion::{DepthImage, RgbImage};
+use rgbd_fusion::io::read_gray8_png;
+use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 
 use crate::boxes::{BoxXyxy, boxes_of_labels};
 use crate::error::DetectError;
@@ -31,8 +31,10 @@ pub struct LabelledFrame {
     pub name: String,
     /// Colour.
     pub rgb: RgbImage,
-    /// Registered depth.
+    /// Registered depth (metres, 0 = missing).
     pub depth: DepthImage,
+    /// Colour camera intrinsics.
+    pub cam: CameraIntrinsics,
     /// HHA of the registered depth, when asked for.
     pub hha: Option<RgbImage>,
     /// `(class id, box)` per object (class id = index into the class list).
@@ -144,17 +146,14 @@ pub fn load_toolbox_frames(
         } else {
             boxes_of_labels(&class_map, rgb.width()).into_iter().map(|(c, b)| (c as usize - 1, b)).collect()
         };
-        let hha = if with_hha {
-            let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
-            Some(hha_gupta(&depth, None, &cam)?)
-        } else {
-            None
-        };
+        let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
+        let hha = if with_hha { Some(hha_gupta(&depth, None, &cam)?) } else { None };
         out.push(LabelledFrame {
             image_id: first_id + out.len() as u64,
             name,
             rgb,
             depth,
+            cam,
             hha,
             objects,
             known: known.clone(),

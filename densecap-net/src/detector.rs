@@ -50,7 +50,8 @@ impl DenseCap {
         config.validate()?;
         let c = config.feature_channels();
         let rpn = Rpn::new(c, config.anchors.len(), device);
-        let head = RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
+        let head =
+            RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
         Ok(Self { config, heads: DetectorHeads { rpn, head } })
     }
 
@@ -107,22 +108,13 @@ impl DenseCap {
         Ok(keep.into_iter().map(|i| Proposal { bbox: boxes[i], score: s[i] }).collect())
     }
 
-    /// Detections in the original image's pixels.
-    ///
-    /// `external` are extra proposals in image pixels (RGB-D segments;
-    /// used when the config's `depth.external_proposals` is set).
-    /// `known`: the informed setting — only these classes compete for each
-    /// box (class distribution renormalised over them and background).
+    /// The recognition head's view of every proposal: RPN proposals plus
+    /// `external` ones (image pixels; used when the config's
+    /// `depth.external_proposals` is set).
     ///
     /// # Errors
     /// Features that do not fit; non-finite external boxes.
-    pub fn detect(
-        &self,
-        features: &Features,
-        external: &[BoxXyxy],
-        known: Option<&BTreeSet<usize>>,
-        image_id: u64,
-    ) -> Result<Vec<Detection>, DetectError> {
+    pub fn regions(&self, features: &Features, external: &[BoxXyxy]) -> Result<Regions, DetectError> {
         let mut props: Vec<BoxXyxy> = self.proposals(features)?.into_iter().map(|p| p.bbox).collect();
         let (sx, sy) = features.scale_to_image();
         let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
@@ -141,34 +133,77 @@ impl DenseCap {
                 }
             }
         }
-        if props.is_empty() {
-            return Ok(Vec::new());
+        self.regions_of(features, props)
+    }
+
+    /// The recognition head on given boxes (network-input pixels).
+    ///
+    /// # Errors
+    /// Features that do not fit.
+    pub fn regions_of(&self, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
+        self.check_features(features)?;
+        let classes = self.config.classes.len();
+        if boxes.is_empty() {
+            return Ok(Regions { boxes, probs: vec![], deltas: vec![], features: vec![], classes });
         }
         let device = features.tensor.device();
-        let r = props.len();
-        let flat: Vec<f32> = props.iter().flat_map(|b| b.to_array()).collect();
-        let boxes = Tensor::<2>::from_data(TensorData::new(flat, [r, 4]), &device);
-        let rois = self.roi_sampler().forward(features.tensor.clone(), boxes)?; // [r, 49, c]
+        let r = boxes.len();
+        let flat: Vec<f32> = boxes.iter().flat_map(|b| b.to_array()).collect();
+        let t = Tensor::<2>::from_data(TensorData::new(flat, [r, 4]), &device);
+        let rois = self.roi_sampler().forward(features.tensor.clone(), t)?; // [r, s·s, c]
         let out = self.heads.head.forward(rois);
-        let classes = self.config.classes.len();
-        let mut probs = to_host(&softmax(out.class_logits, 1))?; // [r, classes + 1]
-        let deltas = to_host(&out.box_reg)?; // [r, 4]
+        Ok(Regions {
+            boxes,
+            probs: to_host(&softmax(out.class_logits, 1))?, // [r, classes + 1]
+            deltas: to_host(&out.box_reg)?,                 // [r, 4]
+            features: to_host(&out.features)?,              // [r, 1024]
+            classes,
+        })
+    }
+
+    /// Detections in the original image's pixels.
+    ///
+    /// `external`: extra proposals in image pixels (see [`DenseCap::regions`]).
+    /// `known`: the informed setting — only these classes compete for each
+    /// box (class distribution renormalised over them and background).
+    ///
+    /// # Errors
+    /// Features that do not fit; non-finite external boxes.
+    pub fn detect(
+        &self,
+        features: &Features,
+        external: &[BoxXyxy],
+        known: Option<&BTreeSet<usize>>,
+        image_id: u64,
+    ) -> Result<Vec<Detection>, DetectError> {
+        let regions = self.regions(features, external)?;
+        let mut probs = regions.probs.clone();
         if let Some(known) = known {
-            restrict_rows(&mut probs, classes, known);
+            restrict_rows(&mut probs, regions.classes, known);
         }
+        Ok(self.finish(features, &regions, &probs, image_id))
+    }
+
+    /// Detections from regions scored by `probs` (`[r, classes + 1]`,
+    /// background first; the softmax's or another classifier's): box
+    /// refinement, per-class NMS, back to image pixels, best first.
+    pub fn finish(&self, features: &Features, regions: &Regions, probs: &[f32], image_id: u64) -> Vec<Detection> {
+        let classes = regions.classes;
+        let (sx, sy) = features.scale_to_image();
+        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+        let r = regions.boxes.len();
         let mut dets: Vec<Detection> = Vec::new();
         for c in 0..classes {
             let mut cand_boxes = Vec::new();
             let mut cand_scores = Vec::new();
             let mut cand_rows = Vec::new();
             for i in 0..r {
-                let row = &probs[i * (classes + 1)..(i + 1) * (classes + 1)];
-                let p = row[c + 1];
-                if p < self.config.inference.min_score {
+                let p = probs[i * (classes + 1) + c + 1];
+                if !(p >= self.config.inference.min_score) {
                     continue;
                 }
-                let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
-                let b = BoxXyxy::decode(&props[i], t).clip(iw, ih);
+                let d = &regions.deltas[4 * i..4 * i + 4];
+                let b = BoxXyxy::decode(&regions.boxes[i], [d[0], d[1], d[2], d[3]]).clip(iw, ih);
                 if b.is_valid() {
                     cand_boxes.push(b);
                     cand_scores.push(p);
@@ -192,7 +227,7 @@ impl DenseCap {
         }
         dets.sort_by(|a, b| b.score.total_cmp(&a.score));
         dets.truncate(self.config.inference.max_detections);
-        Ok(dets)
+        dets
     }
 
     /// Saves the model directory `dir` (`config.json` + `heads.bpk`), creating it.
@@ -226,7 +261,11 @@ impl DenseCap {
     /// # Errors
     /// [`DetectError::ModelMismatch`] for another architecture or class list,
     /// or weights that do not fit the config; I/O and JSON errors.
-    pub fn load(dir: impl AsRef<Path>, expected: Option<&DenseCapConfig>, device: &Device) -> Result<Self, DetectError> {
+    pub fn load(
+        dir: impl AsRef<Path>,
+        expected: Option<&DenseCapConfig>,
+        device: &Device,
+    ) -> Result<Self, DetectError> {
         let dir = dir.as_ref();
         let config = Self::read_config(dir)?;
         if let Some(e) = expected {
@@ -246,10 +285,8 @@ impl DenseCap {
                 });
             }
         }
-        let mut model = Self::new(config, device).map_err(|e| DetectError::ModelMismatch {
-            path: dir.join(CONFIG_FILE),
-            message: e.to_string(),
-        })?;
+        let mut model = Self::new(config, device)
+            .map_err(|e| DetectError::ModelMismatch { path: dir.join(CONFIG_FILE), message: e.to_string() })?;
         cnn_backbones::weights::record::load_record(&mut model.heads, dir.join(WEIGHTS_FILE)).map_err(|e| match e {
             cnn_backbones::WeightsError::Mismatch(m) => {
                 DetectError::ModelMismatch { path: dir.join(WEIGHTS_FILE), message: m.to_string() }
@@ -265,9 +302,38 @@ impl DenseCap {
     }
 }
 
+/// The recognition head's outputs for a set of boxes, on the host.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Regions {
+    /// Boxes in network-input pixels.
+    pub boxes: Vec<BoxXyxy>,
+    /// `[r, classes + 1]` softmax probabilities, background first.
+    pub probs: Vec<f32>,
+    /// `[r, 4]` final box refinements.
+    pub deltas: Vec<f32>,
+    /// `[r, 1024]` region features (the SVM's input).
+    pub features: Vec<f32>,
+    /// Object classes.
+    pub classes: usize,
+}
+
+impl Regions {
+    /// The boxes in the original image's pixels.
+    pub fn image_boxes(&self, features: &Features) -> Vec<BoxXyxy> {
+        let (sx, sy) = features.scale_to_image();
+        let iw = features.input_size.0 as u32;
+        self.boxes.iter().map(|b| if features.flipped { b.flipped_x(iw) } else { *b }.scaled(sx, sy)).collect()
+    }
+
+    /// Width of a region feature vector.
+    pub fn feature_len(&self) -> usize {
+        if self.boxes.is_empty() { 0 } else { self.features.len() / self.boxes.len() }
+    }
+}
+
 /// Restricts each `[classes + 1]` row of probabilities (background first)
 /// to background and the `known` classes, renormalised.
-fn restrict_rows(probs: &mut [f32], classes: usize, known: &BTreeSet<usize>) {
+pub fn restrict_rows(probs: &mut [f32], classes: usize, known: &BTreeSet<usize>) {
     for row in probs.chunks_exact_mut(classes + 1) {
         for (c, p) in row.iter_mut().enumerate().skip(1) {
             if !known.contains(&(c - 1)) {

@@ -12,6 +12,7 @@ use crate::detector::DenseCap;
 use crate::error::DetectError;
 use crate::features::FeatureExtractor;
 use crate::metrics::{ApReading, Detection, F1Precision, coco_ap50, localization_f1, mean_average_precision};
+use crate::svm::{RegionSample, SvmClassifier, SvmParams, TailorCache, depth_primitives, label_regions, region_input};
 use crate::train::{CachedFeatures, FeatureCache, TrainTarget};
 
 /// Backbone features of `frames` (and their mirror images with `flips`),
@@ -42,9 +43,87 @@ pub fn cache_frames(
 ///
 /// # Errors
 /// [`DetectError::Rgbd`] for inconsistent sizes or no depth.
-pub fn external_proposals(frame: &LabelledFrame, cam: &rgbd_fusion::CameraIntrinsics) -> Result<Vec<BoxXyxy>, DetectError> {
-    let props = rgbd_proposals(&frame.rgb, &frame.depth, cam, &ProposalParams::default())?;
+pub fn external_proposals(frame: &LabelledFrame) -> Result<Vec<BoxXyxy>, DetectError> {
+    let props = rgbd_proposals(&frame.rgb, &frame.depth, &frame.cam, &ProposalParams::default())?;
     Ok(props.iter().map(|p| BoxXyxy::from_pixel_range(p.bbox[0], p.bbox[1], p.bbox[2], p.bbox[3])).collect())
+}
+
+/// Which classifier scores the regions.
+#[derive(Debug, Clone, Copy)]
+pub enum Classifier<'a> {
+    /// The recognition head's softmax.
+    Softmax,
+    /// Plain one-vs-rest SVMs.
+    Svm(&'a SvmClassifier),
+    /// SVMs trained just in time per container on these samples.
+    SvmTailor(&'a [RegionSample], SvmParams),
+}
+
+/// SVM training regions of `frames` (whose features are `cache`, in the
+/// same order): every RPN proposal and ground-truth box, labelled by
+/// [`label_regions`]; background regions subsampled to
+/// `params.negatives_per_image` per view.
+///
+/// # Errors
+/// Detection errors; a cache that does not match the frames.
+pub fn svm_samples(
+    model: &DenseCap,
+    frames: &[LabelledFrame],
+    cache: &FeatureCache,
+    params: &SvmParams,
+) -> Result<Vec<RegionSample>, DetectError> {
+    use rand::seq::SliceRandom;
+    use rand::{SeedableRng, rngs::StdRng};
+    if frames.len() != cache.items.len() {
+        return Err(DetectError::InvalidInput(format!("{} frames but {} cached", frames.len(), cache.items.len())));
+    }
+    let mut rng = StdRng::seed_from_u64(params.seed);
+    let device = burn::tensor::Device::default();
+    let mut out = Vec::new();
+    for (f, (_, views)) in frames.iter().zip(&cache.items) {
+        for v in views {
+            let feats = v.to_features(&device);
+            let (sx, sy) = feats.scale_to_image();
+            let iw = feats.input_size.0 as u32;
+            let mut boxes: Vec<BoxXyxy> = model.proposals(&feats)?.into_iter().map(|p| p.bbox).collect();
+            for (_, g) in &f.objects {
+                let g = g.scaled(1.0 / sx, 1.0 / sy);
+                boxes.push(if feats.flipped { g.flipped_x(iw) } else { g });
+            }
+            let regions = model.regions_of(&feats, boxes)?;
+            let image_boxes = regions.image_boxes(&feats);
+            let labels = label_regions(&image_boxes, &f.objects, params.positive_min_iou);
+            let k = regions.feature_len();
+            let mut negatives: Vec<usize> = (0..labels.len()).filter(|&i| labels[i].is_none()).collect();
+            negatives.shuffle(&mut rng);
+            negatives.truncate(params.negatives_per_image);
+            let keep = (0..labels.len()).filter(|&i| labels[i].is_some()).chain(negatives);
+            for i in keep {
+                // Mirrored views see the mirrored depth: sample depth at the unmirrored box.
+                let prim = depth_primitives(&image_boxes[i], &f.depth, &f.cam);
+                out.push(RegionSample {
+                    x: region_input(&regions.features[i * k..(i + 1) * k], prim),
+                    class: labels[i],
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// SVM inputs of every region of a frame.
+fn svm_inputs(
+    regions: &crate::detector::Regions,
+    feats: &crate::features::Features,
+    f: &LabelledFrame,
+) -> Vec<Vec<f32>> {
+    let k = regions.feature_len();
+    regions
+        .image_boxes(feats)
+        .iter()
+        .enumerate()
+        .map(|(i, b)| region_input(&regions.features[i * k..(i + 1) * k], depth_primitives(b, &f.depth, &f.cam)))
+        .collect()
 }
 
 /// Every figure of one evaluation.
@@ -80,7 +159,8 @@ pub struct EvalResult {
 
 /// Detects on every frame (uninformed and informed) and scores it.
 /// `proposals(frame)` gives external proposals (image pixels) when the
-/// detector uses them.
+/// detector uses them. A tailored SVM has no uninformed reading (it is
+/// trained for the container's objects): both readings then use it.
 ///
 /// # Errors
 /// Extraction and detection errors.
@@ -88,8 +168,10 @@ pub fn evaluate(
     extractor: &FeatureExtractor,
     model: &DenseCap,
     frames: &[LabelledFrame],
+    classifier: Classifier<'_>,
     mut proposals: impl FnMut(&LabelledFrame) -> Result<Vec<BoxXyxy>, DetectError>,
 ) -> Result<EvalResult, DetectError> {
+    let mut tailor = TailorCache::default();
     let classes = model.config.classes.len();
     let mut dets = Vec::new();
     let mut informed = Vec::new();
@@ -99,10 +181,21 @@ pub fn evaluate(
         let external = if model.config.depth.external_proposals { proposals(f)? } else { Vec::new() };
         let t = Instant::now();
         let feats = extractor.extract(&f.rgb, f.hha.as_ref(), false)?;
-        let d = model.detect(&feats, &external, None, f.image_id)?;
+        let regions = model.regions(&feats, &external)?;
+        let probs = match classifier {
+            Classifier::Softmax => regions.probs.clone(),
+            Classifier::Svm(svm) => svm.score(&svm_inputs(&regions, &feats, f)),
+            Classifier::SvmTailor(samples, params) => {
+                tailor.get(samples, classes, &f.known, &params)?.score(&svm_inputs(&regions, &feats, f))
+            }
+        };
+        dets.extend(model.finish(&feats, &regions, &probs, f.image_id));
         times.push(t.elapsed().as_secs_f64() * 1e3);
-        dets.extend(d);
-        informed.extend(model.detect(&feats, &external, Some(&f.known), f.image_id)?);
+        let mut known_probs = probs;
+        if !matches!(classifier, Classifier::SvmTailor(..)) {
+            crate::detector::restrict_rows(&mut known_probs, classes, &f.known);
+        }
+        informed.extend(model.finish(&feats, &regions, &known_probs, f.image_id));
         gts.extend(f.ground_truth());
     }
     times.sort_by(f64::total_cmp);

@@ -129,7 +129,10 @@ impl FeatureExtractor {
         if wrong_kind || hha.is_some() != config.depth.hha_cnn {
             return Err(DetectError::ModelMismatch {
                 path: "<backbones>".into(),
-                message: format!("backbones do not match {:?} with hha_cnn = {}", config.backbone, config.depth.hha_cnn),
+                message: format!(
+                    "backbones do not match {:?} with hha_cnn = {}",
+                    config.backbone, config.depth.hha_cnn
+                ),
             });
         }
         Ok(Self { rgb, hha, config: config.clone(), device: device.clone() })

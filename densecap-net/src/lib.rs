@@ -30,10 +30,11 @@
 
 pub mod anchors;
 pub mod boxes;
+pub mod coco;
 pub mod config;
 pub mod data;
-pub mod coco;
 pub mod detector;
+pub mod distill;
 pub mod error;
 pub mod eval;
 pub mod features;
@@ -41,6 +42,7 @@ pub mod metrics;
 pub mod net;
 pub mod roi;
 pub mod schedule;
+pub mod svm;
 pub mod train;
 
 pub use boxes::BoxXyxy;
@@ -50,3 +52,8 @@ pub use error::DetectError;
 pub use features::{FeatureExtractor, Features};
 pub use metrics::{Detection, GroundTruth};
 pub use train::{FeatureCache, TrainConfig};
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

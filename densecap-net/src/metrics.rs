@@ -165,7 +165,11 @@ fn precision_recall(tp: &[bool], num_gt: usize) -> (Vec<f64>, Vec<f64>) {
     let mut prec = Vec::with_capacity(tp.len());
     let mut rec = Vec::with_capacity(tp.len());
     for &hit in tp {
-        if hit { t += 1 } else { f += 1 }
+        if hit {
+            t += 1
+        } else {
+            f += 1
+        }
         prec.push(t as f64 / (t + f) as f64);
         rec.push(t as f64 / num_gt as f64);
     }
@@ -269,7 +273,8 @@ pub fn coco_ap50(dets: &[Detection], gts: &[GroundTruth], num_classes: usize) ->
             let mut scores = Vec::new();
             let mut matched = Vec::new();
             for &img in &images {
-                let g: Vec<&BoxXyxy> = gts.iter().filter(|g| g.class == c && g.image_id == img).map(|g| &g.bbox).collect();
+                let g: Vec<&BoxXyxy> =
+                    gts.iter().filter(|g| g.class == c && g.image_id == img).map(|g| &g.bbox).collect();
                 let mut d: Vec<&Detection> = dets.iter().filter(|d| d.class == c && d.image_id == img).collect();
                 d.sort_by(|a, b| b.score.total_cmp(&a.score)); // stable, as numpy's mergesort
                 d.truncate(COCO_MAX_DETS);
@@ -346,10 +351,8 @@ pub fn localization_f1(dets: &[Detection], gts: &[GroundTruth], num_classes: usi
     let (mut sp, mut sr, mut sf, mut n) = (0f64, 0f64, 0f64, 0usize);
     for (img, classes) in classes_present(gts) {
         for c in classes {
-            let top = dets
-                .iter()
-                .filter(|d| d.image_id == img && d.class == c)
-                .max_by(|a, b| a.score.total_cmp(&b.score));
+            let top =
+                dets.iter().filter(|d| d.image_id == img && d.class == c).max_by(|a, b| a.score.total_cmp(&b.score));
             let (p, r) = match top {
                 None => (0.0, 0.0),
                 Some(b) => {

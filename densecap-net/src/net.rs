@@ -46,7 +46,8 @@ impl Rpn {
             .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false })
             .init(device);
         let objectness = Conv2dConfig::new([RPN_HIDDEN, anchors], [1, 1]).with_initializer(init).init(device);
-        let box_reg = Conv2dConfig::new([RPN_HIDDEN, 4 * anchors], [1, 1]).with_initializer(Initializer::Zeros).init(device);
+        let box_reg =
+            Conv2dConfig::new([RPN_HIDDEN, 4 * anchors], [1, 1]).with_initializer(Initializer::Zeros).init(device);
         Self { conv, objectness, box_reg }
     }
 
@@ -153,4 +154,3 @@ pub struct DetectorHeads {
     /// The recognition head.
     pub head: RecognitionHead,
 }
-

@@ -41,7 +41,10 @@ impl RoiSampler {
         let [n, c, h, w] = features.dims();
         let [r, four] = boxes.dims();
         if n != 1 || c == 0 || h == 0 || w == 0 {
-            return Err(DetectError::InvalidInput(format!("RoI features must be [1, c≥1, h≥1, w≥1], got {:?}", [n, c, h, w])));
+            return Err(DetectError::InvalidInput(format!(
+                "RoI features must be [1, c≥1, h≥1, w≥1], got {:?}",
+                [n, c, h, w]
+            )));
         }
         if r == 0 || four != 4 {
             return Err(DetectError::InvalidInput(format!("RoI boxes must be [r≥1, 4], got [{r}, {four}]")));
@@ -85,10 +88,7 @@ impl RoiSampler {
         let wx = (fx - base(x0)).reshape([r, 1, s, 1]); // [r, 1, s, 1]
         let wy = (fy - base(y0)).reshape([r, s, 1, 1]); // [r, s, 1, 1]
         let (ux, uy) = (wx.clone().neg().add_scalar(1.0), wy.clone().neg().add_scalar(1.0));
-        let weights = Tensor::cat(
-            vec![uy.clone() * ux.clone(), uy * wx.clone(), wy.clone() * ux, wy * wx],
-            3,
-        ); // [r, s, s, 4]
+        let weights = Tensor::cat(vec![uy.clone() * ux.clone(), uy * wx.clone(), wy.clone() * ux, wy * wx], 3); // [r, s, s, 4]
         let out = (corners * weights.unsqueeze_dim::<5>(4)).sum_dim(3); // [r, s, s, 1, c]
         Ok(out.reshape([r, s * s, c]))
     }

@@ -275,10 +275,9 @@ pub fn train(
         }
         let loaded = DenseCap::load(dir, Some(&model.config), &device)?;
         model.heads = loaded.heads;
-        optim = optim.load(dir.join(OPTIMIZER_FILE)).map_err(|e| DetectError::ModelMismatch {
-            path: dir.join(OPTIMIZER_FILE),
-            message: e.to_string(),
-        })?;
+        optim = optim
+            .load(dir.join(OPTIMIZER_FILE))
+            .map_err(|e| DetectError::ModelMismatch { path: dir.join(OPTIMIZER_FILE), message: e.to_string() })?;
         first_epoch = state.epochs_done;
     }
     let mut report = TrainReport { epochs_run: 0, first_epoch, epoch_loss: vec![], epoch_seconds: vec![] };
@@ -287,9 +286,8 @@ pub fn train(
         let start = Instant::now();
         let mut rng = StdRng::seed_from_u64(tc.seed.wrapping_mul(1_000_003).wrapping_add(epoch as u64));
         device.seed(rng.random());
-        let mut order: Vec<(usize, usize)> = (0..cache.items.len())
-            .flat_map(|i| (0..views.min(cache.items[i].1.len())).map(move |v| (i, v)))
-            .collect();
+        let mut order: Vec<(usize, usize)> =
+            (0..cache.items.len()).flat_map(|i| (0..views.min(cache.items[i].1.len())).map(move |v| (i, v))).collect();
         order.shuffle(&mut rng);
         let steps = order.len();
         let mut sum = 0f64;
@@ -313,10 +311,9 @@ pub fn train(
         report.epoch_seconds.push(start.elapsed().as_secs_f64());
         if let Some(dir) = checkpoint {
             model.save(dir)?;
-            optim.save(dir.join(OPTIMIZER_FILE)).map_err(|e| DetectError::Json {
-                path: dir.join(OPTIMIZER_FILE),
-                message: e.to_string(),
-            })?;
+            optim
+                .save(dir.join(OPTIMIZER_FILE))
+                .map_err(|e| DetectError::Json { path: dir.join(OPTIMIZER_FILE), message: e.to_string() })?;
             write_state(dir, &CheckpointState { epochs_done: epoch + 1, train: tc.clone() })?;
         }
     }
@@ -334,7 +331,8 @@ fn read_state(dir: &Path) -> Result<Option<CheckpointState>, DetectError> {
 
 fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), DetectError> {
     let p: PathBuf = dir.join(STATE_FILE);
-    let json = serde_json::to_string_pretty(s).map_err(|e| DetectError::Json { path: p.clone(), message: e.to_string() })?;
+    let json =
+        serde_json::to_string_pretty(s).map_err(|e| DetectError::Json { path: p.clone(), message: e.to_string() })?;
     std::fs::write(&p, json).map_err(|e| DetectError::io(&p, e))
 }
 
@@ -342,14 +340,18 @@ fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), DetectError> {
 fn best_match(boxes: &[BoxXyxy], gt: &[BoxXyxy]) -> Vec<(usize, f32)> {
     boxes
         .iter()
-        .map(|b| {
-            gt.iter().enumerate().map(|(g, t)| (g, b.iou(t))).fold((0, 0.0), |a, x| if x.1 > a.1 { x } else { a })
-        })
+        .map(|b| gt.iter().enumerate().map(|(g, t)| (g, b.iou(t))).fold((0, 0.0), |a, x| if x.1 > a.1 { x } else { a }))
         .collect()
 }
 
 /// Up to `n` indices: at most `n · fraction` from `pos`, the rest from `neg`.
-fn sample(mut pos: Vec<usize>, mut neg: Vec<usize>, n: usize, fraction: f32, rng: &mut StdRng) -> (Vec<usize>, Vec<usize>) {
+fn sample(
+    mut pos: Vec<usize>,
+    mut neg: Vec<usize>,
+    n: usize,
+    fraction: f32,
+    rng: &mut StdRng,
+) -> (Vec<usize>, Vec<usize>) {
     pos.shuffle(rng);
     neg.shuffle(rng);
     pos.truncate(((n as f32 * fraction) as usize).max(1).min(n));
@@ -442,7 +444,10 @@ fn image_loss(
     for i in order {
         let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
         let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
-        if b.is_valid() && b.width() >= model.config.inference.min_box_px && b.height() >= model.config.inference.min_box_px {
+        if b.is_valid()
+            && b.width() >= model.config.inference.min_box_px
+            && b.height() >= model.config.inference.min_box_px
+        {
             cands.push(b);
             cand_scores.push(scores[i]);
         }
@@ -459,8 +464,7 @@ fn image_loss(
     let flat: Vec<f32> = regions.iter().flat_map(|&i| props[i].to_array()).collect();
     let rois = model.roi_sampler().forward(features.tensor.clone(), float_tensor(flat, [r, 4], &device))?;
     let head = model.heads.head.forward(rois);
-    let classes: Vec<i64> =
-        hp.iter().map(|&i| gt_class[pm[i].0] as i64 + 1).chain(hn.iter().map(|_| 0)).collect();
+    let classes: Vec<i64> = hp.iter().map(|&i| gt_class[pm[i].0] as i64 + 1).chain(hn.iter().map(|_| 0)).collect();
     let class_idx = Tensor::<2, Int>::from_data(TensorData::new(classes, [r, 1]), &device);
     let ce = log_softmax(head.class_logits, 1).gather(1, class_idx).mean().neg();
     loss = loss + ce.mul_scalar(w.classification);

@@ -10,10 +10,10 @@ use std::path::PathBuf;
 use burn::tensor::Device;
 use densecap_net::anchors::scaled_anchors;
 use densecap_net::data::LabelledFrame;
-use densecap_net::eval::{cache_frames, evaluate};
+use densecap_net::eval::{Classifier, cache_frames, evaluate};
 use densecap_net::train::{TrainConfig, train};
 use densecap_net::{BoxXyxy, DenseCap, DenseCapConfig, DetectError, FeatureExtractor};
-use rgbd_fusion::{DepthImage, RgbImage};
+use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 
 const SIDE: usize = 320;
 
@@ -50,6 +50,7 @@ fn frame(id: u64, objects: &[(usize, [u32; 4])]) -> LabelledFrame {
         name: format!("frame-{id:06}"),
         rgb,
         depth: DepthImage::zeros(w, h),
+        cam: CameraIntrinsics::new(300.0, 300.0, 159.5, 119.5, w, h).unwrap(),
         hha: None,
         objects: objects.iter().map(|&(c, b)| (c, BoxXyxy::from_pixel_range(b[0], b[1], b[2], b[3]))).collect(),
         known: objects.iter().map(|o| o.0).collect(),
@@ -88,7 +89,7 @@ fn overfits_a_few_frames_and_round_trips_the_model() {
     assert_eq!(report.epochs_run, 25);
     assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
     let model = model.valid();
-    let r = evaluate(&extractor, &model, &frames, |_| Ok(vec![])).unwrap();
+    let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
     assert!(r.uninformed_map > 0.95, "overfit mAP {} (informed {})", r.uninformed_map, r.informed_map);
     assert!(r.f1 > 0.8, "overfit F1 {}", r.f1);
 
@@ -176,4 +177,34 @@ fn bad_input_is_a_typed_error() {
     let empty = densecap_net::FeatureCache::default();
     let mut m = DenseCap::new(config(), &device.autodiff()).unwrap();
     assert!(matches!(train(&mut m, &empty, &TrainConfig::short(1), None, |_| {}), Err(DetectError::NoTrainingData(_))));
+}
+
+#[test]
+fn distillation_moves_the_hha_features_towards_the_rgb_ones() {
+    use cnn_backbones::{EfficientNetConfig, EfficientNetLite0};
+    use densecap_net::distill::{DistillConfig, distill};
+    let Some(w) = weights() else { return };
+    let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
+    let device = Device::default();
+    let teacher = EfficientNetLite0::load(&w, cfg, &device).unwrap();
+    let student = EfficientNetLite0::load(&w, cfg, &device.clone().autodiff()).unwrap();
+    let fs = frames();
+    // A stand-in "HHA": the colour image with its channels rotated.
+    let hha: Vec<RgbImage> = fs
+        .iter()
+        .map(|f| {
+            let mut h = f.rgb.clone();
+            for p in h.as_raw_mut().chunks_exact_mut(3) {
+                p.rotate_left(1);
+            }
+            h
+        })
+        .collect();
+    let pairs: Vec<(&RgbImage, &RgbImage)> = fs.iter().map(|f| &f.rgb).zip(&hha).collect();
+    let dc = DistillConfig { epochs: 4, lr: 1e-3, longest_side_px: 96, frozen_stages: 2, seed: 1 };
+    let (_, rep) = distill(&teacher, student, &pairs, &dc, |_, _, _| {}).unwrap();
+    assert!(rep.epoch_loss[3] < 0.7 * rep.epoch_loss[0], "{rep:?}");
+    // A student on a plain device cannot learn: a typed error.
+    let plain = EfficientNetLite0::load(&w, cfg, &device).unwrap();
+    assert!(distill(&teacher, plain, &pairs, &dc, |_, _, _| {}).is_err());
 }

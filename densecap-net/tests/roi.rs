@@ -43,7 +43,11 @@ fn samples_a_linear_map_exactly() {
             let (fx, fy) = ((x + 0.5) / 16.0 - 0.5, (y + 0.5) / 16.0 - 0.5);
             for ch in 0..2 {
                 let got = out[(iy * 3 + ix) * 2 + ch];
-                assert!((got - f(ch, fx, fy)).abs() < 1e-4, "sample ({ix}, {iy}) channel {ch}: {got} vs {}", f(ch, fx, fy));
+                assert!(
+                    (got - f(ch, fx, fy)).abs() < 1e-4,
+                    "sample ({ix}, {iy}) channel {ch}: {got} vs {}",
+                    f(ch, fx, fy)
+                );
             }
         }
     }
@@ -54,8 +58,7 @@ fn gradient_matches_finite_differences() {
     let device = Device::default().autodiff();
     let (c, h, w) = (2usize, 5usize, 7usize);
     // Smooth-ish but not linear features, so the box gradient is non-trivial.
-    let feat_host: Vec<f32> =
-        (0..c * h * w).map(|i| ((i as f32) * 0.37).sin() + 0.1 * (i % 5) as f32).collect();
+    let feat_host: Vec<f32> = (0..c * h * w).map(|i| ((i as f32) * 0.37).sin() + 0.1 * (i % 5) as f32).collect();
     let boxes_host = vec![13.0f32, 9.0, 71.0, 57.0, 30.0, 20.0, 95.0, 70.0];
     let sampler = RoiSampler { output_size: 2, stride: 16 };
     let r = 2;
@@ -91,7 +94,11 @@ fn gradient_matches_finite_differences() {
         p[i] += 0.05;
         m[i] -= 0.05;
         let fd = ((eval(&feat_host, &p) - eval(&feat_host, &m)) / 0.1) as f32;
-        assert!((fd - gb[i]).abs() < 2e-3 + 0.02 * fd.abs(), "box coordinate {i}: finite difference {fd} vs gradient {}", gb[i]);
+        assert!(
+            (fd - gb[i]).abs() < 2e-3 + 0.02 * fd.abs(),
+            "box coordinate {i}: finite difference {fd} vs gradient {}",
+            gb[i]
+        );
         if gb[i].abs() > 1e-3 {
             nonzero += 1;
         }

@@ -1,4 +1,4 @@
-//! False-colour renderings for looking at depth maps.
+//! False-colour renderings for looking at depth maps, and box outlines for looking at detections.
 
 use crate::image::{DepthImage, RgbImage};
 
@@ -48,5 +48,47 @@ mod tests {
         let c = colorize_depth(&d, 0.5, 1.0);
         assert_eq!(c.pixel(0, 0), Some([0, 0, 0]));
         assert_eq!(c.pixel(1, 0), Some([180, 20, 10]));
+    }
+}
+
+/// Draws the outline of the box `[x0, y0, x1, y1]` (inclusive pixel
+/// columns and rows) into `img`, `thickness` pixels wide inwards; parts
+/// outside the image are skipped.
+pub fn draw_box_outline(img: &mut RgbImage, bbox: [i64; 4], thickness: u32, rgb: [u8; 3]) {
+    let [x0, y0, x1, y1] = bbox;
+    let t = thickness.max(1) as i64;
+    let mut put = |x: i64, y: i64| {
+        if x >= 0 && y >= 0 {
+            img.put_pixel(x as u32, y as u32, rgb);
+        }
+    };
+    for k in 0..t {
+        for x in x0..=x1 {
+            put(x, y0 + k);
+            put(x, y1 - k);
+        }
+        for y in y0..=y1 {
+            put(x0 + k, y);
+            put(x1 - k, y);
+        }
+    }
+}
+
+#[cfg(test)]
+mod box_tests {
+    use super::*;
+
+    #[test]
+    fn outline_covers_the_border_only() {
+        let mut img = RgbImage::new_black(10, 8);
+        draw_box_outline(&mut img, [2, 1, 6, 5], 1, [255, 0, 0]);
+        assert_eq!(img.pixel(2, 1), Some([255, 0, 0]));
+        assert_eq!(img.pixel(6, 5), Some([255, 0, 0]));
+        assert_eq!(img.pixel(4, 5), Some([255, 0, 0]));
+        assert_eq!(img.pixel(4, 3), Some([0, 0, 0]));
+        assert_eq!(img.pixel(7, 3), Some([0, 0, 0]));
+        // Partly outside: no panic, the inside part drawn.
+        draw_box_outline(&mut img, [-3, -3, 3, 3], 2, [0, 255, 0]);
+        assert_eq!(img.pixel(3, 0), Some([0, 255, 0]));
     }
 }

@@ -1,0 +1,80 @@
+//! Inference time of the detector at 720 × 405 (release, medians): the
+//! backbone, the RPN with its NMS, the recognition head with the final NMS.
+//!
+//! ```text
+//! scripts/fetch-weights.sh
+//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N]
+//! ```
+//! The heads are freshly initialised (the cost does not depend on the
+//! weights); a textured synthetic image stands in for a frame.
+
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use burn::tensor::Device;
+use densecap_net::{DenseCap, DenseCapConfig, FeatureExtractor};
+use rgbd_fusion::RgbImage;
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<T>
+where
+    T::Err: std::error::Error + Send + Sync + 'static,
+{
+    match args.iter().position(|a| a == name) {
+        Some(i) => Ok(args.get(i + 1).with_context(|| format!("{name} needs a value"))?.parse()?),
+        None => Ok(default),
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let runs: usize = arg(&args, "--runs", 7)?;
+    let classes: usize = arg(&args, "--classes", 39)?;
+    let mut config = DenseCapConfig::fast((0..classes).map(|i| format!("class{i}")).collect());
+    config.inference.proposals = arg(&args, "--proposals", config.inference.proposals)?;
+    let device = Device::default();
+    let weights = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);
+    let extractor = FeatureExtractor::load(&config, &weights, &device)
+        .context("loading the weights (run scripts/fetch-weights.sh)")?;
+    let model = DenseCap::new(config, &device)?;
+    let mut img = RgbImage::new_black(720, 405);
+    for (i, p) in img.as_raw_mut().iter_mut().enumerate() {
+        *p = ((i * 37) % 251) as u8;
+    }
+    let (mut total, mut backbone, mut rpn, mut head) = (vec![], vec![], vec![], vec![]);
+    for run in 0..=runs {
+        let t0 = Instant::now();
+        let feats = extractor.extract(&img, None, false)?;
+        let _ = feats.tensor.to_data();
+        let t1 = Instant::now();
+        let props = model.proposals(&feats)?;
+        let t2 = Instant::now();
+        let dets = model.detect(&feats, &[], None, 0)?;
+        let t3 = Instant::now();
+        if run == 0 {
+            eprintln!("{} proposals, {} detections (warm-up)", props.len(), dets.len());
+            continue;
+        }
+        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        backbone.push(ms(t0, t1));
+        rpn.push(ms(t1, t2));
+        // detect() runs the RPN again before the head.
+        head.push((ms(t2, t3) - ms(t1, t2)).max(0.0));
+        total.push(ms(t0, t1) + ms(t2, t3));
+    }
+    let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "default".into());
+    let out = serde_json::json!({
+        "ms_720x405": median(total), "backbone_ms": median(backbone), "rpn_ms": median(rpn), "head_ms": median(head),
+        "runs": runs, "threads": threads,
+    });
+    if args.iter().any(|a| a == "--json") {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}

@@ -1,0 +1,266 @@
+#![allow(dead_code)] // each example uses part of this module
+//! What the evaluation examples share: options, training on cached
+//! features, and the table rows (softmax, plain SVM, tailored SVM,
+//! external RGB-D proposals) from one trained network.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use burn::tensor::Device;
+use densecap_net::data::LabelledFrame;
+use densecap_net::eval::{Classifier, EvalResult, cache_frames, evaluate, external_proposals, svm_samples};
+use densecap_net::svm::{SvmClassifier, SvmParams};
+use densecap_net::{DenseCap, DenseCapConfig, FeatureExtractor, TrainConfig, coco, train};
+use serde_json::{Value, json};
+
+/// Options common to the examples.
+pub struct Options {
+    pub epochs: usize,
+    pub seed: u64,
+    pub flips: bool,
+    pub hha_concat: bool,
+    pub hha_cnn: bool,
+    /// Also score with plain and tailored SVMs and with external proposals.
+    pub all_rows: bool,
+    pub external: bool,
+    /// HHA CNN distilled from the RGB backbone (implies `hha_cnn`).
+    pub distill: Option<densecap_net::distill::DistillConfig>,
+    pub weights: Option<PathBuf>,
+    pub coco_out: Option<PathBuf>,
+    pub model_out: Option<PathBuf>,
+    /// Writes the first test frames with ground truth (white) and informed detections drawn.
+    pub draw: Option<PathBuf>,
+    pub json: bool,
+}
+
+impl Options {
+    /// Parses the shared flags; returns the ones it does not know as `(flag, value?)` pairs for the caller.
+    pub fn parse(known_with_value: &[&str]) -> Result<(Self, Vec<(String, String)>)> {
+        let mut o = Options {
+            epochs: 30,
+            seed: 1,
+            flips: true,
+            hha_concat: false,
+            hha_cnn: false,
+            all_rows: false,
+            external: false,
+            distill: None,
+            weights: None,
+            coco_out: None,
+            model_out: None,
+            draw: None,
+            json: false,
+        };
+        let mut rest = Vec::new();
+        let mut it = std::env::args().skip(1);
+        while let Some(k) = it.next() {
+            let mut v = || it.next().with_context(|| format!("{k} needs a value"));
+            match k.as_str() {
+                "--epochs" => o.epochs = v()?.parse()?,
+                "--seed" => o.seed = v()?.parse()?,
+                "--weights" => o.weights = Some(v()?.into()),
+                "--coco-out" => o.coco_out = Some(v()?.into()),
+                "--model-out" => o.model_out = Some(v()?.into()),
+                "--draw" => o.draw = Some(v()?.into()),
+                "--json" => o.json = true,
+                "--no-flips" => o.flips = false,
+                "--hha-concat" => o.hha_concat = true,
+                "--hha-cnn" => o.hha_cnn = true,
+                "--all-rows" => o.all_rows = true,
+                "--external-proposals" => o.external = true,
+                "--distill-epochs" => {
+                    o.hha_cnn = true;
+                    o.distill =
+                        Some(densecap_net::distill::DistillConfig { epochs: v()?.parse()?, ..Default::default() });
+                }
+                other if known_with_value.contains(&other) => rest.push((other.to_owned(), v()?)),
+                other => bail!("unknown option {other}"),
+            }
+        }
+        Ok((o, rest))
+    }
+
+    /// The detector config for `classes`.
+    pub fn config(&self, classes: Vec<String>) -> DenseCapConfig {
+        let mut c = DenseCapConfig::fast(classes);
+        c.depth.hha_concat = self.hha_concat;
+        c.depth.hha_cnn = self.hha_cnn;
+        c.depth.external_proposals = self.external;
+        c
+    }
+}
+
+/// `A-B` (inclusive) as a range.
+pub fn range(s: &str) -> Result<std::ops::Range<usize>> {
+    let (a, b) = s.split_once('-').with_context(|| format!("range {s}: expected A-B"))?;
+    let (a, b): (usize, usize) = (a.parse()?, b.parse()?);
+    if b < a {
+        bail!("range {s} is empty");
+    }
+    Ok(a..b + 1)
+}
+
+/// `../shared/data` or `$CLUTTER_SHARED_DATA`.
+pub fn shared_data() -> PathBuf {
+    std::env::var_os("CLUTTER_SHARED_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("../shared/data"))
+}
+
+fn row(name: &str, r: &EvalResult) -> Value {
+    json!({"variant": name, "uninformed_map": r.uninformed_map, "informed_map": r.informed_map, "f1": r.f1,
+           "coco_ap50": r.coco_ap50, "informed_map_released": r.informed_map_released,
+           "uninformed_map_released": r.uninformed_map_released, "f1_coverage": r.f1_coverage,
+           "ms_per_image": r.ms_per_image})
+}
+
+/// Trains on `train_set`, evaluates on `test_set`, returns the JSON report.
+pub fn run(
+    o: &Options,
+    classes: Vec<String>,
+    train_set: &[LabelledFrame],
+    test_set: &[LabelledFrame],
+) -> Result<Value> {
+    if train_set.is_empty() || test_set.is_empty() {
+        bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
+    }
+    let config = o.config(classes.clone());
+    let device = Device::default();
+    let weights = o
+        .weights
+        .clone()
+        .unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE));
+    let start = Instant::now();
+    let mut distill_report = None;
+    let extractor = match &o.distill {
+        None => FeatureExtractor::load(&config, &weights, &device)
+            .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", weights.display()))?,
+        Some(dc) => {
+            use cnn_backbones::{EfficientNetConfig, EfficientNetLite0};
+            use densecap_net::features::BackboneNet;
+            let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
+            let teacher = EfficientNetLite0::load(&weights, cfg, &device)?;
+            let student = EfficientNetLite0::load(&weights, cfg, &device.clone().autodiff())?;
+            let pairs: Vec<_> = train_set.iter().filter_map(|f| f.hha.as_ref().map(|h| (&f.rgb, h))).collect();
+            let (psi, rep) = densecap_net::distill::distill(&teacher, student, &pairs, dc, |e, k, l| {
+                if !o.json && k % 50 == 0 {
+                    eprintln!("distill epoch {e} pair {k} loss {l:.4}");
+                }
+            })?;
+            distill_report = Some(rep);
+            FeatureExtractor::from_backbones(
+                &config,
+                BackboneNet::EfficientNet(teacher),
+                Some(BackboneNet::EfficientNet(psi)),
+                &device,
+            )?
+        }
+    };
+    let cache = cache_frames(&extractor, train_set, o.flips, |i, n| {
+        if !o.json && i % 50 == 0 {
+            eprintln!("features {i}/{n}");
+        }
+    })?;
+    let cache_s = start.elapsed().as_secs_f64();
+    let mut model = DenseCap::new(config.clone(), &device.clone().autodiff())?;
+    let mut tc = TrainConfig::short(o.epochs);
+    tc.flips = o.flips;
+    tc.seed = o.seed;
+    let report = train::train(&mut model, &cache, &tc, None, |p| {
+        if !o.json && p.step == p.steps {
+            eprintln!("epoch {} loss {:.4} lr {:.2e}", p.epoch, p.loss, p.lr);
+        }
+    })?;
+    let train_s = start.elapsed().as_secs_f64();
+    let model = model.valid();
+    if let Some(dir) = &o.model_out {
+        model.save(dir)?;
+    }
+    let softmax = evaluate(&extractor, &model, test_set, Classifier::Softmax, external_proposals)?;
+    if let Some(dir) = &o.coco_out {
+        write_coco(dir, test_set, &classes, &softmax)?;
+    }
+    if let Some(dir) = &o.draw {
+        draw(dir, test_set, &softmax)?;
+    }
+    let epoch_s = report.epoch_seconds.iter().sum::<f64>() / report.epoch_seconds.len().max(1) as f64;
+    let mut out = json!({
+        "train_frames": train_set.len(), "test_frames": test_set.len(),
+        "informed_map": softmax.informed_map, "uninformed_map": softmax.uninformed_map,
+        "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": train_s, "ms_per_image": softmax.ms_per_image,
+        "informed_map_released": softmax.informed_map_released,
+        "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
+        "feature_cache_s": cache_s, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
+        "final_loss": report.epoch_loss.last(), "depth": config.depth, "distill": distill_report,
+    });
+    if o.all_rows {
+        let mut rows = vec![row("softmax", &softmax)];
+        let params = SvmParams::default();
+        let t = Instant::now();
+        let samples = svm_samples(&model, train_set, &cache, &params)?;
+        let svm = SvmClassifier::train(&samples, classes.len(), &params)?;
+        let svm_train_s = t.elapsed().as_secs_f64();
+        let mut r = row("svm", &evaluate(&extractor, &model, test_set, Classifier::Svm(&svm), external_proposals)?);
+        r["svm_train_s"] = json!(svm_train_s);
+        rows.push(r);
+        let tailor =
+            evaluate(&extractor, &model, test_set, Classifier::SvmTailor(&samples, params), external_proposals)?;
+        rows.push(row("svm_tailor", &tailor));
+        if !config.depth.external_proposals {
+            let mut with_ext = model.valid();
+            with_ext.config.depth.external_proposals = true;
+            rows.push(row(
+                "softmax_external_proposals",
+                &evaluate(&extractor, &with_ext, test_set, Classifier::Softmax, external_proposals)?,
+            ));
+        }
+        out["rows"] = Value::Array(rows);
+        out["svm_samples"] = json!(samples.len());
+    }
+    Ok(out)
+}
+
+fn write_coco(dir: &Path, test_set: &[LabelledFrame], classes: &[String], r: &EvalResult) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let images: Vec<coco::CocoImage> =
+        test_set.iter().map(|f| (f.image_id, f.rgb.width(), f.rgb.height(), format!("{}.color.png", f.name))).collect();
+    let gts: Vec<_> = test_set.iter().flat_map(|f| f.ground_truth()).collect();
+    coco::write_ground_truth(dir.join("gt.json"), &images, &gts, classes)?;
+    coco::write_detections(dir.join("dets.json"), &r.detections)?;
+    Ok(())
+}
+
+/// Draws ground truth (white) and informed detections scoring ≥ 0.3 (a colour per class) on the first 8 test frames.
+fn draw(dir: &Path, test_set: &[LabelledFrame], r: &EvalResult) -> Result<()> {
+    use rgbd_fusion::viz::{draw_box_outline, ramp_color};
+    std::fs::create_dir_all(dir)?;
+    let px = |b: &densecap_net::BoxXyxy| {
+        [
+            (b.x0 + 0.5).round() as i64,
+            (b.y0 + 0.5).round() as i64,
+            (b.x1 - 0.5).round() as i64,
+            (b.y1 - 0.5).round() as i64,
+        ]
+    };
+    for f in test_set.iter().take(8) {
+        let mut img = f.rgb.clone();
+        for (_, b) in &f.objects {
+            draw_box_outline(&mut img, px(b), 1, [255, 255, 255]);
+        }
+        for d in r.informed_detections.iter().filter(|d| d.image_id == f.image_id && d.score >= 0.3) {
+            let colour = ramp_color((d.class * 7 % 39) as f32 / 38.0);
+            draw_box_outline(&mut img, px(&d.bbox), 3, colour);
+        }
+        rgbd_fusion::io::write_rgb_png(dir.join(format!("{}-{}.png", f.image_id, f.name)), &img)?;
+    }
+    Ok(())
+}
+
+/// Prints the report.
+pub fn print(o: &Options, v: &Value) -> Result<()> {
+    if o.json {
+        println!("{v}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(v)?);
+    }
+    Ok(())
+}
