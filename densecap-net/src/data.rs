@@ -121,7 +121,7 @@ pub fn load_toolbox_frames(
             if v == 0 {
                 return Ok(0);
             }
-            if v % TOOLBOX_LABEL_SCALE != 0 || (v / TOOLBOX_LABEL_SCALE) as usize > classes.len() {
+            if !v.is_multiple_of(TOOLBOX_LABEL_SCALE) || (v / TOOLBOX_LABEL_SCALE) as usize > classes.len() {
                 return Err(DetectError::InvalidInput(format!(
                     "{name}: label value {v} is not 6 × a class index of the {} classes",
                     classes.len()

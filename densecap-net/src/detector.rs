@@ -199,7 +199,7 @@ impl DenseCap {
             let mut cand_rows = Vec::new();
             for i in 0..r {
                 let p = probs[i * (classes + 1) + c + 1];
-                if !(p >= self.config.inference.min_score) {
+                if p.is_nan() || p < self.config.inference.min_score {
                     continue;
                 }
                 let d = &regions.deltas[4 * i..4 * i + 4];

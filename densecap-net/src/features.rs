@@ -23,9 +23,9 @@ use crate::error::DetectError;
 #[derive(Debug)]
 pub enum BackboneNet {
     /// EfficientNet-Lite0 (BatchNorm folded).
-    EfficientNet(EfficientNetLite0),
+    EfficientNet(Box<EfficientNetLite0>),
     /// VGG-16 convolutions.
-    Vgg16(Vgg16),
+    Vgg16(Box<Vgg16>),
 }
 
 impl BackboneNet {
@@ -38,9 +38,9 @@ impl BackboneNet {
         Ok(match kind {
             BackboneKind::EfficientNetLite0 => {
                 let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
-                Self::EfficientNet(EfficientNetLite0::load(weights, cfg, device)?)
+                Self::EfficientNet(Box::new(EfficientNetLite0::load(weights, cfg, device)?))
             }
-            BackboneKind::Vgg16 => Self::Vgg16(Vgg16::load(weights, Vgg16Config::default(), device)?),
+            BackboneKind::Vgg16 => Self::Vgg16(Box::new(Vgg16::load(weights, Vgg16Config::default(), device)?)),
         })
     }
 
@@ -54,8 +54,8 @@ impl BackboneNet {
 
     fn backbone(&self) -> &dyn Backbone {
         match self {
-            Self::EfficientNet(n) => n,
-            Self::Vgg16(n) => n,
+            Self::EfficientNet(n) => n.as_ref(),
+            Self::Vgg16(n) => n.as_ref(),
         }
     }
 

@@ -307,7 +307,9 @@ pub fn coco_ap50(dets: &[Detection], gts: &[GroundTruth], num_classes: usize) ->
             let env = envelope(&prec);
             let ap: f64 = (0..REC_THRS)
                 .map(|i| {
-                    let t = i as f64 / (REC_THRS - 1) as f64;
+                    // numpy.linspace(0, 1, 101): i · 0.01, the last exactly 1 (not i / 100:
+                    // the two differ in the last bit, which decides ties with a recall).
+                    let t = if i == REC_THRS - 1 { 1.0 } else { i as f64 * (1.0 / (REC_THRS - 1) as f64) };
                     // np.searchsorted(rc, t, side='left')
                     let k = rec.partition_point(|&r| r < t);
                     if k < env.len() { env[k] } else { 0.0 }
@@ -430,6 +432,22 @@ mod tests {
         // COCO: 101 points, t = 0..0.5 (51) → 1, t = 0.51..1.0 (50) → 0.5.
         let r = coco_ap50(&dets, &gts, 1);
         assert!((r.map - (51.0 + 50.0 * 0.5) / 101.0).abs() < 1e-6, "{r:?}");
+    }
+
+    #[test]
+    fn coco_recall_thresholds_are_numpy_linspace() {
+        // 10 objects; 7 hits, a miss, a hit: recall 0.7 reached exactly.
+        let gts: Vec<GroundTruth> =
+            (0..10).map(|i| gt(1, 0, [i as f32 * 20.0, 0.0, i as f32 * 20.0 + 10.0, 10.0])).collect();
+        let mut dets: Vec<Detection> =
+            (0..7).map(|i| det(1, 0, 0.9 - 0.05 * i as f32, gts[i].bbox.to_array())).collect();
+        dets.push(det(1, 0, 0.5, [500.0, 500.0, 510.0, 510.0]));
+        dets.push(det(1, 0, 0.45, gts[7].bbox.to_array()));
+        // pycocotools' 71st threshold is 70 · 0.01 = 0.7000000000000001 > 0.7 (not 70 / 100),
+        // so it reads precision 8/9 there: AP = (70 + 11 · 8/9) / 101 = 0.789879, as pycocotools gives
+        // (with i / 100 it would be 0.790979).
+        let r = coco_ap50(&dets, &gts, 1);
+        assert!((r.map - (70.0 + 11.0 * 8.0 / 9.0) / 101.0).abs() < 1e-6, "{r:?}");
     }
 
     #[test]

@@ -149,8 +149,8 @@ pub fn run(
             distill_report = Some(rep);
             FeatureExtractor::from_backbones(
                 &config,
-                BackboneNet::EfficientNet(teacher),
-                Some(BackboneNet::EfficientNet(psi)),
+                BackboneNet::EfficientNet(Box::new(teacher)),
+                Some(BackboneNet::EfficientNet(Box::new(psi))),
                 &device,
             )?
         }
