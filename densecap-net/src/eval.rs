@@ -12,7 +12,7 @@ use crate::detector::DenseCap;
 use crate::error::DetectError;
 use crate::features::FeatureExtractor;
 use crate::metrics::{ApReading, Detection, F1Precision, coco_ap50, localization_f1, mean_average_precision};
-use crate::svm::{RegionSample, SvmClassifier, SvmParams, TailorCache, depth_primitives, label_regions, region_input};
+use crate::svm::{RegionSample, SvmClassifier, SvmParams, TailorCache, depth_primitives, region_input, region_owners};
 use crate::train::{CachedFeatures, FeatureCache, TrainTarget};
 
 /// Backbone features of `frames` (and their mirror images with `flips`),
@@ -60,9 +60,10 @@ pub enum Classifier<'a> {
 }
 
 /// SVM training regions of `frames` (whose features are `cache`, in the
-/// same order): every RPN proposal and ground-truth box, labelled by
-/// [`label_regions`]; background regions subsampled to
-/// `params.negatives_per_image` per view.
+/// same order; unflipped views only): per object its ground-truth box and
+/// up to `params.positives_per_object` RPN proposals that overlap it
+/// best ([`region_owners`]), and up to `params.negatives_per_image` background
+/// proposals per frame.
 ///
 /// # Errors
 /// Detection errors; a cache that does not match the frames.
@@ -81,7 +82,7 @@ pub fn svm_samples(
     let device = burn::tensor::Device::default();
     let mut out = Vec::new();
     for (f, (_, views)) in frames.iter().zip(&cache.items) {
-        for v in views {
+        for v in views.iter().filter(|v| !v.is_flipped()) {
             let feats = v.to_features(&device);
             let (sx, sy) = feats.scale_to_image();
             let iw = feats.input_size.0 as u32;
@@ -92,19 +93,26 @@ pub fn svm_samples(
             }
             let regions = model.regions_of(&feats, boxes)?;
             let image_boxes = regions.image_boxes(&feats);
-            let labels = label_regions(&image_boxes, &f.objects, params.positive_min_iou);
+            // The object each region overlaps best, if by at least the positive IoU.
+            let owner = region_owners(&image_boxes, &f.objects, params.positive_min_iou);
             let k = regions.feature_len();
-            let mut negatives: Vec<usize> = (0..labels.len()).filter(|&i| labels[i].is_none()).collect();
+            let gt_start = owner.len() - f.objects.len();
+            let mut negatives: Vec<usize> = (0..gt_start).filter(|&i| owner[i].is_none()).collect();
             negatives.shuffle(&mut rng);
             negatives.truncate(params.negatives_per_image);
-            let keep = (0..labels.len()).filter(|&i| labels[i].is_some()).chain(negatives);
+            // Per object: its ground-truth box and a few proposals that overlap it.
+            let mut keep: Vec<usize> = (gt_start..owner.len()).collect();
+            for o in 0..f.objects.len() {
+                let mut pos: Vec<usize> = (0..gt_start).filter(|&i| owner[i] == Some(o)).collect();
+                pos.shuffle(&mut rng);
+                pos.truncate(params.positives_per_object);
+                keep.extend(pos);
+            }
+            keep.extend(negatives);
             for i in keep {
-                // Mirrored views see the mirrored depth: sample depth at the unmirrored box.
                 let prim = depth_primitives(&image_boxes[i], &f.depth, &f.cam);
-                out.push(RegionSample {
-                    x: region_input(&regions.features[i * k..(i + 1) * k], prim),
-                    class: labels[i],
-                });
+                let x = region_input(&regions.features[i * k..(i + 1) * k], prim);
+                out.push(RegionSample { x, class: owner[i].map(|o| f.objects[o].0) });
             }
         }
     }

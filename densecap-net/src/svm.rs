@@ -42,6 +42,8 @@ pub struct SvmParams {
     pub positive_min_iou: f32,
     /// Background regions kept per training image at most.
     pub negatives_per_image: usize,
+    /// Positive regions kept per object and image at most (besides its ground-truth box).
+    pub positives_per_object: usize,
     /// Dual coordinate descent passes at most.
     pub max_passes: usize,
     /// Stop when the projected-gradient spread falls below this (LIBLINEAR: 0.1).
@@ -57,7 +59,8 @@ impl Default for SvmParams {
             bias_scale: 9.53,
             positive_min_iou: 0.3426,
             negatives_per_image: 32,
-            max_passes: 200,
+            positives_per_object: 8,
+            max_passes: 100,
             tolerance: 0.1,
             seed: 1,
         }
@@ -107,17 +110,19 @@ pub fn region_input(features: &[f32], primitives: [f32; 2]) -> Vec<f32> {
     features.iter().map(|v| v / n).chain(primitives).collect()
 }
 
-/// Labels regions by their best IoU with `gt` (`(class, box)`, same pixels
-/// as `boxes`): positives at ≥ `positive_min_iou`, background below it.
-pub fn label_regions(boxes: &[BoxXyxy], gt: &[(usize, BoxXyxy)], positive_min_iou: f32) -> Vec<Option<usize>> {
+/// For each region, the index of the object in `gt` (`(class, box)`, same
+/// pixels as `boxes`) it overlaps best, if by IoU ≥ `positive_min_iou`
+/// (a positive of that object's class); `None`: background.
+pub fn region_owners(boxes: &[BoxXyxy], gt: &[(usize, BoxXyxy)], positive_min_iou: f32) -> Vec<Option<usize>> {
     boxes
         .iter()
         .map(|b| {
             gt.iter()
-                .map(|(c, g)| (*c, b.iou(g)))
+                .enumerate()
+                .map(|(j, (_, g))| (j, b.iou(g)))
                 .max_by(|a, b| a.1.total_cmp(&b.1))
                 .filter(|&(_, iou)| iou >= positive_min_iou)
-                .map(|(c, _)| c)
+                .map(|(j, _)| j)
         })
         .collect()
 }
@@ -295,11 +300,13 @@ impl SvmClassifier {
         targets: &BTreeSet<usize>,
         params: &SvmParams,
     ) -> Result<Self, DetectError> {
+        use rayon::prelude::*;
         let xs: Vec<&[f32]> = samples.iter().map(|s| s.x.as_slice()).collect();
-        let svms: Vec<(usize, LinearSvm)> = targets
-            .iter()
-            .filter(|&&c| samples.iter().any(|s| s.class == Some(c)))
-            .map(|&c| {
+        let with_positives: Vec<usize> =
+            targets.iter().copied().filter(|&c| samples.iter().any(|s| s.class == Some(c))).collect();
+        let svms: Vec<(usize, LinearSvm)> = with_positives
+            .into_par_iter()
+            .map(|c| {
                 let pos: Vec<bool> = samples.iter().map(|s| s.class == Some(c)).collect();
                 (c, LinearSvm::train(&xs, &pos, params))
             })

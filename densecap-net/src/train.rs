@@ -176,6 +176,11 @@ impl CachedFeatures {
     pub fn bytes(&self) -> usize {
         self.data.len() * 4
     }
+
+    /// Whether these are the mirrored image's features.
+    pub fn is_flipped(&self) -> bool {
+        self.flipped
+    }
 }
 
 /// Cached features of a training set: per image its target and one

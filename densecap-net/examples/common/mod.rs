@@ -23,12 +23,16 @@ pub struct Options {
     pub hha_cnn: bool,
     /// Also score with plain and tailored SVMs and with external proposals.
     pub all_rows: bool,
+    /// Anchors by k-means on the training boxes instead of DenseCap's.
+    pub kmeans_anchors: bool,
     pub external: bool,
     /// HHA CNN distilled from the RGB backbone (implies `hha_cnn`).
     pub distill: Option<densecap_net::distill::DistillConfig>,
     pub weights: Option<PathBuf>,
     pub coco_out: Option<PathBuf>,
     pub model_out: Option<PathBuf>,
+    /// Evaluates this trained model directory instead of training.
+    pub load_model: Option<PathBuf>,
     /// Writes the first test frames with ground truth (white) and informed detections drawn.
     pub draw: Option<PathBuf>,
     pub json: bool,
@@ -44,11 +48,13 @@ impl Options {
             hha_concat: false,
             hha_cnn: false,
             all_rows: false,
+            kmeans_anchors: false,
             external: false,
             distill: None,
             weights: None,
             coco_out: None,
             model_out: None,
+            load_model: None,
             draw: None,
             json: false,
         };
@@ -63,11 +69,13 @@ impl Options {
                 "--coco-out" => o.coco_out = Some(v()?.into()),
                 "--model-out" => o.model_out = Some(v()?.into()),
                 "--draw" => o.draw = Some(v()?.into()),
+                "--load-model" => o.load_model = Some(v()?.into()),
                 "--json" => o.json = true,
                 "--no-flips" => o.flips = false,
                 "--hha-concat" => o.hha_concat = true,
                 "--hha-cnn" => o.hha_cnn = true,
                 "--all-rows" => o.all_rows = true,
+                "--kmeans-anchors" => o.kmeans_anchors = true,
                 "--external-proposals" => o.external = true,
                 "--distill-epochs" => {
                     o.hha_cnn = true;
@@ -123,7 +131,18 @@ pub fn run(
     if train_set.is_empty() || test_set.is_empty() {
         bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
     }
-    let config = o.config(classes.clone());
+    let mut config = o.config(classes.clone());
+    if o.kmeans_anchors {
+        let boxes: Vec<densecap_net::BoxXyxy> = train_set
+            .iter()
+            .flat_map(|f| {
+                let (w, h) = config.input_size(f.rgb.width(), f.rgb.height());
+                let (sx, sy) = (w as f32 / f.rgb.width() as f32, h as f32 / f.rgb.height() as f32);
+                f.objects.iter().map(move |(_, b)| b.scaled(sx, sy))
+            })
+            .collect();
+        config.anchors = densecap_net::anchors::kmeans_anchors(&boxes, config.anchors.len(), 100);
+    }
     let device = Device::default();
     let weights = o
         .weights
@@ -155,23 +174,34 @@ pub fn run(
             )?
         }
     };
-    let cache = cache_frames(&extractor, train_set, o.flips, |i, n| {
-        if !o.json && i % 50 == 0 {
-            eprintln!("features {i}/{n}");
-        }
-    })?;
+    // A loaded model only needs the unflipped views (for the SVM samples).
+    let flips = o.flips && o.load_model.is_none();
+    let cache = if o.load_model.is_none() || o.all_rows {
+        cache_frames(&extractor, train_set, flips, |i, n| {
+            if !o.json && i % 50 == 0 {
+                eprintln!("features {i}/{n}");
+            }
+        })?
+    } else {
+        Default::default()
+    };
     let cache_s = start.elapsed().as_secs_f64();
-    let mut model = DenseCap::new(config.clone(), &device.clone().autodiff())?;
     let mut tc = TrainConfig::short(o.epochs);
     tc.flips = o.flips;
     tc.seed = o.seed;
-    let report = train::train(&mut model, &cache, &tc, None, |p| {
-        if !o.json && p.step == p.steps {
-            eprintln!("epoch {} loss {:.4} lr {:.2e}", p.epoch, p.loss, p.lr);
+    let (model, report) = match &o.load_model {
+        Some(dir) => (DenseCap::load(dir, Some(&config), &device)?, None),
+        None => {
+            let mut model = DenseCap::new(config.clone(), &device.clone().autodiff())?;
+            let report = train::train(&mut model, &cache, &tc, None, |p| {
+                if !o.json && p.step == p.steps {
+                    eprintln!("epoch {} loss {:.4} lr {:.2e}", p.epoch, p.loss, p.lr);
+                }
+            })?;
+            (model.valid(), Some(report))
         }
-    })?;
+    };
     let train_s = start.elapsed().as_secs_f64();
-    let model = model.valid();
     if let Some(dir) = &o.model_out {
         model.save(dir)?;
     }
@@ -182,15 +212,18 @@ pub fn run(
     if let Some(dir) = &o.draw {
         draw(dir, test_set, &softmax)?;
     }
-    let epoch_s = report.epoch_seconds.iter().sum::<f64>() / report.epoch_seconds.len().max(1) as f64;
+    let epoch_s = report.as_ref().map(|r| r.epoch_seconds.iter().sum::<f64>() / r.epoch_seconds.len().max(1) as f64);
+    if !o.json {
+        eprintln!("softmax: {}", row("softmax", &softmax));
+    }
     let mut out = json!({
         "train_frames": train_set.len(), "test_frames": test_set.len(),
         "informed_map": softmax.informed_map, "uninformed_map": softmax.uninformed_map,
-        "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": train_s, "ms_per_image": softmax.ms_per_image,
+        "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
         "feature_cache_s": cache_s, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
-        "final_loss": report.epoch_loss.last(), "depth": config.depth, "distill": distill_report,
+        "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     if o.all_rows {
         let mut rows = vec![row("softmax", &softmax)];
