@@ -89,23 +89,14 @@ impl DenseCap {
         let scores = to_host(&sigmoid(out.objectness))?;
         let deltas = to_host(&out.box_reg)?;
         let anchors = self.anchor_grid(w, h).boxes();
-        let p = &self.config.inference;
-        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
-        let mut order: Vec<usize> = (0..anchors.len()).filter(|&i| scores[i].is_finite()).collect();
-        order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
-        order.truncate(p.pre_nms_top);
-        let mut boxes = Vec::with_capacity(order.len());
-        let mut s = Vec::with_capacity(order.len());
-        for i in order {
-            let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
-            let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
-            if b.is_valid() && b.width() >= p.min_box_px && b.height() >= p.min_box_px {
-                boxes.push(b);
-                s.push(scores[i]);
-            }
-        }
-        let keep = nms(&boxes, &s, p.rpn_nms_iou, p.proposals);
-        Ok(keep.into_iter().map(|i| Proposal { bbox: boxes[i], score: s[i] }).collect())
+        Ok(rank_proposals(
+            &scores,
+            &deltas,
+            &anchors,
+            features.input_size,
+            &self.config.inference,
+            self.config.inference.proposals,
+        ))
     }
 
     /// The recognition head's view of every proposal: RPN proposals plus
@@ -300,6 +291,35 @@ impl DenseCap {
     pub fn valid(&self) -> Self {
         Self { config: self.config.clone(), heads: self.heads.valid() }
     }
+}
+
+/// Proposals from per-anchor scores and regressions: the best
+/// `p.pre_nms_top` by score, decoded, clipped to the `(w, h)` input, those
+/// with a side under `p.min_box_px` dropped, NMS at `p.rpn_nms_iou`, at most
+/// `keep` returned (best first). Scores may be logits or probabilities.
+pub fn rank_proposals(
+    scores: &[f32],
+    deltas: &[f32],
+    anchors: &[BoxXyxy],
+    input_size: (usize, usize),
+    p: &crate::config::InferenceParams,
+    keep: usize,
+) -> Vec<Proposal> {
+    let (iw, ih) = (input_size.0 as u32, input_size.1 as u32);
+    let mut order: Vec<usize> = (0..anchors.len()).filter(|&i| scores[i].is_finite()).collect();
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+    order.truncate(p.pre_nms_top);
+    let mut boxes = Vec::with_capacity(order.len());
+    let mut s = Vec::with_capacity(order.len());
+    for i in order {
+        let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
+        let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
+        if b.is_valid() && b.width() >= p.min_box_px && b.height() >= p.min_box_px {
+            boxes.push(b);
+            s.push(scores[i]);
+        }
+    }
+    nms(&boxes, &s, p.rpn_nms_iou, keep).into_iter().map(|i| Proposal { bbox: boxes[i], score: s[i] }).collect()
 }
 
 /// The recognition head's outputs for a set of boxes, on the host.

@@ -36,8 +36,8 @@ use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use serde::{Deserialize, Serialize};
 
-use crate::boxes::{BoxXyxy, nms};
-use crate::detector::DenseCap;
+use crate::boxes::BoxXyxy;
+use crate::detector::{DenseCap, rank_proposals};
 use crate::error::DetectError;
 use crate::features::Features;
 use crate::roi::to_host;
@@ -399,7 +399,7 @@ fn image_loss(
     let device = features.tensor.device();
     let [_, _, fh, fw] = features.tensor.dims();
     let (sx, sy) = features.scale_to_image();
-    let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+    let iw = features.input_size.0 as u32;
     let gt: Vec<BoxXyxy> = target
         .objects
         .iter()
@@ -441,24 +441,11 @@ fn image_loss(
     // --- Recognition on detached proposals + ground truth ---
     let scores = to_host(&out.objectness)?;
     let deltas = to_host(&out.box_reg)?;
-    let mut order: Vec<usize> = (0..anchors.len()).collect();
-    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
-    order.truncate(model.config.inference.pre_nms_top);
-    let mut cands = Vec::new();
-    let mut cand_scores = Vec::new();
-    for i in order {
-        let t = [deltas[4 * i], deltas[4 * i + 1], deltas[4 * i + 2], deltas[4 * i + 3]];
-        let b = BoxXyxy::decode(&anchors[i], t).clip(iw, ih);
-        if b.is_valid()
-            && b.width() >= model.config.inference.min_box_px
-            && b.height() >= model.config.inference.min_box_px
-        {
-            cands.push(b);
-            cand_scores.push(scores[i]);
-        }
-    }
-    let keep = nms(&cands, &cand_scores, model.config.inference.rpn_nms_iou, tc.head_proposals);
-    let mut props: Vec<BoxXyxy> = keep.into_iter().map(|i| cands[i]).collect();
+    let mut props: Vec<BoxXyxy> =
+        rank_proposals(&scores, &deltas, &anchors, features.input_size, &model.config.inference, tc.head_proposals)
+            .into_iter()
+            .map(|p| p.bbox)
+            .collect();
     props.extend(gt.iter().copied());
     let pm = best_match(&props, &gt);
     let hp: Vec<usize> = (0..props.len()).filter(|&i| pm[i].1 >= tc.head_positive_iou).collect();
