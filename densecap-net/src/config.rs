@@ -37,7 +37,7 @@ pub struct DepthOptions {
     /// A second backbone on the HHA image (initialised from the RGB
     /// weights), its features concatenated (as many channels again).
     pub hha_cnn: bool,
-    /// RGB-D segment proposals ([`rgbd_fusion::rgbd_proposals`]) added to the
+    /// RGB-D segment proposals ([`rgbd_fusion::proposals::rgbd_proposals`]) added to the
     /// RPN's proposals at test time.
     pub external_proposals: bool,
 }

@@ -9,8 +9,13 @@
 //!
 //! Start from [`DenseCapConfig::fast`] (EfficientNet-Lite0) or
 //! [`DenseCapConfig::paper`] (VGG-16), a [`FeatureExtractor`] for the
-//! backbone and a [`DenseCap`] for the trained part; [`data`] reads
-//! labelled frames in the APC toolbox layout.
+//! backbone and a [`DenseCap`] for the trained part. Around them:
+//! [`data`] reads labelled frames in the APC toolbox layout, [`eval`]
+//! caches training features and scores test frames, [`svm`] holds the
+//! plain and tailored Platt-scaled SVMs, [`distill`] trains an HHA
+//! backbone by cross-modal distillation, [`coco`] reads and writes COCO
+//! JSON, [`anchors`] and [`boxes`] the geometry, [`schedule`] the paper's
+//! learning-rate schedule.
 //!
 //! ```
 //! use std::collections::BTreeSet;
