@@ -169,6 +169,16 @@ fn bad_input_is_a_typed_error() {
     let rgb = &frames()[0].rgb;
     assert!(matches!(hha_extractor.extract(rgb, None, false), Err(DetectError::InvalidInput(_))));
     assert!(hha_extractor.extract(rgb, Some(&RgbImage::new_black(10, 10)), false).is_err());
+    // HHA variants: the features grow by 3 (concat) and by a second backbone's 112 (HHA CNN).
+    let hha = RgbImage::new_black(rgb.width(), rgb.height());
+    assert_eq!(hha_extractor.extract(rgb, Some(&hha), false).unwrap().tensor.dims()[1], 112 + 3);
+    let mut both = config();
+    both.depth.hha_cnn = true;
+    both.depth.hha_concat = true;
+    let cnn = FeatureExtractor::load(&both, &w, &device).unwrap();
+    let f = cnn.extract(rgb, Some(&hha), true).unwrap();
+    assert_eq!(f.tensor.dims()[1], 2 * 112 + 3);
+    assert!(DenseCap::new(both, &device).unwrap().detect(&f, &[], None, 0).is_ok());
     // Invalid configuration.
     let mut bad = config();
     bad.classes.clear();
