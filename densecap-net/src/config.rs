@@ -132,6 +132,16 @@ impl DenseCapConfig {
         Self { backbone: BackboneKind::Vgg16, inference: InferenceParams::default(), ..Self::fast(classes) }
     }
 
+    /// The same detector for inputs whose longest side is `px` (the
+    /// disaster setup's 720, 1080, 1470): the anchors scale with it, as
+    /// DenseCap's do.
+    pub fn with_input_side(mut self, px: usize) -> Self {
+        let s = px as f32 / self.longest_side_px.max(1) as f32;
+        self.anchors.iter_mut().for_each(|a| *a = (a.0 * s, a.1 * s));
+        self.longest_side_px = px;
+        self
+    }
+
     /// Channels of the features the RPN and the RoI sampler see.
     pub fn feature_channels(&self) -> usize {
         let c = self.backbone.channels();
@@ -180,5 +190,22 @@ impl DenseCapConfig {
     pub fn input_size(&self, width: u32, height: u32) -> (usize, usize) {
         let s = self.longest_side_px as f64 / width.max(height).max(1) as f64;
         (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_side_scales_the_anchors_and_sizes() {
+        let c = DenseCapConfig::fast(vec!["a".into()]).with_input_side(1440);
+        assert_eq!(c.anchors, scaled_anchors(1440));
+        assert_eq!(c.input_size(640, 480), (1440, 1080));
+        assert_eq!(DenseCapConfig::fast(vec!["a".into()]).input_size(960, 540), (720, 405));
+        assert_eq!(c.feature_channels(), 112);
+        let mut bad = c.clone();
+        bad.dropout = 1.0;
+        assert!(matches!(bad.validate(), Err(DetectError::InvalidConfig { field: "dropout", .. })));
     }
 }
