@@ -17,17 +17,15 @@ use std::time::Instant;
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor, TensorData};
-use cnn_backbones::{Backbone, EfficientNetLite0};
+use cnn_backbones::EfficientNetLite0;
 use rand::seq::SliceRandom;
 use rand::{SeedableRng, rngs::StdRng};
 use rgbd_fusion::RgbImage;
 use serde::{Deserialize, Serialize};
 
-use crate::config::FEATURE_STRIDE;
 use crate::error::DetectError;
+use crate::features::{network_input, stride16_of};
 use crate::roi::to_host;
 
 /// Distillation options.
@@ -62,19 +60,12 @@ pub struct DistillReport {
     pub seconds: f64,
 }
 
+/// A pair image scaled so its longest side is `side`, normalised for `net`.
 fn input(net: &EfficientNetLite0, img: &RgbImage, side: usize, device: &Device) -> Result<Tensor<4>, DetectError> {
     let s = side as f64 / img.width().max(img.height()).max(1) as f64;
-    let (w, h) =
+    let size =
         (((img.width() as f64 * s).round() as usize).max(1), ((img.height() as f64 * s).round() as usize).max(1));
-    let x = net.normalization().image_to_tensor(img.as_raw(), img.width() as usize, img.height() as usize, device)?;
-    Ok(interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w])))
-}
-
-fn stride16(net: &EfficientNetLite0, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
-    net.forward_features(x, FEATURE_STRIDE)?
-        .pop()
-        .map(|f| f.tensor)
-        .ok_or_else(|| DetectError::InvalidInput("backbone has no stride-16 level".into()))
+    network_input(net, img, size, device)
 }
 
 /// Distils `student` (ψ, on an autodiff device, e.g. a second copy of the
@@ -111,7 +102,7 @@ pub fn distill(
     let plain = Device::default();
     let mut targets = Vec::with_capacity(pairs.len());
     for (rgb, _) in pairs {
-        let t = stride16(teacher, input(teacher, rgb, cfg.longest_side_px, &plain)?)?;
+        let t = stride16_of(teacher, input(teacher, rgb, cfg.longest_side_px, &plain)?)?;
         targets.push((to_host(&t)?, t.dims()));
     }
     let mut student = student.freeze_stages(cfg.frozen_stages);
@@ -124,7 +115,7 @@ pub fn distill(
         let mut sum = 0f64;
         for (k, &i) in order.iter().enumerate() {
             let x = input(&student, pairs[i].1, cfg.longest_side_px, &ad)?;
-            let y = stride16(&student, x)?;
+            let y = stride16_of(&student, x)?;
             let (data, dims) = &targets[i];
             let target = Tensor::<4>::from_data(TensorData::new(data.clone(), *dims), &ad);
             let loss = (y - target).powi_scalar(2).mean();

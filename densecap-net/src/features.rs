@@ -61,14 +61,34 @@ impl BackboneNet {
 
     /// The deepest stride-16 features of a normalised `[1, 3, h, w]` input.
     fn stride16(&self, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
-        let feats = self.backbone().forward_features(x, FEATURE_STRIDE)?;
-        feats
-            .into_iter()
-            .rev()
-            .find(|f| f.level.stride == FEATURE_STRIDE)
-            .map(|f| f.tensor)
-            .ok_or_else(|| DetectError::InvalidInput("backbone has no stride-16 level".into()))
+        stride16_of(self.backbone(), x)
     }
+}
+
+/// The deepest stride-16 features of `net` on a normalised `[1, 3, h, w]` input.
+pub(crate) fn stride16_of(net: &dyn Backbone, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
+    let feats = net.forward_features(x, FEATURE_STRIDE)?;
+    feats
+        .into_iter()
+        .rev()
+        .find(|f| f.level.stride == FEATURE_STRIDE)
+        .map(|f| f.tensor)
+        .ok_or_else(|| DetectError::InvalidInput("backbone has no stride-16 level".into()))
+}
+
+/// `img` normalised for `net` and resized (bilinear) to `(w, h)`: `[1, 3, h, w]`.
+pub(crate) fn network_input(
+    net: &dyn Backbone,
+    img: &RgbImage,
+    (w, h): (usize, usize),
+    device: &Device,
+) -> Result<Tensor<4>, DetectError> {
+    let x = net.normalization().image_to_tensor(img.as_raw(), img.width() as usize, img.height() as usize, device)?;
+    Ok(if (w, h) == (img.width() as usize, img.height() as usize) {
+        x
+    } else {
+        interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w]))
+    })
 }
 
 /// Stride-16 features of one image.
@@ -150,18 +170,7 @@ impl FeatureExtractor {
 
     /// A normalised, resized (and optionally mirrored) `[1, 3, h, w]` input.
     fn input(&self, net: &BackboneNet, img: &RgbImage, flip: bool) -> Result<Tensor<4>, DetectError> {
-        let (w, h) = self.config.input_size(img.width(), img.height());
-        let x = net.backbone().normalization().image_to_tensor(
-            img.as_raw(),
-            img.width() as usize,
-            img.height() as usize,
-            &self.device,
-        )?; // [1, 3, H, W]
-        let x = if (w, h) == (img.width() as usize, img.height() as usize) {
-            x
-        } else {
-            interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w])) // [1, 3, h, w]
-        };
+        let x = network_input(net.backbone(), img, self.config.input_size(img.width(), img.height()), &self.device)?;
         Ok(if flip { x.flip([3]) } else { x })
     }
 
