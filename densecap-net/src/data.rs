@@ -19,8 +19,7 @@ use crate::boxes::{BoxXyxy, boxes_of_labels};
 use crate::error::DetectError;
 use crate::metrics::GroundTruth;
 
-/// The toolbox's label scale: stored value = 6 × class index.
-pub const TOOLBOX_LABEL_SCALE: u8 = 6;
+pub use rgbd_fusion::datasets::apc::TOOLBOX_LABEL_SCALE;
 
 /// One labelled frame.
 #[derive(Debug, Clone)]
@@ -88,16 +87,7 @@ pub fn load_toolbox_frames(
     first_id: u64,
 ) -> Result<Vec<LabelledFrame>, DetectError> {
     let scene = ApcScene::open(dir.as_ref())?;
-    let known: BTreeSet<usize> = scene
-        .info()
-        .objects
-        .iter()
-        .map(|o| {
-            classes.iter().position(|c| c == o).ok_or_else(|| {
-                DetectError::InvalidInput(format!("{}: object {o} is not in the class list", dir.as_ref().display()))
-            })
-        })
-        .collect::<Result<_, _>>()?;
+    let known: BTreeSet<usize> = scene.object_class_ids(classes)?.into_iter().collect();
     let range = range.unwrap_or(0..scene.frames().len());
     let mut out = Vec::new();
     for index in range {
@@ -113,23 +103,11 @@ pub fn load_toolbox_frames(
         }
         let rgb = scene.color(index)?;
         let depth = scene.registered_depth(index)?;
-        let labels = scene.labels(index)?;
-        if (labels.width, labels.height) != (rgb.width(), rgb.height()) {
+        let labels = scene.class_labels(index, classes.len())?;
+        if (labels.width(), labels.height()) != (rgb.width(), rgb.height()) {
             return Err(DetectError::InvalidInput(format!("{name}: labels and colour differ in size")));
         }
-        let class_of = |v: u8| -> Result<u32, DetectError> {
-            if v == 0 {
-                return Ok(0);
-            }
-            if !v.is_multiple_of(TOOLBOX_LABEL_SCALE) || (v / TOOLBOX_LABEL_SCALE) as usize > classes.len() {
-                return Err(DetectError::InvalidInput(format!(
-                    "{name}: label value {v} is not 6 × a class index of the {} classes",
-                    classes.len()
-                )));
-            }
-            Ok((v / TOOLBOX_LABEL_SCALE) as u32)
-        };
-        let class_map: Vec<u32> = labels.data.iter().map(|&v| class_of(v)).collect::<Result<_, _>>()?;
+        let class_map: Vec<u32> = labels.as_slice().iter().map(|&v| v as u32).collect();
         let instance_path = scene.dir().join("instance").join(format!("{name}.instance.png"));
         let objects = if instance_path.is_file() {
             let inst = read_gray8_png(&instance_path)?;

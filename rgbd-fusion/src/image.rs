@@ -151,6 +151,86 @@ impl DepthImage {
     }
 }
 
+/// A per-pixel class map, row-major: 0 = background, `k ≥ 1` = the
+/// 1-based index into a class list (the toolbox convention, stored on disk
+/// as 6 × k).
+///
+/// ```
+/// use rgbd_fusion::ClassMap;
+/// let m = ClassMap::new(3, 2, vec![0, 1, 1, 0, 2, 0])?;
+/// assert_eq!(m.get(2, 0), Some(1));
+/// assert_eq!(m.count(1), 2);
+/// assert!(ClassMap::new(3, 2, vec![0; 5]).is_err());
+/// # Ok::<(), rgbd_fusion::RgbdError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ClassMap {
+    width: u32,
+    height: u32,
+    data: Vec<u16>,
+}
+
+impl ClassMap {
+    /// Wraps `width · height` class values.
+    ///
+    /// # Errors
+    /// [`RgbdError::BufferLength`] on a size mismatch.
+    pub fn new(width: u32, height: u32, data: Vec<u16>) -> Result<Self> {
+        let expected = width as usize * height as usize;
+        if data.len() != expected {
+            return Err(RgbdError::BufferLength { what: "class map".into(), expected, found: data.len() });
+        }
+        Ok(Self { width, height, data })
+    }
+
+    /// All background.
+    pub fn background(width: u32, height: u32) -> Self {
+        Self { width, height, data: vec![0; width as usize * height as usize] }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Row-major values.
+    pub fn as_slice(&self) -> &[u16] {
+        &self.data
+    }
+
+    /// The value at `(x, y)`, `None` outside the image.
+    pub fn get(&self, x: u32, y: u32) -> Option<u16> {
+        (x < self.width && y < self.height).then(|| self.data[(y * self.width + x) as usize])
+    }
+
+    /// Pixels of class `k`.
+    pub fn count(&self, k: u16) -> usize {
+        self.data.iter().filter(|&&v| v == k).count()
+    }
+
+    /// The largest class value present (0 for an all-background map).
+    pub fn max_class(&self) -> u16 {
+        self.data.iter().copied().max().unwrap_or(0)
+    }
+
+    /// Mirrored left–right.
+    pub fn flipped_x(&self) -> Self {
+        let w = self.width as usize;
+        let mut data = self.data.clone();
+        if w > 0 {
+            for row in data.chunks_exact_mut(w) {
+                row.reverse();
+            }
+        }
+        Self { width: self.width, height: self.height, data }
+    }
+}
+
 /// An 8-bit RGB image, row-major, interleaved `R G B`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RgbImage {

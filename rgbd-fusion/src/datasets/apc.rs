@@ -12,12 +12,15 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::CameraIntrinsics;
 use crate::error::{Result, RgbdError};
-use crate::image::{DepthImage, RgbImage};
+use crate::image::{ClassMap, DepthImage, RgbImage};
 use crate::io::{ApcCamInfo, DepthEncoding, GrayImage, read_depth_png, read_gray8_png, read_rgb_png};
 
 /// Image size of the toolbox's RealSense F200/SR300 streams, used when a
 /// scene has no image to read the size from.
 pub const APC_IMAGE_SIZE: (u32, u32) = (640, 480);
+
+/// The toolbox's label scale: a stored label value is 6 × the 1-based class index.
+pub const TOOLBOX_LABEL_SCALE: u8 = 6;
 
 /// An APC toolbox scene folder.
 #[derive(Debug, Clone)]
@@ -105,6 +108,49 @@ impl ApcScene {
     /// Reader errors, or [`RgbdError::InvalidArgument`] for a bad index.
     pub fn labels(&self, index: usize) -> Result<GrayImage> {
         read_gray8_png(self.dir.join("segm").join(format!("{}.segm.png", self.frame(index)?)))
+    }
+
+    /// Class map of frame `index`: per pixel 0 for background or the
+    /// 1-based index into a class list of `class_count` names (stored value
+    /// / [`TOOLBOX_LABEL_SCALE`]), row-major with the label image's size.
+    ///
+    /// # Errors
+    /// Reader errors; [`RgbdError::InvalidArgument`] for a bad index or a
+    /// stored value that is not a multiple of 6 or names no class of the list.
+    pub fn class_labels(&self, index: usize, class_count: usize) -> Result<ClassMap> {
+        let labels = self.labels(index)?;
+        let name = self.frame(index)?;
+        let data = labels
+            .data
+            .iter()
+            .map(|&v| {
+                let class = (v / TOOLBOX_LABEL_SCALE) as usize;
+                if !v.is_multiple_of(TOOLBOX_LABEL_SCALE) || class > class_count {
+                    return Err(RgbdError::InvalidArgument(format!(
+                        "{name}: label value {v} is not 6 × a class index of the {class_count} classes"
+                    )));
+                }
+                Ok(class as u16)
+            })
+            .collect::<Result<Vec<u16>>>()?;
+        ClassMap::new(labels.width, labels.height, data)
+    }
+
+    /// The 0-based indices into `classes` of the objects `cam.info.txt`
+    /// lists for this scene (the container's known contents).
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] naming an object not in `classes`.
+    pub fn object_class_ids(&self, classes: &[String]) -> Result<Vec<usize>> {
+        self.info
+            .objects
+            .iter()
+            .map(|o| {
+                classes.iter().position(|c| c == o).ok_or_else(|| {
+                    RgbdError::InvalidArgument(format!("{}: object {o} is not in the class list", self.dir.display()))
+                })
+            })
+            .collect()
     }
 
     /// Colour intrinsics with the size of `image`.

@@ -1,0 +1,233 @@
+//! The segmentation net's configuration ([`SegNetConfig`]), serialised as a
+//! model directory's `config.json`, with the presets [`SegNetConfig::fast`]
+//! (EfficientNet-Lite0, the default), [`SegNetConfig::faithful`] (the
+//! network the robot ran, after Husain et al. RA-L 2016) and
+//! [`SegNetConfig::disaster`] (raw depth instead of HHA).
+//!
+//! | | fast (default) | faithful |
+//! |---|---|---|
+//! | frozen RGB front | EfficientNet-Lite0 to stride 16, ImageNet weights; stride-8 (40 ch) + stride-16 (112 ch, upsampled) | conv 3→96 11×11 + 2× pool, conv 96→256 5×5 + 2× pool (stride 4) |
+//! | frozen depth front | the same network on HHA (152 ch) | conv 3→96 11×11 + 4× pool |
+//! | front weights | real ImageNet weights | **random (He, seeded)**: the OverFeat weights the paper used cannot be had |
+//! | trained layers | 3 × 3 dilated 2 → 128, → 64, 1 × 1 → C, at stride 8 | 11 × 11 → 128, → 64, → C, at stride 4 |
+//! | output | bilinear to the image | nearest-neighbour to the image (as published) |
+//! | 720 × 405 on 2 cores | see the README's bench | ≈ 20× the fast one's multiply-adds |
+//!
+//! The faithful front starting from random filters costs accuracy (random
+//! 11 × 11 filters are edge/colour detectors of no learned selectivity)
+//! and its 11 × 11 trained layers at stride 4 cost ≈ 120 GFLOPs per 720 px
+//! frame; it is kept so the published architecture can be run and timed.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SegError;
+
+/// The frozen early layers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FrontKind {
+    /// EfficientNet-Lite0 with its ImageNet weights (needs the weight file).
+    EfficientNetLite0,
+    /// The published OverFeat-shaped front, randomly initialised with `seed`.
+    Faithful {
+        /// Seed of the He initialisation.
+        seed: u64,
+    },
+}
+
+/// What the depth branch sees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum DepthInput {
+    /// No depth branch (RGB only).
+    None,
+    /// HHA (Gupta et al. 2014) of the depth.
+    Hha,
+    /// Raw depth replicated to three channels, `min_m..max_m` mapped to
+    /// 1..255 (0 = missing), as the disaster-response system ran.
+    RawDepth {
+        /// Depth mapped to 1.
+        min_m: f32,
+        /// Depth mapped to 255.
+        max_m: f32,
+    },
+}
+
+impl DepthInput {
+    /// Whether a depth branch exists.
+    pub fn is_used(&self) -> bool {
+        !matches!(self, Self::None)
+    }
+}
+
+/// How the stride-`s` class scores reach the image size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Upsample {
+    /// Nearest neighbour (the published net).
+    Nearest,
+    /// Bilinear, half-pixel centres (smoother edges).
+    Bilinear,
+}
+
+/// The three trained layers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HeadConfig {
+    /// Widths of the two hidden layers (paper: 128, 64).
+    pub hidden: [usize; 2],
+    /// Kernel of every layer (paper: 11; fast: 3).
+    pub kernel: usize,
+    /// Dilation of the first two layers (fast: 2, so a 3 × 3 reaches 5 × 5).
+    pub dilation: usize,
+    /// Dropout after the first and second hidden layer (paper 0.5 / 0.5;
+    /// the released code 0.5 / 0.25).
+    pub dropout: [f64; 2],
+}
+
+/// Everything that fixes the network's shape and input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegNetConfig {
+    /// Object class names (background is implicit, class value 0).
+    pub classes: Vec<String>,
+    /// Frozen front.
+    pub front: FrontKind,
+    /// Depth branch input.
+    pub depth: DepthInput,
+    /// Trained layers.
+    pub head: HeadConfig,
+    /// Score upsampling.
+    pub upsample: Upsample,
+    /// Images whose longest side exceeds this are scaled down to it first.
+    pub max_side_px: u32,
+}
+
+/// Stride of the fast front's output.
+pub const FAST_STRIDE: usize = 8;
+/// Stride of the faithful front's output.
+pub const FAITHFUL_STRIDE: usize = 4;
+/// Channels of one fast branch: EfficientNet stage 2 (40) + stage 4 (112).
+pub const FAST_BRANCH_CHANNELS: usize = 40 + 112;
+/// Channels of the faithful RGB / depth branch.
+pub const FAITHFUL_CHANNELS: [usize; 2] = [256, 96];
+
+impl SegNetConfig {
+    /// The fast default: frozen EfficientNet-Lite0 on RGB and HHA, 3 × 3
+    /// dilated trained layers, released dropout (0.5 / 0.25).
+    pub fn fast(classes: Vec<String>) -> Self {
+        Self {
+            classes,
+            front: FrontKind::EfficientNetLite0,
+            depth: DepthInput::Hha,
+            head: HeadConfig { hidden: [128, 64], kernel: 3, dilation: 2, dropout: [0.5, 0.25] },
+            upsample: Upsample::Bilinear,
+            max_side_px: 720,
+        }
+    }
+
+    /// The published architecture (module doc), random frozen front.
+    pub fn faithful(classes: Vec<String>) -> Self {
+        Self {
+            classes,
+            front: FrontKind::Faithful { seed: 1 },
+            depth: DepthInput::Hha,
+            head: HeadConfig { hidden: [128, 64], kernel: 11, dilation: 1, dropout: [0.5, 0.5] },
+            upsample: Upsample::Nearest,
+            max_side_px: 720,
+        }
+    }
+
+    /// The disaster-response configuration: the fast net on raw depth
+    /// (0.3–3.0 m, a workbench seen from above) instead of HHA.
+    pub fn disaster(classes: Vec<String>) -> Self {
+        Self { depth: DepthInput::RawDepth { min_m: 0.3, max_m: 3.0 }, ..Self::fast(classes) }
+    }
+
+    /// Planes of the output: background + classes.
+    pub fn planes(&self) -> usize {
+        self.classes.len() + 1
+    }
+
+    /// Output stride of the front.
+    pub fn stride(&self) -> usize {
+        match self.front {
+            FrontKind::EfficientNetLite0 => FAST_STRIDE,
+            FrontKind::Faithful { .. } => FAITHFUL_STRIDE,
+        }
+    }
+
+    /// Channels the trained layers see.
+    pub fn feature_channels(&self) -> usize {
+        let branches = if self.depth.is_used() { 2 } else { 1 };
+        match self.front {
+            FrontKind::EfficientNetLite0 => branches * FAST_BRANCH_CHANNELS,
+            FrontKind::Faithful { .. } => {
+                FAITHFUL_CHANNELS[0] + if self.depth.is_used() { FAITHFUL_CHANNELS[1] } else { 0 }
+            }
+        }
+    }
+
+    /// The network input size `(w, h)` for a `width × height` image.
+    pub fn input_size(&self, width: u32, height: u32) -> (usize, usize) {
+        let longest = width.max(height);
+        if longest <= self.max_side_px {
+            return (width as usize, height as usize);
+        }
+        let s = self.max_side_px as f64 / longest as f64;
+        (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<(), SegError> {
+        let bad = |field, message: String| Err(SegError::InvalidConfig { field, message });
+        if self.classes.is_empty() || self.classes.len() >= u16::MAX as usize {
+            return bad("classes", format!("{} classes (need 1 … 65534)", self.classes.len()));
+        }
+        if self.head.hidden.contains(&0) {
+            return bad("head.hidden", format!("{:?} (need ≥ 1)", self.head.hidden));
+        }
+        if self.head.kernel.is_multiple_of(2) || self.head.kernel > 15 {
+            return bad("head.kernel", format!("{} (need odd, ≤ 15)", self.head.kernel));
+        }
+        if self.head.dilation == 0 || self.head.dilation > 8 {
+            return bad("head.dilation", format!("{} (need 1 … 8)", self.head.dilation));
+        }
+        if self.head.dropout.iter().any(|p| !(0.0..1.0).contains(p)) {
+            return bad("head.dropout", format!("{:?} (need [0, 1))", self.head.dropout));
+        }
+        if self.max_side_px < 32 {
+            return bad("max_side_px", format!("{} (need ≥ 32)", self.max_side_px));
+        }
+        if let DepthInput::RawDepth { min_m, max_m } = self.depth
+            && !(min_m.is_finite() && max_m.is_finite() && 0.0 <= min_m && min_m < max_m)
+        {
+            return bad("depth", format!("raw depth range {min_m}..{max_m} m (need 0 ≤ min < max)"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_validate_and_report_their_shapes() {
+        let c = vec!["a".to_owned(), "b".to_owned()];
+        let fast = SegNetConfig::fast(c.clone());
+        fast.validate().unwrap();
+        assert_eq!((fast.feature_channels(), fast.stride(), fast.planes()), (304, 8, 3));
+        let f = SegNetConfig::faithful(c.clone());
+        f.validate().unwrap();
+        assert_eq!(f.feature_channels(), 352);
+        let rgb_only = SegNetConfig { depth: DepthInput::None, ..f };
+        assert_eq!(rgb_only.feature_channels(), 256);
+        SegNetConfig::disaster(c.clone()).validate().unwrap();
+        assert_eq!(fast.input_size(640, 480), (640, 480));
+        assert_eq!(fast.input_size(1470, 1035), (720, 507));
+        let mut bad = SegNetConfig::fast(c);
+        bad.head.kernel = 4;
+        assert!(matches!(bad.validate(), Err(SegError::InvalidConfig { field: "head.kernel", .. })));
+        bad = SegNetConfig::fast(vec![]);
+        assert!(matches!(bad.validate(), Err(SegError::InvalidConfig { field: "classes", .. })));
+    }
+}

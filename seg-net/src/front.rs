@@ -1,0 +1,247 @@
+//! The frozen early layers ([`FrozenFront`]) and the depth encodings they
+//! read ([`encode_depth`]).
+//!
+//! Nothing here is trained: on two CPU cores a backward pass through a
+//! pretrained network at full resolution costs far more than the three
+//! trained layers, so the front's output is computed once per frame (and
+//! per mirror image) and cached for training ([`crate::train`]).
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::MaxPool2dConfig;
+use burn::nn::{Initializer, PaddingConfig2d};
+use burn::tensor::activation::relu;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::{Device, Tensor};
+use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, InputNormalization};
+use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
+
+use crate::config::{DepthInput, FAITHFUL_CHANNELS, FrontKind, SegNetConfig};
+use crate::error::SegError;
+
+/// The 3-channel depth image a configuration's depth branch reads: HHA
+/// (from `depth` and `cam`) or raw depth replicated (module doc of
+/// [`crate::config`]); `None` without a depth branch.
+///
+/// # Errors
+/// HHA errors (sizes that disagree).
+pub fn encode_depth(
+    input: DepthInput,
+    depth: &DepthImage,
+    cam: &CameraIntrinsics,
+) -> Result<Option<RgbImage>, SegError> {
+    Ok(match input {
+        DepthInput::None => None,
+        DepthInput::Hha => Some(rgbd_fusion::hha::hha_gupta(depth, None, cam)?),
+        DepthInput::RawDepth { min_m, max_m } => {
+            let data = depth
+                .as_slice()
+                .iter()
+                .flat_map(|&d| {
+                    let v = if d > 0.0 { (1.0 + 254.0 * ((d - min_m) / (max_m - min_m)).clamp(0.0, 1.0)).round() } else { 0.0 };
+                    [v as u8; 3]
+                })
+                .collect();
+            Some(RgbImage::from_vec(depth.width(), depth.height(), data)?)
+        }
+    })
+}
+
+/// The published OverFeat-shaped RGB front: conv 3→96 11×11 (pad 5) +
+/// ReLU + 2× max-pool, conv 96→256 5×5 (pad 2) + ReLU + 2× max-pool.
+#[derive(Module, Debug)]
+pub struct FaithfulRgbFront {
+    /// 11 × 11 convolution.
+    pub conv1: Conv2d,
+    /// 5 × 5 convolution.
+    pub conv2: Conv2d,
+}
+
+/// The published HHA front: conv 3→96 11×11 (pad 5) + ReLU + 4× max-pool.
+#[derive(Module, Debug)]
+pub struct FaithfulDepthFront {
+    /// 11 × 11 convolution.
+    pub conv1: Conv2d,
+}
+
+fn he_conv(c_in: usize, c_out: usize, k: usize, device: &Device) -> Conv2d {
+    let p = k / 2;
+    Conv2dConfig::new([c_in, c_out], [k, k])
+        .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+        .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false })
+        .init(device)
+}
+
+fn pool(x: Tensor<4>, k: usize) -> Tensor<4> {
+    MaxPool2dConfig::new([k, k]).init().forward(x)
+}
+
+#[derive(Debug)]
+enum Nets {
+    Fast(Box<EfficientNetLite0>),
+    Faithful(Box<(FaithfulRgbFront, Option<FaithfulDepthFront>)>),
+}
+
+/// Front features of one image.
+#[derive(Debug, Clone)]
+pub struct FrontFeatures {
+    /// `[1, c, h/s, w/s]` (c = [`SegNetConfig::feature_channels`], s = [`SegNetConfig::stride`]).
+    pub tensor: Tensor<4>,
+    /// Network input size `(w, h)`.
+    pub input_size: (usize, usize),
+    /// Original image size `(w, h)`.
+    pub image_size: (u32, u32),
+    /// Whether the image was mirrored left–right.
+    pub flipped: bool,
+}
+
+/// The frozen front of a [`SegNetConfig`].
+#[derive(Debug)]
+pub struct FrozenFront {
+    nets: Nets,
+    config: SegNetConfig,
+    device: Device,
+}
+
+impl FrozenFront {
+    /// The front for `config`: EfficientNet-Lite0 from `weights` (the
+    /// PyPI `.pth`, `scripts/fetch-weights.sh`), or the faithful front
+    /// initialised from its seed (`weights` unused).
+    ///
+    /// # Errors
+    /// Invalid config; weights that cannot be loaded.
+    pub fn load(config: &SegNetConfig, weights: &Path, device: &Device) -> Result<Self, SegError> {
+        config.validate()?;
+        let nets = match config.front {
+            FrontKind::EfficientNetLite0 => {
+                let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
+                Nets::Fast(Box::new(EfficientNetLite0::load(weights, cfg, device)?))
+            }
+            FrontKind::Faithful { seed } => {
+                device.seed(seed);
+                let rgb = FaithfulRgbFront {
+                    conv1: he_conv(3, 96, 11, device),
+                    conv2: he_conv(96, FAITHFUL_CHANNELS[0], 5, device),
+                };
+                let depth = config
+                    .depth
+                    .is_used()
+                    .then(|| FaithfulDepthFront { conv1: he_conv(3, FAITHFUL_CHANNELS[1], 11, device) });
+                Nets::Faithful(Box::new((rgb, depth)))
+            }
+        };
+        Ok(Self { nets, config: config.clone(), device: device.clone() })
+    }
+
+    /// The config it serves.
+    pub fn config(&self) -> &SegNetConfig {
+        &self.config
+    }
+
+    /// The device it runs on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    fn normalization(&self) -> InputNormalization {
+        match &self.nets {
+            Nets::Fast(n) => n.normalization(),
+            Nets::Faithful(_) => InputNormalization::IMAGENET,
+        }
+    }
+
+    fn input(&self, img: &RgbImage, flip: bool) -> Result<Tensor<4>, SegError> {
+        let (w, h) = self.config.input_size(img.width(), img.height());
+        let x = self.normalization().image_to_tensor(
+            img.as_raw(),
+            img.width() as usize,
+            img.height() as usize,
+            &self.device,
+        )?; // [1, 3, H, W]
+        let x = if (w, h) == (img.width() as usize, img.height() as usize) {
+            x
+        } else {
+            interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w]))
+        };
+        Ok(if flip { x.flip([3]) } else { x })
+    }
+
+    /// EfficientNet stage 2 (stride 8) and stage 4 (stride 16, upsampled to
+    /// the stride-8 grid), concatenated: `[1, 152, h/8, w/8]`.
+    fn fast_branch(net: &EfficientNetLite0, x: Tensor<4>) -> Result<Tensor<4>, SegError> {
+        let feats = net.forward_features(x, 16)?;
+        let find = |s: usize| {
+            feats.iter().rev().find(|f| f.level.stride == s).map(|f| f.tensor.clone()).ok_or_else(|| {
+                SegError::InvalidInput(format!("backbone has no stride-{s} level"))
+            })
+        };
+        let s8 = find(8)?; // [1, 40, h/8, w/8]
+        let [_, _, h8, w8] = s8.dims();
+        let s16 = interpolate(
+            find(16)?, // [1, 112, h/16, w/16]
+            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h8, w8]),
+        );
+        Ok(Tensor::cat(vec![s8, s16], 1))
+    }
+
+    /// Front features of `rgb` and, with a depth branch, its 3-channel
+    /// depth image `depth` ([`encode_depth`]), optionally mirrored.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidInput`] for an empty image, a depth image of
+    /// another size than the colour, or one missing when the config needs it.
+    pub fn extract(&self, rgb: &RgbImage, depth: Option<&RgbImage>, flip: bool) -> Result<FrontFeatures, SegError> {
+        if rgb.width() == 0 || rgb.height() == 0 {
+            return Err(SegError::InvalidInput("empty colour image".into()));
+        }
+        let depth = match (self.config.depth.is_used(), depth) {
+            (true, None) => {
+                return Err(SegError::InvalidInput(format!(
+                    "this segmenter needs a depth image ({:?})",
+                    self.config.depth
+                )));
+            }
+            (true, Some(d)) if (d.width(), d.height()) != (rgb.width(), rgb.height()) => {
+                return Err(SegError::InvalidInput(format!(
+                    "depth image is {}×{}, colour is {}×{}",
+                    d.width(),
+                    d.height(),
+                    rgb.width(),
+                    rgb.height()
+                )));
+            }
+            (true, d) => d,
+            (false, _) => None,
+        };
+        let tensor = match &self.nets {
+            Nets::Fast(net) => {
+                let mut parts = vec![Self::fast_branch(net, self.input(rgb, flip)?)?];
+                if let Some(d) = depth {
+                    parts.push(Self::fast_branch(net, self.input(d, flip)?)?);
+                }
+                Tensor::cat(parts, 1) // [1, 152·branches, h/8, w/8]
+            }
+            Nets::Faithful(nets) => {
+                let (rgb_net, depth_net) = nets.as_ref();
+                let x = pool(relu(rgb_net.conv1.forward(self.input(rgb, flip)?)), 2); // [1, 96, h/2, w/2]
+                let x = pool(relu(rgb_net.conv2.forward(x)), 2); // [1, 256, h/4, w/4]
+                match (depth_net, depth) {
+                    (Some(dn), Some(d)) => {
+                        let y = pool(relu(dn.conv1.forward(self.input(d, flip)?)), 4); // [1, 96, h/4, w/4]
+                        Tensor::cat(vec![x, y], 1) // [1, 352, h/4, w/4]
+                    }
+                    _ => x,
+                }
+            }
+        };
+        Ok(FrontFeatures {
+            tensor,
+            input_size: self.config.input_size(rgb.width(), rgb.height()),
+            image_size: (rgb.width(), rgb.height()),
+            flipped: flip,
+        })
+    }
+}

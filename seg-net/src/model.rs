@@ -1,0 +1,205 @@
+//! The trained part of the segmenter and its model directory ([`SegNet`]),
+//! and the whole segmenter on images ([`Segmenter`]).
+
+use std::path::Path;
+
+use burn::module::Module;
+use burn::tensor::activation::softmax;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::{Device, Tensor};
+use rgbd_fusion::RgbImage;
+
+use crate::config::{SegNetConfig, Upsample};
+use crate::error::SegError;
+use crate::front::{FrontFeatures, FrozenFront};
+use crate::net::SegHead;
+use crate::probs::ClassScores;
+
+/// File of the config in a model directory.
+pub const CONFIG_FILE: &str = "config.json";
+/// File of the trained weights in a model directory.
+pub const WEIGHTS_FILE: &str = "head.bpk";
+
+/// A tensor's values on the host.
+pub(crate) fn to_host<const D: usize>(t: &Tensor<D>) -> Result<Vec<f32>, SegError> {
+    t.to_data().try_to_vec::<f32>().map_err(|e| SegError::InvalidInput(format!("tensor read-back: {e:?}")))
+}
+
+/// Logits `[1, p, h, w]` resized to `[out_h, out_w]` the config's way.
+pub(crate) fn upsample_logits(logits: Tensor<4>, mode: Upsample, [h, w]: [usize; 2]) -> Tensor<4> {
+    let [_, _, lh, lw] = logits.dims();
+    if (lh, lw) == (h, w) {
+        return logits;
+    }
+    let mode = match mode {
+        Upsample::Nearest => InterpolateMode::Nearest,
+        Upsample::Bilinear => InterpolateMode::Bilinear,
+    };
+    interpolate(logits, InterpolateOptions::new(mode).with_align_corners(false).with_output_size([h, w]))
+}
+
+/// The trained layers with their config; a model is a directory of
+/// `config.json` + `head.bpk`.
+#[derive(Debug, Clone)]
+pub struct SegNet {
+    /// Shape and input of the net.
+    pub config: SegNetConfig,
+    /// The three trained layers.
+    pub head: SegHead,
+}
+
+impl SegNet {
+    /// A fresh (untrained) net for `config`.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`].
+    pub fn new(config: SegNetConfig, device: &Device) -> Result<Self, SegError> {
+        config.validate()?;
+        let head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
+        Ok(Self { config, head })
+    }
+
+    /// Checks that `f` came from a front of this config.
+    ///
+    /// # Errors
+    /// [`SegError::ModelMismatch`] for another channel count.
+    pub fn check_features(&self, f: &FrontFeatures) -> Result<(), SegError> {
+        let c = f.tensor.dims()[1];
+        if c != self.head.channels() {
+            return Err(SegError::ModelMismatch {
+                path: "<features>".into(),
+                message: format!("features have {c} channels, the net takes {}", self.head.channels()),
+            });
+        }
+        Ok(())
+    }
+
+    /// Logits at the front's stride, `[1, planes, h/s, w/s]`.
+    ///
+    /// # Errors
+    /// As [`SegNet::check_features`].
+    pub fn logits(&self, f: &FrontFeatures) -> Result<Tensor<4>, SegError> {
+        self.check_features(f)?;
+        Ok(self.head.forward(f.tensor.clone()))
+    }
+
+    /// Per-pixel class probabilities at the original image size (undoing
+    /// a mirror of the input).
+    ///
+    /// # Errors
+    /// As [`SegNet::check_features`]; tensor read-back failures.
+    pub fn segment(&self, f: &FrontFeatures) -> Result<ClassScores, SegError> {
+        let (w, h) = f.image_size;
+        let logits = upsample_logits(self.logits(f)?, self.config.upsample, [h as usize, w as usize]);
+        let logits = if f.flipped { logits.flip([3]) } else { logits };
+        let probs = softmax(logits, 1); // [1, planes, h, w]
+        let data = to_host(&probs)?;
+        ClassScores::new(w, h, self.config.planes(), data)
+    }
+
+    /// Writes `config.json` and `head.bpk` into `dir` (created if missing).
+    ///
+    /// # Errors
+    /// I/O and serialisation errors.
+    pub fn save(&self, dir: impl AsRef<Path>) -> Result<(), SegError> {
+        let dir = dir.as_ref();
+        std::fs::create_dir_all(dir).map_err(|e| SegError::io(dir, e))?;
+        let cfg = dir.join(CONFIG_FILE);
+        let json = serde_json::to_string_pretty(&self.config)
+            .map_err(|e| SegError::Json { path: cfg.clone(), message: e.to_string() })?;
+        std::fs::write(&cfg, json).map_err(|e| SegError::io(&cfg, e))?;
+        cnn_backbones::weights::record::save_record(&self.head, dir.join(WEIGHTS_FILE))?;
+        Ok(())
+    }
+
+    /// Reads only the config of a model directory.
+    ///
+    /// # Errors
+    /// A missing or unparsable `config.json`.
+    pub fn read_config(dir: impl AsRef<Path>) -> Result<SegNetConfig, SegError> {
+        let cfg = dir.as_ref().join(CONFIG_FILE);
+        let text = std::fs::read_to_string(&cfg).map_err(|e| SegError::io(&cfg, e))?;
+        serde_json::from_str(&text).map_err(|e| SegError::Json { path: cfg, message: e.to_string() })
+    }
+
+    /// Loads a model directory. With `expected`, the stored config must be
+    /// equal to it (same classes, front, depth input, head and input size).
+    ///
+    /// # Errors
+    /// [`SegError::ModelMismatch`] naming what differs, or for weights of
+    /// another shape than the config says; I/O and parse errors.
+    pub fn load(dir: impl AsRef<Path>, expected: Option<&SegNetConfig>, device: &Device) -> Result<Self, SegError> {
+        let dir = dir.as_ref();
+        let config = Self::read_config(dir)?;
+        if let Some(e) = expected {
+            let what = [
+                (e.classes != config.classes, "class list"),
+                (e.front != config.front, "front"),
+                (e.depth != config.depth, "depth input"),
+                (e.head != config.head, "trained layers"),
+                (e.upsample != config.upsample, "upsampling"),
+                (e.max_side_px != config.max_side_px, "input size"),
+            ];
+            let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
+            if !differ.is_empty() {
+                return Err(SegError::ModelMismatch {
+                    path: dir.to_owned(),
+                    message: format!("the model's {} differ from the ones asked for", differ.join(", ")),
+                });
+            }
+        }
+        let mut model = Self::new(config, device)
+            .map_err(|e| SegError::ModelMismatch { path: dir.join(CONFIG_FILE), message: e.to_string() })?;
+        cnn_backbones::weights::record::load_record(&mut model.head, dir.join(WEIGHTS_FILE)).map_err(|e| match e {
+            cnn_backbones::WeightsError::Mismatch(m) => {
+                SegError::ModelMismatch { path: dir.join(WEIGHTS_FILE), message: m.to_string() }
+            }
+            other => SegError::Weights(other),
+        })?;
+        Ok(model)
+    }
+
+    /// An inference copy (no autodiff, dropout off).
+    pub fn valid(&self) -> Self {
+        Self { config: self.config.clone(), head: self.head.valid() }
+    }
+}
+
+/// A frozen front and a trained net of the same config: segmentation from images.
+#[derive(Debug)]
+pub struct Segmenter {
+    front: FrozenFront,
+    net: SegNet,
+}
+
+impl Segmenter {
+    /// Joins `front` and `net` (an inference copy of it is kept).
+    ///
+    /// # Errors
+    /// [`SegError::ModelMismatch`] when their configs differ.
+    pub fn new(front: FrozenFront, net: &SegNet) -> Result<Self, SegError> {
+        if front.config() != &net.config {
+            return Err(SegError::ModelMismatch {
+                path: "<segmenter>".into(),
+                message: "the front and the net were built for different configs".into(),
+            });
+        }
+        Ok(Self { front, net: net.valid() })
+    }
+
+    /// The config.
+    pub fn config(&self) -> &SegNetConfig {
+        &self.net.config
+    }
+
+    /// Class probabilities of `rgb` with its 3-channel depth image
+    /// ([`crate::front::encode_depth`]; `None` for an RGB-only config).
+    ///
+    /// # Errors
+    /// As [`FrozenFront::extract`].
+    pub fn segment(&self, rgb: &RgbImage, depth: Option<&RgbImage>) -> Result<ClassScores, SegError> {
+        let f = self.front.extract(rgb, depth, false)?;
+        self.net.segment(&f)
+    }
+}
