@@ -218,11 +218,15 @@ impl FrozenFront {
         };
         let tensor = match &self.nets {
             Nets::Fast(net) => {
-                let mut parts = vec![Self::fast_branch(net, self.input(rgb, flip)?)?];
+                // RGB and depth image through the shared frozen weights as one batch: [b, 3, h, w].
+                let mut inputs = vec![self.input(rgb, flip)?];
                 if let Some(d) = depth {
-                    parts.push(Self::fast_branch(net, self.input(d, flip)?)?);
+                    inputs.push(self.input(d, flip)?);
                 }
-                Tensor::cat(parts, 1) // [1, 152·branches, h/8, w/8]
+                let b = inputs.len();
+                let x = Self::fast_branch(net, Tensor::cat(inputs, 0))?; // [b, 152, h/8, w/8]
+                let [_, c, fh, fw] = x.dims();
+                x.reshape([1, b * c, fh, fw]) // [1, 152·b, h/8, w/8]: RGB channels first
             }
             Nets::Faithful(nets) => {
                 let (rgb_net, depth_net) = nets.as_ref();

@@ -26,17 +26,18 @@ pub(crate) fn to_host<const D: usize>(t: &Tensor<D>) -> Result<Vec<f32>, SegErro
     t.to_data().try_to_vec::<f32>().map_err(|e| SegError::InvalidInput(format!("tensor read-back: {e:?}")))
 }
 
-/// Logits `[1, p, h, w]` resized to `[out_h, out_w]` the config's way.
-pub(crate) fn upsample_logits(logits: Tensor<4>, mode: Upsample, [h, w]: [usize; 2]) -> Tensor<4> {
-    let [_, _, lh, lw] = logits.dims();
+/// Probabilities `[1, p, h, w]` resized to `[out_h, out_w]` the config's
+/// way (the differentiable twin of [`ClassScores::resized`]).
+pub(crate) fn upsample_probs(probs: Tensor<4>, mode: Upsample, [h, w]: [usize; 2]) -> Tensor<4> {
+    let [_, _, lh, lw] = probs.dims();
     if (lh, lw) == (h, w) {
-        return logits;
+        return probs;
     }
     let mode = match mode {
         Upsample::Nearest => InterpolateMode::Nearest,
         Upsample::Bilinear => InterpolateMode::Bilinear,
     };
-    interpolate(logits, InterpolateOptions::new(mode).with_align_corners(false).with_output_size([h, w]))
+    interpolate(probs, InterpolateOptions::new(mode).with_align_corners(false).with_output_size([h, w]))
 }
 
 /// The trained layers with their config; a model is a directory of
@@ -85,17 +86,19 @@ impl SegNet {
     }
 
     /// Per-pixel class probabilities at the original image size (undoing
-    /// a mirror of the input).
+    /// a mirror of the input): softmax at the front's stride, then
+    /// resampled ([`crate::config::Upsample`]).
     ///
     /// # Errors
     /// As [`SegNet::check_features`]; tensor read-back failures.
     pub fn segment(&self, f: &FrontFeatures) -> Result<ClassScores, SegError> {
         let (w, h) = f.image_size;
-        let logits = upsample_logits(self.logits(f)?, self.config.upsample, [h as usize, w as usize]);
+        let logits = self.logits(f)?;
         let logits = if f.flipped { logits.flip([3]) } else { logits };
-        let probs = softmax(logits, 1); // [1, planes, h, w]
-        let data = to_host(&probs)?;
-        ClassScores::new(w, h, self.config.planes(), data)
+        let [_, _, fh, fw] = logits.dims();
+        let probs = softmax(logits, 1); // [1, planes, h/s, w/s]
+        let coarse = ClassScores::new(fw as u32, fh as u32, self.config.planes(), to_host(&probs)?)?;
+        Ok(coarse.resized(w, h, self.config.upsample))
     }
 
     /// Writes `config.json` and `head.bpk` into `dir` (created if missing).

@@ -1,9 +1,31 @@
 //! Per-pixel class scores ([`ClassScores`]) and their arg-max labels,
 //! uninformed or informed (only the classes known to be in the container).
 
+use rayon::prelude::*;
 use rgbd_fusion::ClassMap;
 
+use crate::config::Upsample;
 use crate::error::SegError;
+
+/// For each of `n_out` output samples (pixel centres aligned with `n_src`
+/// source samples, the half-pixel mapping of burn's `interpolate` without
+/// `align_corners`): the two source samples around it and the weight of
+/// the second, clamped at the borders.
+fn bilinear_taps(n_out: usize, n_src: usize) -> Vec<(usize, usize, f32)> {
+    let scale = n_src as f32 / n_out as f32;
+    (0..n_out)
+        .map(|i| {
+            let f = ((i as f32 + 0.5) * scale - 0.5).clamp(0.0, (n_src - 1) as f32);
+            let i0 = f as usize;
+            (i0, (i0 + 1).min(n_src - 1), f - i0 as f32)
+        })
+        .collect()
+}
+
+/// Nearest source sample of each output sample (burn's nearest mapping: `⌊i · n_src / n_out⌋`).
+fn nearest_taps(n_out: usize, n_src: usize) -> Vec<(usize, usize, f32)> {
+    (0..n_out).map(|i| ((i * n_src / n_out).min(n_src - 1), 0, 0.0)).collect()
+}
 
 /// Per-pixel scores of background and every object class, plane-major:
 /// plane 0 is background, plane `k ≥ 1` the 1-based class `k` (the
@@ -77,6 +99,39 @@ impl ClassScores {
         &self.data
     }
 
+    /// Resampled to `width × height` (pixel centres aligned). Bilinear
+    /// resampling of a distribution is still a distribution per pixel.
+    pub fn resized(&self, width: u32, height: u32, mode: Upsample) -> Self {
+        let (sw, sh) = (self.width as usize, self.height as usize);
+        let (w, h) = (width as usize, height as usize);
+        if (sw, sh) == (w, h) || w == 0 || h == 0 || sw == 0 || sh == 0 {
+            return self.clone();
+        }
+        let taps = match mode {
+            Upsample::Bilinear => bilinear_taps,
+            Upsample::Nearest => nearest_taps,
+        };
+        let (cols, rows) = (taps(w, sw), taps(h, sh));
+        let mut data = vec![0f32; self.planes * w * h];
+        data.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
+            let (k, y) = (r / h, r % h);
+            let src = &self.data[k * sw * sh..(k + 1) * sw * sh];
+            let (y0, y1, ty) = rows[y];
+            let (r0, r1) = (&src[y0 * sw..(y0 + 1) * sw], &src[y1 * sw..(y1 + 1) * sw]);
+            for (o, &(x0, x1, tx)) in row.iter_mut().zip(&cols) {
+                *o = match mode {
+                    Upsample::Nearest => r0[x0],
+                    Upsample::Bilinear => {
+                        let top = r0[x0] + (r0[x1] - r0[x0]) * tx;
+                        let bot = r1[x0] + (r1[x1] - r1[x0]) * tx;
+                        top + (bot - top) * ty
+                    }
+                };
+            }
+        });
+        Self { width, height, planes: self.planes, data }
+    }
+
     /// The arg-max class per pixel. With `known` (0-based object classes,
     /// the informed setting) only background and those classes compete.
     /// Ties go to the lower class value.
@@ -113,6 +168,17 @@ impl ClassScores {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resizing_matches_the_half_pixel_mapping_and_keeps_distributions() {
+        // 2 × 1 → 4 × 1: centres at −0.25, 0.25, 0.75, 1.25 source pixels.
+        let s = ClassScores::new(2, 1, 2, vec![0.0, 1.0, 1.0, 0.0]).unwrap();
+        let b = s.resized(4, 1, Upsample::Bilinear);
+        assert_eq!(b.plane(0), &[0.0, 0.25, 0.75, 1.0]);
+        assert!(b.plane(0).iter().zip(b.plane(1)).all(|(a, c)| (a + c - 1.0).abs() < 1e-6));
+        let n = s.resized(4, 2, Upsample::Nearest);
+        assert_eq!(n.plane(1), &[1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0]);
+    }
 
     #[test]
     fn informed_labels_drop_absent_classes() {

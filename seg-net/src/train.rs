@@ -2,10 +2,10 @@
 //!
 //! The front is frozen, so its output is computed once per frame and per
 //! mirror image ([`FeatureCache`]); an epoch then costs only the trained
-//! layers. Per step (one image, as the released code): logits at the
+//! layers. Per step (one image, as the released code): softmax at the
 //! front's stride, resized to the label grid (the image subsampled by
 //! [`FeatureCache::loss_stride`], 2 by default) the way inference resizes
-//! them, log-softmax, and the negative log-likelihood weighted per class by
+//! it, and the negative log-likelihood weighted per class by
 //! `1 − (class pixel ratio in the training set)` ([`class_weights`]),
 //! normalised by the summed weights (PyTorch's weighted mean).
 //!
@@ -19,7 +19,7 @@ use std::time::Instant;
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::momentum::MomentumConfig;
 use burn::optim::{GradientsParams, SgdConfig};
-use burn::tensor::activation::log_softmax;
+use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SegError;
 use crate::front::FrozenFront;
-use crate::model::{SegNet, to_host, upsample_logits};
+use crate::model::{SegNet, to_host, upsample_probs};
 
 /// Training options.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -198,6 +198,10 @@ struct CheckpointState {
     train: TrainConfig,
 }
 
+/// Probabilities are clamped here before the log (a resampled distribution
+/// can reach 0 only where every neighbour is 0; the clamp bounds the loss).
+const PROB_FLOOR: f32 = 1e-7;
+
 const STATE_FILE: &str = "train_state.json";
 const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
@@ -205,10 +209,11 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) -> Tensor<1> {
     let logits = net.head.forward(view.tensor(device)); // [1, p, h/s, w/s]
     let [lh, lw] = view.label_dims;
-    let logits = upsample_logits(logits, net.config.upsample, [lh, lw]); // [1, p, lh, lw]
     let p = logits.dims()[1];
+    // Softmax at the front's stride, resampled as inference does: [1, p, lh, lw].
+    let probs = upsample_probs(softmax(logits, 1), net.config.upsample, [lh, lw]);
     let n = lh * lw;
-    let logp = log_softmax(logits, 1).reshape([p, n]).swap_dims(0, 1); // [n, p]
+    let logp = probs.clamp_min(PROB_FLOOR).log().reshape([p, n]).swap_dims(0, 1); // [n, p]
     let idx = Tensor::<2, Int>::from_data(TensorData::new(view.labels.clone(), [n, 1]), device);
     let w: Vec<f32> = view.labels.iter().map(|&l| weights[l as usize]).collect();
     let wsum: f32 = w.iter().sum::<f32>().max(f32::MIN_POSITIVE);
@@ -324,3 +329,32 @@ fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), SegError> {
     std::fs::write(&p, json).map_err(|e| SegError::io(&p, e))
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn class_weights_are_one_minus_the_pixel_share_of_unmirrored_views() {
+        let view = |labels: Vec<i64>, flipped| CachedView {
+            features: vec![],
+            dims: [1, 0, 0, 0],
+            label_dims: [1, labels.len()],
+            labels,
+            flipped,
+        };
+        let mut cache = FeatureCache::new(3, 1);
+        cache.frames.push(vec![view(vec![0, 0, 1, 2], false), view(vec![2, 2, 2, 2], true)]);
+        cache.frames.push(vec![view(vec![0, 0, 0, 1], false)]);
+        // 8 pixels: background 5, class 1 2, class 2 1 (the mirrored view is not counted).
+        assert_eq!(class_weights(&cache), vec![1.0 - 5.0 / 8.0, 1.0 - 2.0 / 8.0, 1.0 - 1.0 / 8.0]);
+    }
+
+    #[test]
+    fn labels_are_subsampled_on_the_loss_grid() {
+        let m = ClassMap::new(5, 3, (0..15).collect()).unwrap();
+        let (l, dims) = subsample(&m, 2);
+        assert_eq!(dims, [2, 3]);
+        assert_eq!(l, vec![0, 2, 4, 10, 12, 14]);
+    }
+}

@@ -1,0 +1,346 @@
+#![allow(dead_code)] // each example uses part of this module
+//! What the evaluation examples share: options, loading toolbox-layout
+//! frames with their depth encoding, training on cached features, scoring
+//! (segmentation alone and combined with densecap-net's detections).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use burn::tensor::Device;
+use rgbd_fusion::{DepthImage, RgbImage};
+use seg_net::combine::{CombineParams, CombineRule, Detection, combine};
+use seg_net::data::{SegFrame, load_toolbox_frames};
+use seg_net::metrics::{PixelEvaluator, PixelMetrics};
+use seg_net::{DepthInput, FeatureCache, FrozenFront, SegNet, SegNetConfig, TrainConfig, encode_depth};
+use serde_json::{Value, json};
+use tgv_upsample::{Plane, TgvParams, tgv_upsample};
+
+/// Options common to the examples.
+pub struct Options {
+    pub epochs: usize,
+    pub detector_epochs: usize,
+    pub seed: u64,
+    pub flips: bool,
+    /// `fast`, `faithful` or `disaster`.
+    pub preset: String,
+    /// `hha`, `raw` or `none` (overrides the preset's).
+    pub depth: Option<String>,
+    pub with_detector: bool,
+    pub no_fill: bool,
+    pub lr: Option<f64>,
+    pub weights: Option<PathBuf>,
+    pub model_out: Option<PathBuf>,
+    pub draw: Option<PathBuf>,
+    pub json: bool,
+}
+
+impl Options {
+    /// Parses the shared flags; returns the ones it does not know as `(flag, value)` pairs.
+    pub fn parse(known_with_value: &[&str]) -> Result<(Self, Vec<(String, String)>)> {
+        let mut o = Options {
+            epochs: 20,
+            detector_epochs: 30,
+            seed: 1,
+            flips: true,
+            preset: "fast".into(),
+            depth: None,
+            with_detector: false,
+            no_fill: false,
+            lr: None,
+            weights: None,
+            model_out: None,
+            draw: None,
+            json: false,
+        };
+        let mut rest = Vec::new();
+        let mut it = std::env::args().skip(1);
+        while let Some(k) = it.next() {
+            let mut v = || it.next().with_context(|| format!("{k} needs a value"));
+            match k.as_str() {
+                "--epochs" => o.epochs = v()?.parse()?,
+                "--detector-epochs" => o.detector_epochs = v()?.parse()?,
+                "--seed" => o.seed = v()?.parse()?,
+                "--preset" => o.preset = v()?,
+                "--depth" => o.depth = Some(v()?),
+                "--lr" => o.lr = Some(v()?.parse()?),
+                "--weights" => o.weights = Some(v()?.into()),
+                "--model-out" => o.model_out = Some(v()?.into()),
+                "--draw" => o.draw = Some(v()?.into()),
+                "--with-detector" => o.with_detector = true,
+                "--no-fill" => o.no_fill = true,
+                "--no-flips" => o.flips = false,
+                "--json" => o.json = true,
+                other if known_with_value.contains(&other) => rest.push((other.to_owned(), v()?)),
+                other => bail!("unknown option {other}"),
+            }
+        }
+        Ok((o, rest))
+    }
+
+    /// The segmenter config for `classes`.
+    pub fn config(&self, classes: Vec<String>) -> Result<SegNetConfig> {
+        let mut c = match self.preset.as_str() {
+            "fast" => SegNetConfig::fast(classes),
+            "faithful" => SegNetConfig::faithful(classes),
+            "disaster" => SegNetConfig::disaster(classes),
+            p => bail!("--preset {p}: expected fast, faithful or disaster"),
+        };
+        if let Some(d) = &self.depth {
+            c.depth = match d.as_str() {
+                "hha" => DepthInput::Hha,
+                "raw" => SegNetConfig::disaster(vec![]).depth,
+                "none" => DepthInput::None,
+                d => bail!("--depth {d}: expected hha, raw or none"),
+            };
+        }
+        Ok(c)
+    }
+
+    fn weights(&self) -> PathBuf {
+        self.weights.clone().unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE))
+    }
+}
+
+/// `A-B` (inclusive) as a range.
+pub fn range(s: &str) -> Result<std::ops::Range<usize>> {
+    let (a, b) = s.split_once('-').with_context(|| format!("range {s}: expected A-B"))?;
+    let (a, b): (usize, usize) = (a.parse()?, b.parse()?);
+    if b < a {
+        bail!("range {s} is empty");
+    }
+    Ok(a..b + 1)
+}
+
+/// `../shared/data` or `$CLUTTER_SHARED_DATA`.
+pub fn shared_data() -> PathBuf {
+    std::env::var_os("CLUTTER_SHARED_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("../shared/data"))
+}
+
+/// A folder and the frame range of it to use.
+pub type Source = (PathBuf, Option<std::ops::Range<usize>>);
+
+/// A labelled frame with its depth encoding.
+pub struct Frame {
+    pub seg: SegFrame,
+    pub depth_image: Option<RgbImage>,
+}
+
+/// The depth filled by guided TGV (weight 1 where measured, colour as guide), as the pipeline does.
+fn tgv_filled(f: &SegFrame) -> Result<DepthImage> {
+    let (w, h) = (f.depth.width() as usize, f.depth.height() as usize);
+    let weight: Vec<f32> = f.depth.as_slice().iter().map(|&d| if d > 0.0 { 1.0 } else { 0.0 }).collect();
+    let grey: Vec<f32> =
+        rgbd_fusion::io::GrayImage::from_rgb(&f.rgb).data.iter().map(|&g| g as f32 / 255.0).collect();
+    let (filled, _) = tgv_upsample(
+        &Plane::new(w, h, f.depth.as_slice().to_vec())?,
+        &Plane::new(w, h, weight)?,
+        &Plane::new(w, h, grey)?,
+        &TgvParams::default(),
+    )?;
+    Ok(DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?.0)
+}
+
+/// Loads the labelled frames of `sources` with the depth encoding of `config`.
+pub fn load(o: &Options, sources: &[Source], classes: &[String], config: &SegNetConfig) -> Result<Vec<Frame>> {
+    let mut out = Vec::new();
+    for (dir, range) in sources {
+        for seg in load_toolbox_frames(dir, classes, range.clone()).with_context(|| format!("reading {}", dir.display()))? {
+            let depth = if config.depth.is_used() && !o.no_fill { tgv_filled(&seg)? } else { seg.depth.clone() };
+            let depth_image = encode_depth(config.depth, &depth, &seg.cam)?;
+            out.push(Frame { seg, depth_image });
+        }
+    }
+    Ok(out)
+}
+
+/// densecap-net's informed and uninformed detections per test frame,
+/// trained on the training sources (the detector's own loader and defaults).
+fn detections(
+    o: &Options,
+    classes: &[String],
+    train: &[Source],
+    test: &[Source],
+) -> Result<(Vec<Vec<Detection>>, Vec<Vec<Detection>>, Value)> {
+    use densecap_net::eval::{Classifier, cache_frames, evaluate, external_proposals};
+    let load = |sources: &[Source]| -> Result<Vec<densecap_net::data::LabelledFrame>> {
+        let mut out = Vec::new();
+        for (dir, range) in sources {
+            out.extend(densecap_net::data::load_toolbox_frames(dir, classes, range.clone(), false, out.len() as u64)?);
+        }
+        Ok(out)
+    };
+    let (train_set, test_set) = (load(train)?, load(test)?);
+    let start = Instant::now();
+    let config = densecap_net::DenseCapConfig::fast(classes.to_vec());
+    let device = Device::default();
+    let extractor = densecap_net::FeatureExtractor::load(&config, &o.weights(), &device)?;
+    let cache = cache_frames(&extractor, &train_set, o.flips, |_, _| {})?;
+    let mut tc = densecap_net::TrainConfig::short(o.detector_epochs);
+    tc.seed = o.seed;
+    tc.flips = o.flips;
+    let mut model = densecap_net::DenseCap::new(config, &device.clone().autodiff())?;
+    densecap_net::train::train(&mut model, &cache, &tc, None, |p| {
+        if !o.json && p.step == p.steps {
+            eprintln!("detector epoch {} loss {:.4}", p.epoch, p.loss);
+        }
+    })?;
+    let model = model.valid();
+    let train_s = start.elapsed().as_secs_f64();
+    let r = evaluate(&extractor, &model, &test_set, Classifier::Softmax, external_proposals)?;
+    let convert = |dets: &[densecap_net::Detection]| -> Vec<Vec<Detection>> {
+        let mut per = vec![Vec::new(); test_set.len()];
+        for d in dets {
+            per[d.image_id as usize].push(Detection {
+                bbox: d.bbox.to_array(),
+                class: d.class,
+                score: d.score.clamp(0.0, 1.0),
+                class_probs: d.class_probs.clone(),
+            });
+        }
+        per
+    };
+    let summary = json!({"informed_map": r.informed_map, "uninformed_map": r.uninformed_map, "f1": r.f1,
+                         "train_s": train_s, "epochs": o.detector_epochs});
+    Ok((convert(&r.informed_detections), convert(&r.detections), summary))
+}
+
+fn metrics_json(m: &PixelMetrics, classes: &[String]) -> Value {
+    let per: BTreeMap<&str, f64> = m.per_class.iter().map(|(&k, c)| (classes[k as usize - 1].as_str(), c.f1)).collect();
+    json!({"pixel_f1": m.mean_f1, "per_object": per, "iou": m.mean_iou, "dataset_f1": m.mean_dataset_f1})
+}
+
+/// Trains on `train`, scores on `test`, returns the JSON report.
+pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source]) -> Result<Value> {
+    let config = o.config(classes.clone())?;
+    let device = Device::default();
+    let start = Instant::now();
+    let front = FrozenFront::load(&config, &o.weights(), &device)
+        .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", o.weights().display()))?;
+    let train_set = load(o, train, &classes, &config)?;
+    let test_set = load(o, test, &classes, &config)?;
+    if train_set.is_empty() || test_set.is_empty() {
+        bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
+    }
+    let load_s = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let mut cache = FeatureCache::new(config.planes(), 2);
+    for (i, f) in train_set.iter().enumerate() {
+        cache.add(&front, &f.seg.rgb, f.depth_image.as_ref(), &f.seg.labels, o.flips)?;
+        if !o.json && i % 50 == 0 {
+            eprintln!("features {i}/{}", train_set.len());
+        }
+    }
+    let cache_s = start.elapsed().as_secs_f64();
+    let mut tc = TrainConfig::paper(o.epochs);
+    tc.seed = o.seed;
+    tc.flips = o.flips;
+    if let Some(lr) = o.lr {
+        tc.lr = lr;
+    }
+    let mut net = SegNet::new(config.clone(), &device.clone().autodiff())?;
+    let report = seg_net::train::train(&mut net, &cache, &tc, None, |p| {
+        if !o.json && p.step == p.steps {
+            eprintln!("epoch {} loss {:.4}", p.epoch, p.loss);
+        }
+    })?;
+    let train_s = start.elapsed().as_secs_f64();
+    let net = net.valid();
+    if let Some(dir) = &o.model_out {
+        net.save(dir)?;
+    }
+    drop(cache);
+    let dets = if o.with_detector { Some(detections(o, &classes, train, test)?) } else { None };
+    let rules = [("paper", CombineRule::PAPER), ("released", CombineRule::Released), ("competition", CombineRule::COMPETITION)];
+    let mut informed = PixelEvaluator::default();
+    let mut uninformed = PixelEvaluator::default();
+    let mut combined: Vec<(PixelEvaluator, PixelEvaluator)> = vec![Default::default(); rules.len()];
+    let mut times = Vec::new();
+    for (i, f) in test_set.iter().enumerate() {
+        let t = Instant::now();
+        let feats = front.extract(&f.seg.rgb, f.depth_image.as_ref(), false)?;
+        let scores = net.segment(&feats)?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        let known_labels = scores.labels(Some(&f.seg.known))?;
+        informed.add(&known_labels, &f.seg.labels)?;
+        uninformed.add(&scores.labels(None)?, &f.seg.labels)?;
+        if let Some((inf_dets, all_dets, _)) = &dets {
+            for (k, (_, rule)) in rules.iter().enumerate() {
+                let p = CombineParams { rule: *rule, ..Default::default() };
+                combined[k].0.add(&combine(&scores, &inf_dets[i], &p)?.labels(Some(&f.seg.known))?, &f.seg.labels)?;
+                combined[k].1.add(&combine(&scores, &all_dets[i], &p)?.labels(None)?, &f.seg.labels)?;
+            }
+        }
+        if let Some(dir) = &o.draw
+            && i < 8
+        {
+            draw(dir, f, &known_labels)?;
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let seg_informed = informed.finish();
+    let mut out = metrics_json(&seg_informed, &classes);
+    out["train_frames"] = json!(train_set.len());
+    out["test_frames"] = json!(test_set.len());
+    out["train_s"] = json!(train_s);
+    out["ms_per_image"] = json!(times[times.len() / 2]);
+    out["uninformed"] = metrics_json(&uninformed.finish(), &classes);
+    out["epochs"] = json!(o.epochs);
+    out["epoch_s"] = json!(report.epoch_seconds.iter().sum::<f64>() / report.epoch_seconds.len().max(1) as f64);
+    out["final_loss"] = json!(report.epoch_loss.last());
+    out["feature_cache_s"] = json!(cache_s);
+    out["load_s"] = json!(load_s);
+    out["config"] = serde_json::to_value(&config)?;
+    out["config"]["classes"] = json!(config.classes.len());
+    if let Some((_, _, det_summary)) = &dets {
+        let mut rows = serde_json::Map::new();
+        for (k, (name, _)) in rules.iter().enumerate() {
+            let mut r = metrics_json(&combined[k].0.finish(), &classes);
+            r["uninformed"] = metrics_json(&combined[k].1.finish(), &classes);
+            rows.insert((*name).into(), r);
+        }
+        out["pixel_f1_seg_only"] = out["pixel_f1"].clone();
+        out["per_object_seg_only"] = out["per_object"].clone();
+        out["pixel_f1"] = rows["paper"]["pixel_f1"].clone();
+        out["per_object"] = rows["paper"]["per_object"].clone();
+        out["combined"] = Value::Object(rows);
+        out["detector"] = det_summary.clone();
+    }
+    Ok(out)
+}
+
+/// Colour with the label overlay (a colour per class) beside the ground truth.
+fn draw(dir: &Path, f: &Frame, labels: &rgbd_fusion::ClassMap) -> Result<()> {
+    use rgbd_fusion::viz::ramp_color;
+    std::fs::create_dir_all(dir)?;
+    let (w, h) = (f.seg.rgb.width(), f.seg.rgb.height());
+    let mut img = RgbImage::new_black(2 * w, h);
+    for (half, map) in [labels, &f.seg.labels].into_iter().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                let c = f.seg.rgb.pixel(x, y).unwrap_or([0; 3]);
+                let k = map.get(x, y).unwrap_or(0);
+                let px = if k == 0 {
+                    c.map(|v| v / 2)
+                } else {
+                    let m = ramp_color((k as usize * 7 % 39) as f32 / 38.0);
+                    [0, 1, 2].map(|i| ((c[i] as u16 + 2 * m[i] as u16) / 3) as u8)
+                };
+                img.put_pixel(half as u32 * w + x, y, px);
+            }
+        }
+    }
+    rgbd_fusion::io::write_rgb_png(dir.join(format!("{}.png", f.seg.name)), &img)?;
+    Ok(())
+}
+
+/// Prints the report.
+pub fn print(o: &Options, v: &Value) -> Result<()> {
+    if o.json {
+        println!("{v}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(v)?);
+    }
+    Ok(())
+}
