@@ -70,6 +70,10 @@ fn main() -> Result<()> {
         "faithful_ms": faithful.0, "faithful_front_ms": faithful.1, "faithful_head_ms": faithful.2,
         "size": [w, h], "runs": runs,
     });
-    if json_out { println!("{out}") } else { println!("{}", serde_json::to_string_pretty(&out)?) }
+    if json_out {
+        println!("{out}")
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out)?)
+    }
     Ok(())
 }

@@ -44,9 +44,8 @@ fn main() -> Result<()> {
         let first = std::fs::read_dir(&scene)?.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.is_dir());
         first.with_context(|| format!("{} has no sensor unit folder", scene.display()))
     };
-    let sources = |r: std::ops::Range<usize>| -> Result<Vec<common::Source>> {
-        r.map(|s| Ok((unit_dir(s)?, None))).collect()
-    };
+    let sources =
+        |r: std::ops::Range<usize>| -> Result<Vec<common::Source>> { r.map(|s| Ok((unit_dir(s)?, None))).collect() };
     let train = sources(scenes("--train-scenes", "0-39")?)?;
     let test = sources(scenes("--test-scenes", "40-59")?)?;
     let report = common::run(&o, classes, &train, &test)?;

@@ -140,8 +140,10 @@ pub fn detection_map(
         // A box of one pixel is 1 px wide in the pixel-centre convention.
         let sx = (sigma_scale[0] * (x1 - x0 + 1.0)).max(0.5);
         let sy = (sigma_scale[1] * (y1 - y0 + 1.0)).max(0.5);
-        let xr = (cx - BLOB_CUTOFF_SIGMA * sx).floor().max(0.0) as usize..=((cx + BLOB_CUTOFF_SIGMA * sx).ceil().max(0.0) as usize).min(w.saturating_sub(1));
-        let yr = (cy - BLOB_CUTOFF_SIGMA * sy).floor().max(0.0) as usize..=((cy + BLOB_CUTOFF_SIGMA * sy).ceil().max(0.0) as usize).min(h.saturating_sub(1));
+        let xr = (cx - BLOB_CUTOFF_SIGMA * sx).floor().max(0.0) as usize
+            ..=((cx + BLOB_CUTOFF_SIGMA * sx).ceil().max(0.0) as usize).min(w.saturating_sub(1));
+        let yr = (cy - BLOB_CUTOFF_SIGMA * sy).floor().max(0.0) as usize
+            ..=((cy + BLOB_CUTOFF_SIGMA * sy).ceil().max(0.0) as usize).min(h.saturating_sub(1));
         let plane = &mut map[d.class * w * h..(d.class + 1) * w * h];
         for y in yr.clone() {
             let gy = ((y as f32 - cy) / sy).powi(2);
@@ -256,8 +258,8 @@ mod tests {
         let map = detection_map(&dets, 1, (100, 20), [0.5, 0.5]).unwrap();
         assert!((map[10 * 100 + 15] - 1.0).abs() < 1e-5);
         assert!((map[10 * 100 + 65] - 0.5).abs() < 1e-3, "{}", map[10 * 100 + 65]);
-        let released = combine(&seg, &dets, &CombineParams { rule: CombineRule::Released, ..Default::default() })
-            .unwrap();
+        let released =
+            combine(&seg, &dets, &CombineParams { rule: CombineRule::Released, ..Default::default() }).unwrap();
         assert!((released.plane(1)[10 * 100 + 65] - 0.5).abs() < 1e-3);
         assert!((released.plane(0)[10 * 100 + 15]).abs() < 1e-5);
     }
@@ -266,8 +268,8 @@ mod tests {
     fn competition_rule_uses_hard_boxes() {
         let seg = uniform(30, 10, 2, 0.5);
         let rule = CombineRule::COMPETITION;
-        let out = combine(&seg, &[det([5.0, 2.0, 9.0, 6.0], 0, 0.5)], &CombineParams { rule, ..Default::default() })
-            .unwrap();
+        let out =
+            combine(&seg, &[det([5.0, 2.0, 9.0, 6.0], 0, 0.5)], &CombineParams { rule, ..Default::default() }).unwrap();
         assert!((out.plane(1)[4 * 30 + 7] - 0.5).abs() < 1e-6); // (0.5 + σ(0) = 0.5) / 2
         assert!((out.plane(1)[4 * 30 + 20] - 0.25).abs() < 1e-6); // (0.5 + 0) / 2
         assert!((out.plane(0)[4 * 30 + 20] - 0.75).abs() < 1e-6); // (0.5 + 1) / 2
@@ -280,10 +282,7 @@ mod tests {
         let e = combine(&seg, &[det([0.0, 0.0, 5.0, 5.0], 2, 0.5)], &p).unwrap_err();
         assert!(matches!(e, SegError::UnknownClass { index: 0, class: 2, classes: 2 }), "{e}");
         assert!(matches!(combine(&seg, &[det([5.0, 0.0, 1.0, 5.0], 0, 0.5)], &p), Err(SegError::InvalidInput(_))));
-        assert!(matches!(
-            combine(&seg, &[det([0.0, 0.0, f32::NAN, 5.0], 0, 0.5)], &p),
-            Err(SegError::InvalidInput(_))
-        ));
+        assert!(matches!(combine(&seg, &[det([0.0, 0.0, f32::NAN, 5.0], 0, 0.5)], &p), Err(SegError::InvalidInput(_))));
         assert!(matches!(combine(&seg, &[det([0.0, 0.0, 5.0, 5.0], 0, 1.5)], &p), Err(SegError::InvalidInput(_))));
     }
 }

@@ -41,7 +41,11 @@ pub fn encode_depth(
                 .as_slice()
                 .iter()
                 .flat_map(|&d| {
-                    let v = if d > 0.0 { (1.0 + 254.0 * ((d - min_m) / (max_m - min_m)).clamp(0.0, 1.0)).round() } else { 0.0 };
+                    let v = if d > 0.0 {
+                        (1.0 + 254.0 * ((d - min_m) / (max_m - min_m)).clamp(0.0, 1.0)).round()
+                    } else {
+                        0.0
+                    };
                     [v as u8; 3]
                 })
                 .collect();
@@ -174,9 +178,12 @@ impl FrozenFront {
     fn fast_branch(net: &EfficientNetLite0, x: Tensor<4>) -> Result<Tensor<4>, SegError> {
         let feats = net.forward_features(x, 16)?;
         let find = |s: usize| {
-            feats.iter().rev().find(|f| f.level.stride == s).map(|f| f.tensor.clone()).ok_or_else(|| {
-                SegError::InvalidInput(format!("backbone has no stride-{s} level"))
-            })
+            feats
+                .iter()
+                .rev()
+                .find(|f| f.level.stride == s)
+                .map(|f| f.tensor.clone())
+                .ok_or_else(|| SegError::InvalidInput(format!("backbone has no stride-{s} level")))
         };
         let s8 = find(8)?; // [1, 40, h/8, w/8]
         let [_, _, h8, w8] = s8.dims();

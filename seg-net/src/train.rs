@@ -85,7 +85,6 @@ pub struct FeatureCache {
     planes: usize,
 }
 
-
 /// `labels` subsampled every `s` pixels: `[⌈h/s⌉, ⌈w/s⌉]`.
 fn subsample(labels: &ClassMap, s: usize) -> (Vec<i64>, [usize; 2]) {
     let (w, h) = (labels.width() as usize, labels.height() as usize);
@@ -142,7 +141,13 @@ impl FeatureCache {
         for flip in [false, true].into_iter().take(if flips { 2 } else { 1 }) {
             let f = front.extract(rgb, depth, flip)?;
             let (l, label_dims) = subsample(&if flip { labels.flipped_x() } else { labels.clone() }, self.loss_stride);
-            views.push(CachedView { features: to_host(&f.tensor)?, dims: f.tensor.dims(), labels: l, label_dims, flipped: flip });
+            views.push(CachedView {
+                features: to_host(&f.tensor)?,
+                dims: f.tensor.dims(),
+                labels: l,
+                label_dims,
+                flipped: flip,
+            });
         }
         self.frames.push(views);
         Ok(())
@@ -271,15 +276,15 @@ pub fn train(
             .map_err(|e| SegError::ModelMismatch { path: dir.join(OPTIMIZER_FILE), message: e.to_string() })?;
         first_epoch = state.epochs_done;
     }
-    let mut report = TrainReport { first_epoch, epoch_loss: vec![], epoch_seconds: vec![], class_weights: weights.clone() };
+    let mut report =
+        TrainReport { first_epoch, epoch_loss: vec![], epoch_seconds: vec![], class_weights: weights.clone() };
     let views = if tc.flips { 2 } else { 1 };
     for epoch in first_epoch..tc.epochs {
         let start = Instant::now();
         let mut rng = StdRng::seed_from_u64(tc.seed.wrapping_mul(1_000_003).wrapping_add(epoch as u64));
         device.seed(rng.random());
-        let mut order: Vec<(usize, usize)> = (0..cache.frames.len())
-            .flat_map(|i| (0..views.min(cache.frames[i].len())).map(move |v| (i, v)))
-            .collect();
+        let mut order: Vec<(usize, usize)> =
+            (0..cache.frames.len()).flat_map(|i| (0..views.min(cache.frames[i].len())).map(move |v| (i, v))).collect();
         order.shuffle(&mut rng);
         let steps = order.len();
         let mut sum = 0f64;
@@ -325,10 +330,10 @@ fn read_state(dir: &Path) -> Result<Option<CheckpointState>, SegError> {
 
 fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), SegError> {
     let p = dir.join(STATE_FILE);
-    let json = serde_json::to_string_pretty(s).map_err(|e| SegError::Json { path: p.clone(), message: e.to_string() })?;
+    let json =
+        serde_json::to_string_pretty(s).map_err(|e| SegError::Json { path: p.clone(), message: e.to_string() })?;
     std::fs::write(&p, json).map_err(|e| SegError::io(&p, e))
 }
-
 
 #[cfg(test)]
 mod tests {

@@ -32,8 +32,13 @@ fn three_real_frames_teach_the_fourth() {
     let Some((weights, data)) = inputs() else { return };
     // The labels index the full APC 2016 object list (first column of the table).
     let table = std::fs::read_to_string(data.join("apc2016-objects.tsv")).unwrap();
-    let classes: Vec<String> =
-        table.lines().skip(1).filter_map(|l| l.split('\t').next()).filter(|s| !s.is_empty()).map(String::from).collect();
+    let classes: Vec<String> = table
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split('\t').next())
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
     let bin = data.join("apc2016-shelf-bin-b");
     let config = SegNetConfig::fast(classes.clone());
     let device = Device::default();

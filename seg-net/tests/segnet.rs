@@ -7,7 +7,9 @@ use burn::tensor::Device;
 use rgbd_fusion::{CameraIntrinsics, ClassMap, DepthImage, RgbImage};
 use seg_net::metrics::PixelEvaluator;
 use seg_net::train::train;
-use seg_net::{DepthInput, FeatureCache, FrozenFront, SegError, SegNet, SegNetConfig, Segmenter, TrainConfig, encode_depth};
+use seg_net::{
+    DepthInput, FeatureCache, FrozenFront, SegError, SegNet, SegNetConfig, Segmenter, TrainConfig, encode_depth,
+};
 
 const W: u32 = 64;
 const H: u32 = 48;

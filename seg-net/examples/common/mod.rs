@@ -99,7 +99,9 @@ impl Options {
     }
 
     fn weights(&self) -> PathBuf {
-        self.weights.clone().unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE))
+        self.weights
+            .clone()
+            .unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE))
     }
 }
 
@@ -131,8 +133,7 @@ pub struct Frame {
 fn tgv_filled(f: &SegFrame) -> Result<DepthImage> {
     let (w, h) = (f.depth.width() as usize, f.depth.height() as usize);
     let weight: Vec<f32> = f.depth.as_slice().iter().map(|&d| if d > 0.0 { 1.0 } else { 0.0 }).collect();
-    let grey: Vec<f32> =
-        rgbd_fusion::io::GrayImage::from_rgb(&f.rgb).data.iter().map(|&g| g as f32 / 255.0).collect();
+    let grey: Vec<f32> = rgbd_fusion::io::GrayImage::from_rgb(&f.rgb).data.iter().map(|&g| g as f32 / 255.0).collect();
     let (filled, _) = tgv_upsample(
         &Plane::new(w, h, f.depth.as_slice().to_vec())?,
         &Plane::new(w, h, weight)?,
@@ -146,7 +147,9 @@ fn tgv_filled(f: &SegFrame) -> Result<DepthImage> {
 pub fn load(o: &Options, sources: &[Source], classes: &[String], config: &SegNetConfig) -> Result<Vec<Frame>> {
     let mut out = Vec::new();
     for (dir, range) in sources {
-        for seg in load_toolbox_frames(dir, classes, range.clone()).with_context(|| format!("reading {}", dir.display()))? {
+        for seg in
+            load_toolbox_frames(dir, classes, range.clone()).with_context(|| format!("reading {}", dir.display()))?
+        {
             let depth = if config.depth.is_used() && !o.no_fill { tgv_filled(&seg)? } else { seg.depth.clone() };
             let depth_image = encode_depth(config.depth, &depth, &seg.cam)?;
             out.push(Frame { seg, depth_image });
@@ -155,14 +158,16 @@ pub fn load(o: &Options, sources: &[Source], classes: &[String], config: &SegNet
     Ok(out)
 }
 
+/// Per test frame: informed and uninformed detections; the detector's figures.
+struct FrameDetections {
+    informed: Vec<Vec<Detection>>,
+    uninformed: Vec<Vec<Detection>>,
+    summary: Value,
+}
+
 /// densecap-net's informed and uninformed detections per test frame,
 /// trained on the training sources (the detector's own loader and defaults).
-fn detections(
-    o: &Options,
-    classes: &[String],
-    train: &[Source],
-    test: &[Source],
-) -> Result<(Vec<Vec<Detection>>, Vec<Vec<Detection>>, Value)> {
+fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]) -> Result<FrameDetections> {
     use densecap_net::eval::{Classifier, cache_frames, evaluate, external_proposals};
     let load = |sources: &[Source]| -> Result<Vec<densecap_net::data::LabelledFrame>> {
         let mut out = Vec::new();
@@ -203,7 +208,7 @@ fn detections(
     };
     let summary = json!({"informed_map": r.informed_map, "uninformed_map": r.uninformed_map, "f1": r.f1,
                          "train_s": train_s, "epochs": o.detector_epochs});
-    Ok((convert(&r.informed_detections), convert(&r.detections), summary))
+    Ok(FrameDetections { informed: convert(&r.informed_detections), uninformed: convert(&r.detections), summary })
 }
 
 fn metrics_json(m: &PixelMetrics, classes: &[String]) -> Value {
@@ -252,7 +257,8 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     }
     drop(cache);
     let dets = if o.with_detector { Some(detections(o, &classes, train, test)?) } else { None };
-    let rules = [("paper", CombineRule::PAPER), ("released", CombineRule::Released), ("competition", CombineRule::COMPETITION)];
+    let rules =
+        [("paper", CombineRule::PAPER), ("released", CombineRule::Released), ("competition", CombineRule::COMPETITION)];
     let mut informed = PixelEvaluator::default();
     let mut uninformed = PixelEvaluator::default();
     let mut combined: Vec<(PixelEvaluator, PixelEvaluator)> = vec![Default::default(); rules.len()];
@@ -265,11 +271,11 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
         let known_labels = scores.labels(Some(&f.seg.known))?;
         informed.add(&known_labels, &f.seg.labels)?;
         uninformed.add(&scores.labels(None)?, &f.seg.labels)?;
-        if let Some((inf_dets, all_dets, _)) = &dets {
+        if let Some(d) = &dets {
             for (k, (_, rule)) in rules.iter().enumerate() {
                 let p = CombineParams { rule: *rule, ..Default::default() };
-                combined[k].0.add(&combine(&scores, &inf_dets[i], &p)?.labels(Some(&f.seg.known))?, &f.seg.labels)?;
-                combined[k].1.add(&combine(&scores, &all_dets[i], &p)?.labels(None)?, &f.seg.labels)?;
+                combined[k].0.add(&combine(&scores, &d.informed[i], &p)?.labels(Some(&f.seg.known))?, &f.seg.labels)?;
+                combined[k].1.add(&combine(&scores, &d.uninformed[i], &p)?.labels(None)?, &f.seg.labels)?;
             }
         }
         if let Some(dir) = &o.draw
@@ -293,7 +299,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     out["load_s"] = json!(load_s);
     out["config"] = serde_json::to_value(&config)?;
     out["config"]["classes"] = json!(config.classes.len());
-    if let Some((_, _, det_summary)) = &dets {
+    if let Some(d) = &dets {
         let mut rows = serde_json::Map::new();
         for (k, (name, _)) in rules.iter().enumerate() {
             let mut r = metrics_json(&combined[k].0.finish(), &classes);
@@ -305,7 +311,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
         out["pixel_f1"] = rows["paper"]["pixel_f1"].clone();
         out["per_object"] = rows["paper"]["per_object"].clone();
         out["combined"] = Value::Object(rows);
-        out["detector"] = det_summary.clone();
+        out["detector"] = d.summary.clone();
     }
     Ok(out)
 }

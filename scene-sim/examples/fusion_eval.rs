@@ -1,7 +1,7 @@
 //! Fusion and proposal accuracy on scene-sim frames (ground truth known).
 //!
 //! ```sh
-//! cargo run --release -p rgbd-fusion --example scene_sim_fusion -- --frames 20 --seed 1 --json
+//! cargo run --release -p scene-sim --example fusion_eval -- --frames 20 --seed 1 --json
 //! ```
 //!
 //! Fusion: dual-SR300 shelf frames with the realistic sensor model, fused
