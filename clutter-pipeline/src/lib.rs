@@ -19,7 +19,9 @@
 
 use std::path::PathBuf;
 
+pub mod dataset;
 pub mod demo;
+pub mod split;
 
 /// Environment variable that overrides the location of the shared data sets.
 pub const SHARED_DATA_ENV: &str = "CLUTTER_SHARED_DATA";

@@ -25,11 +25,48 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Split a data set into folds by iterative stratification (Sechidis et
+    /// al. 2011; each frame's label set = the objects in it).
+    Split {
+        /// A toolbox-layout folder or a scene-sim data set root.
+        #[arg(long)]
+        data: PathBuf,
+        /// Number of folds.
+        #[arg(long, default_value_t = 5)]
+        folds: usize,
+        /// Seed of the tie-breaking.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print `{"folds", "label_counts", "frame_labels", "frames"}` as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn split(data: &std::path::Path, folds: usize, seed: u64, json: bool) -> anyhow::Result<()> {
+    let set = clutter_pipeline::dataset::DataSet::open(data)?;
+    let labels = set.frame_labels()?;
+    let count = set.classes.as_ref().map_or_else(|| labels.iter().flatten().max().map_or(0, |m| m + 1), Vec::len);
+    let s = clutter_pipeline::split::iterative_stratification(&labels, count, folds, seed)?;
+    if json {
+        let names: Vec<String> = set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
+        let mut v = serde_json::to_value(&s)?;
+        v["frames"] = serde_json::json!(names);
+        println!("{v}");
+    } else {
+        println!("{} frames, {count} classes, {folds} folds (iterative stratification, seed {seed})", labels.len());
+        for (j, f) in s.folds.iter().enumerate() {
+            let present = s.label_counts[j].iter().filter(|&&c| c > 0).count();
+            println!("  fold {j}: {} frames, {present} classes present", f.len());
+        }
+    }
+    Ok(())
 }
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Split { data, folds, seed, json } => split(&data, folds, seed, json)?,
         Command::Demo { scene, json } => {
             let scene = scene.unwrap_or_else(|| clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b"));
             let r = clutter_pipeline::demo::run_reprojection_demo(&scene)?;

@@ -1,0 +1,109 @@
+//! Labelled frames of a data set folder: one APC-toolbox-layout folder
+//! (`cam.info.txt`, `frame-N.*`, `segm/`), or a scene-sim data set root
+//! (`dataset.json` and `scene-NNNN/UNIT/` toolbox folders; the first unit
+//! folder of each scene, `upper` or `kinect` by preference).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use rgbd_fusion::datasets::apc::{ApcScene, TOOLBOX_LABEL_SCALE};
+
+/// One labelled frame of a data set.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FrameRef {
+    /// The toolbox folder.
+    pub dir: PathBuf,
+    /// Index into that folder's sorted frame list.
+    pub index: usize,
+    /// Frame name, e.g. `frame-000003`.
+    pub name: String,
+}
+
+/// The labelled frames of a folder, in order, and its class list if it names one.
+#[derive(Debug, Clone)]
+pub struct DataSet {
+    /// Frames with a label file.
+    pub frames: Vec<FrameRef>,
+    /// `dataset.json`'s class list (scene-sim), if any.
+    pub classes: Option<Vec<String>>,
+}
+
+fn unit_dir(scene: &Path) -> anyhow::Result<PathBuf> {
+    for u in ["upper", "kinect"] {
+        if scene.join(u).join("cam.info.txt").is_file() {
+            return Ok(scene.join(u));
+        }
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(scene)
+        .with_context(|| format!("reading {}", scene.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("cam.info.txt").is_file())
+        .collect();
+    dirs.sort();
+    dirs.into_iter().next().with_context(|| format!("{} has no sensor unit folder with cam.info.txt", scene.display()))
+}
+
+impl DataSet {
+    /// Opens `root` (module doc).
+    ///
+    /// # Errors
+    /// A folder that is neither layout, unreadable files, no labelled frame.
+    pub fn open(root: &Path) -> anyhow::Result<Self> {
+        let mut dirs = Vec::new();
+        let mut classes = None;
+        if root.join("cam.info.txt").is_file() {
+            dirs.push(root.to_owned());
+        } else if root.join("dataset.json").is_file() {
+            let p = root.join("dataset.json");
+            let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p)?)
+                .with_context(|| format!("parsing {}", p.display()))?;
+            let names = v["classes"].as_array().with_context(|| format!("{}: no \"classes\" list", p.display()))?;
+            classes = Some(names.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect());
+            let mut scenes: Vec<PathBuf> = std::fs::read_dir(root)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("scene-")))
+                .collect();
+            scenes.sort();
+            for s in scenes {
+                dirs.push(unit_dir(&s)?);
+            }
+        } else {
+            bail!("{} is neither a toolbox folder (cam.info.txt) nor a scene-sim data set (dataset.json)", root.display());
+        }
+        let mut frames = Vec::new();
+        for dir in dirs {
+            let scene = ApcScene::open(&dir).with_context(|| format!("opening {}", dir.display()))?;
+            for (index, name) in scene.frames().iter().enumerate() {
+                if dir.join("segm").join(format!("{name}.segm.png")).is_file() {
+                    frames.push(FrameRef { dir: dir.clone(), index, name: name.clone() });
+                }
+            }
+        }
+        if frames.is_empty() {
+            bail!("{}: no labelled frame (segm/frame-N.segm.png)", root.display());
+        }
+        Ok(Self { frames, classes })
+    }
+
+    /// The 0-based classes present in each frame's label image (value / 6 − 1).
+    ///
+    /// # Errors
+    /// Unreadable label files or values that are not 6 × a class index.
+    pub fn frame_labels(&self) -> anyhow::Result<Vec<Vec<usize>>> {
+        let count = self.classes.as_ref().map_or((u8::MAX / TOOLBOX_LABEL_SCALE) as usize, Vec::len);
+        let mut scene: Option<ApcScene> = None;
+        self.frames
+            .iter()
+            .map(|f| {
+                if scene.as_ref().is_none_or(|s| s.dir() != f.dir) {
+                    scene = Some(ApcScene::open(&f.dir)?);
+                }
+                let s = scene.as_ref().expect("opened");
+                let map = s.class_labels(f.index, count).with_context(|| format!("{}/{}", f.dir.display(), f.name))?;
+                let mut present = vec![false; map.max_class() as usize + 1];
+                map.as_slice().iter().for_each(|&v| present[v as usize] = true);
+                Ok((1..present.len()).filter(|&v| present[v]).map(|v| v - 1).collect())
+            })
+            .collect()
+    }
+}
