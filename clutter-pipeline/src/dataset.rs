@@ -68,7 +68,10 @@ impl DataSet {
                 dirs.push(unit_dir(&s)?);
             }
         } else {
-            bail!("{} is neither a toolbox folder (cam.info.txt) nor a scene-sim data set (dataset.json)", root.display());
+            bail!(
+                "{} is neither a toolbox folder (cam.info.txt) nor a scene-sim data set (dataset.json)",
+                root.display()
+            );
         }
         let mut frames = Vec::new();
         for dir in dirs {

@@ -169,12 +169,7 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
     let fs = acc.finish();
     // TGV fill guided by the colour image.
     let (w, h) = (gt.width() as usize, gt.height() as usize);
-    let grey: Vec<f32> = up
-        .color
-        .as_raw()
-        .chunks_exact(3)
-        .map(|c| (0.299 * c[0] as f32 + 0.587 * c[1] as f32 + 0.114 * c[2] as f32) / 255.0)
-        .collect();
+    let grey = up.color.luma_unit();
     let plane = |v: Vec<f32>| tgv_upsample::Plane::new(w, h, v);
     let tgv_start = std::time::Instant::now();
     let (filled, rep) = tgv_upsample::tgv_upsample(

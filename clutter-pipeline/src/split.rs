@@ -99,7 +99,8 @@ pub fn iterative_stratification(
     let mut fold_of: Vec<Option<usize>> = vec![None; n];
     let mut remaining: Vec<usize> = per_label.clone();
     let argmax_ties = |scores: &[(f64, f64)], rng: &mut StdRng| -> usize {
-        let best = scores.iter().copied().fold((f64::NEG_INFINITY, f64::NEG_INFINITY), |a, s| if s > a { s } else { a });
+        let best =
+            scores.iter().copied().fold((f64::NEG_INFINITY, f64::NEG_INFINITY), |a, s| if s > a { s } else { a });
         let ties: Vec<usize> = (0..scores.len()).filter(|&j| scores[j] == best).collect();
         ties[rng.random_range(0..ties.len())]
     };
@@ -138,8 +139,7 @@ pub fn iterative_stratification(
         let f = folds[big].pop().expect("largest fold has ≥ 2 frames as k ≤ n");
         folds[e].push(f);
     }
-    let frame_matrix: Vec<Vec<u8>> =
-        sets.iter().map(|s| (0..labels).map(|l| s.contains(&l) as u8).collect()).collect();
+    let frame_matrix: Vec<Vec<u8>> = sets.iter().map(|s| (0..labels).map(|l| s.contains(&l) as u8).collect()).collect();
     refine_by_swaps(&mut folds, &frame_matrix, labels);
     for f in &mut folds {
         f.sort_unstable();

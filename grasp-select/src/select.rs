@@ -4,6 +4,7 @@
 use nalgebra::{Isometry3, Point2, Point3, Unit, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::Cuboid;
+use rgbd_fusion::metrics::percentile;
 use rgbd_fusion::{CameraIntrinsics, DepthImage};
 
 use crate::error::{GraspError, Result};
@@ -146,11 +147,6 @@ fn erode(
         }
     }
     m
-}
-
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)]
 }
 
 /// Normal at a pixel from the cross product of neighbouring points (camera

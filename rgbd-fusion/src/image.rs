@@ -151,6 +151,18 @@ impl DepthImage {
     }
 }
 
+/// ITU-R BT.601 luma of an 8-bit RGB pixel, on the 0–255 scale
+/// (`0.299 R + 0.587 G + 0.114 B`): the one grey conversion of the
+/// workspace (stereo input, TGV guides, grey PNGs).
+///
+/// ```
+/// assert_eq!(rgbd_fusion::luma_bt601([255, 255, 255]), 255.0);
+/// assert!((rgbd_fusion::luma_bt601([0, 255, 0]) - 149.685).abs() < 1e-3);
+/// ```
+pub fn luma_bt601(p: [u8; 3]) -> f32 {
+    0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32
+}
+
 /// A per-pixel class map, row-major: 0 = background, `k ≥ 1` = the
 /// 1-based index into a class list (the toolbox convention, stored on disk
 /// as 6 × k).
@@ -277,6 +289,11 @@ impl RgbImage {
     pub fn into_raw(self) -> Vec<u8> {
         self.data
     }
+    /// BT.601 luma of every pixel on the 0–1 scale, row-major (a TGV guide).
+    pub fn luma_unit(&self) -> Vec<f32> {
+        self.data.chunks_exact(3).map(|p| luma_bt601([p[0], p[1], p[2]]) / 255.0).collect()
+    }
+
     /// The colour at `(x, y)`, or `None` out of bounds.
     pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 3]> {
         if x >= self.width || y >= self.height {

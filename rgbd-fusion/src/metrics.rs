@@ -89,15 +89,25 @@ impl DepthErrorAccumulator {
     }
 }
 
-/// The `q`-quantile (nearest rank, `q` in `[0, 1]`) of finite values;
-/// reorders `values`. NaN for an empty slice.
-pub fn percentile(values: &mut [f32], q: f64) -> f64 {
+/// The `q`-quantile of `values` by the **nearest-rank** rule (`q` in
+/// `[0, 1]`; the value of rank `⌈q · n⌉`, at least the first): the one
+/// percentile of the workspace (depth errors, grasp heights, benchmark
+/// times). Reorders `values` (selection, `O(n)`); NaN for an empty slice;
+/// NaNs sort after every number.
+///
+/// ```
+/// let mut v = [3.0f64, 1.0, 2.0, 4.0];
+/// assert_eq!(rgbd_fusion::metrics::percentile(&mut v, 0.5), 2.0);
+/// let mut w = [0.5f32, 0.25];
+/// assert_eq!(rgbd_fusion::metrics::percentile(&mut w, 1.0), 0.5);
+/// ```
+pub fn percentile<T: Copy + Into<f64>>(values: &mut [T], q: f64) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
     let k = ((q.clamp(0.0, 1.0) * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1;
-    let (_, v, _) = values.select_nth_unstable_by(k, f32::total_cmp);
-    *v as f64
+    let (_, v, _) = values.select_nth_unstable_by(k, |a, b| (*a).into().total_cmp(&(*b).into()));
+    (*v).into()
 }
 
 #[cfg(test)]
@@ -111,7 +121,7 @@ mod tests {
         assert_eq!(percentile(&mut v, 0.9), 9.0);
         assert_eq!(percentile(&mut v, 1.0), 10.0);
         assert_eq!(percentile(&mut v, 0.0), 1.0);
-        assert!(percentile(&mut [], 0.5).is_nan());
+        assert!(percentile::<f32>(&mut [], 0.5).is_nan());
     }
 
     #[test]

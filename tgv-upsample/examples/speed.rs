@@ -105,12 +105,7 @@ fn scene_sim_frame(w: usize, h: usize) -> (Plane, Plane) {
     let frame = render(&scene, &rig, &sample_view(&scene, 3), 3);
     let u = &frame.units[0];
     let depth = Plane::new(w, h, u.depth_exact_color.as_slice().to_vec()).expect("size");
-    let grey = u
-        .color
-        .as_raw()
-        .chunks_exact(3)
-        .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0)
-        .collect();
+    let grey = u.color.luma_unit();
     (depth, Plane::new(w, h, grey).expect("size"))
 }
 

@@ -41,10 +41,7 @@ fn pose_err(
     (a.0 - b.0).abs().max().max((a.1 - b.1).abs().max())
 }
 
-fn percentile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((q * v.len() as f64) as usize).min(v.len() - 1)]
-}
+use rgbd_fusion::metrics::percentile;
 
 fn main() {
     let args = Args::parse();

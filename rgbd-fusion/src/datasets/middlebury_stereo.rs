@@ -38,9 +38,7 @@ pub struct StereoMetrics {
 
 /// ITU-R BT.601 luma of an RGB buffer.
 pub fn rgb_to_gray(rgb: &[u8]) -> Vec<u8> {
-    rgb.chunks_exact(3)
-        .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32).round() as u8)
-        .collect()
+    rgb.chunks_exact(3).map(|p| crate::image::luma_bt601([p[0], p[1], p[2]]).round() as u8).collect()
 }
 
 fn read_gray_any(path: &Path) -> Result<GrayImage> {

@@ -101,11 +101,8 @@ pub struct GrayImage {
 impl GrayImage {
     /// ITU-R BT.601 luma of a colour image.
     pub fn from_rgb(rgb: &RgbImage) -> Self {
-        let data = rgb
-            .as_raw()
-            .chunks_exact(3)
-            .map(|p| (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32).round() as u8)
-            .collect();
+        let data =
+            rgb.as_raw().chunks_exact(3).map(|p| crate::image::luma_bt601([p[0], p[1], p[2]]).round() as u8).collect();
         GrayImage { width: rgb.width(), height: rgb.height(), data }
     }
 }

@@ -35,11 +35,7 @@ fn read_png(path: &Path) -> Result<(usize, usize, usize, Vec<u8>), String> {
 }
 
 fn grey(ch: usize, p: &[u8]) -> f32 {
-    if ch >= 3 {
-        (0.299 * p[0] as f32 + 0.587 * p[1] as f32 + 0.114 * p[2] as f32) / 255.0
-    } else {
-        p[0] as f32 / 255.0
-    }
+    if ch >= 3 { rgbd_fusion::luma_bt601([p[0], p[1], p[2]]) / 255.0 } else { p[0] as f32 / 255.0 }
 }
 
 /// An 8-bit single-channel PNG in its own units (0–255).
