@@ -9,14 +9,15 @@
 //! | frozen RGB front | EfficientNet-Lite0 to stride 16, ImageNet weights; stride-8 (40 ch) + stride-16 (112 ch, upsampled) | conv 3→96 11×11 + 2× pool, conv 96→256 5×5 + 2× pool (stride 4) |
 //! | frozen depth front | the same network on HHA (152 ch) | conv 3→96 11×11 + 4× pool |
 //! | front weights | real ImageNet weights | **random (He, seeded)**: the OverFeat weights the paper used cannot be had |
-//! | trained layers | 3 × 3 dilated 2 → 128, → 64, 1 × 1 → C, at stride 8 | 11 × 11 → 128, → 64, → C, at stride 4 |
+//! | trained layers | 3 × 3 (dilated 2) → 128, → 64, 3 × 3 → C, at stride 8 | 11 × 11 → 128, → 64, → C, at stride 4 |
 //! | output | bilinear to the image | nearest-neighbour to the image (as published) |
-//! | 720 × 405 on 2 cores | see the README's bench | ≈ 20× the fast one's multiply-adds |
+//! | trained multiply-adds, 720 × 405 | ≈ 2 G | ≈ 120 G |
+//! | 720 × 405 on 2 cores (README bench) | 481 ms | 4130 ms |
 //!
 //! The faithful front starting from random filters costs accuracy (random
 //! 11 × 11 filters are edge/colour detectors of no learned selectivity)
-//! and its 11 × 11 trained layers at stride 4 cost ≈ 120 GFLOPs per 720 px
-//! frame; it is kept so the published architecture can be run and timed.
+//! and its 11 × 11 trained layers at stride 4 cost ≈ 120 G multiply-adds per
+//! 720 × 405 frame; it is kept so the published architecture can be run and timed.
 
 use serde::{Deserialize, Serialize};
 
