@@ -84,3 +84,8 @@ pub fn weights_dir() -> PathBuf {
 pub fn default_weights_path(file: &str) -> PathBuf {
     weights_dir().join(file)
 }
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -75,3 +75,8 @@ mod sweep;
 pub use error::{GraspError, Result};
 pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, evaluate_grasps, select_grasps};
 pub use settings::{GraspParams, Heuristic, ObjectSettings};
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -82,3 +82,8 @@ pub use error::{BoxedSource, Result, RgbdError};
 pub use image::{ClassMap, DepthImage, RgbImage, RgbdFrame, luma_bt601};
 pub use pointcloud::PointCloud;
 pub use reproject::{ReprojectOptions, reproject_depth};
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

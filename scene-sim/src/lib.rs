@@ -53,3 +53,8 @@ pub mod rng;
 pub mod scene;
 pub mod sensor;
 pub mod texture;
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -59,3 +59,8 @@ pub mod sampling;
 pub mod ur;
 
 pub use error::{KinematicsError, Result};
+
+/// The README's examples, compiled and run as doc tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
