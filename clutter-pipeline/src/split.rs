@@ -104,8 +104,7 @@ pub fn iterative_stratification(
         let ties: Vec<usize> = (0..scores.len()).filter(|&j| scores[j] == best).collect();
         ties[rng.random_range(0..ties.len())]
     };
-    loop {
-        let Some(l) = (0..labels).filter(|&l| remaining[l] > 0).min_by_key(|&l| (remaining[l], l)) else { break };
+    while let Some(l) = (0..labels).filter(|&l| remaining[l] > 0).min_by_key(|&l| (remaining[l], l)) {
         for f in 0..n {
             if fold_of[f].is_some() || !sets[f].contains(&l) {
                 continue;
