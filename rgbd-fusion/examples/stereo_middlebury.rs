@@ -48,6 +48,10 @@ struct Args {
     /// Disable sub-pixel refinement (LIBELAS behaviour).
     #[arg(long)]
     no_subpixel: bool,
+    /// Round the ground truth to whole pixels first (the integer ground
+    /// truth of the full-size Middlebury 2006 scenes, reproduced).
+    #[arg(long)]
+    round_gt: bool,
     /// Write a false-colour disparity PNG here.
     #[arg(long)]
     save_png: Option<PathBuf>,
@@ -58,7 +62,10 @@ struct Args {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let scene = load_stereo_scene(&args.scene, args.gt_scale)?;
+    let mut scene = load_stereo_scene(&args.scene, args.gt_scale)?;
+    if args.round_gt {
+        scene.ground_truth.iter_mut().filter(|g| g.is_finite() && **g >= 0.0).for_each(|g| *g = g.round());
+    }
     let mut params = match args.preset {
         Preset::Middlebury => ElasParams::middlebury(),
         Preset::Robotics => ElasParams::robotics(),
