@@ -20,19 +20,13 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use densecap_net::data::{LabelledFrame, load_toolbox_frames};
 use rgbd_fusion::DepthImage;
-use tgv_upsample::{Plane, TgvParams, tgv_upsample};
+use tgv_upsample::{Plane, TgvParams, fill_missing};
 
 /// The unit's depth filled by guided TGV.
 fn tgv_filled(f: &LabelledFrame) -> Result<DepthImage> {
     let (w, h) = (f.depth.width() as usize, f.depth.height() as usize);
-    let weight: Vec<f32> = f.depth.as_slice().iter().map(|&d| if d > 0.0 { 1.0 } else { 0.0 }).collect();
-    let grey = f.rgb.luma_unit();
-    let (filled, _) = tgv_upsample(
-        &Plane::new(w, h, f.depth.as_slice().to_vec())?,
-        &Plane::new(w, h, weight)?,
-        &Plane::new(w, h, grey)?,
-        &TgvParams::default(),
-    )?;
+    let depth = Plane::new(w, h, f.depth.as_slice().to_vec())?;
+    let (filled, _) = fill_missing(&depth, &Plane::new(w, h, f.rgb.luma_unit())?, &TgvParams::default())?;
     Ok(DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?.0)
 }
 

@@ -50,7 +50,7 @@ pub mod tgv;
 
 pub use error::{Result, UpsampleError};
 pub use plane::{Plane, rmse};
-pub use tgv::{TgvParams, TgvReport, tgv_upsample, tgv_upsample_multichannel};
+pub use tgv::{TgvParams, TgvReport, fill_missing, tgv_upsample, tgv_upsample_multichannel};
 
 /// The README's examples, compiled and run as doc tests.
 #[doc = include_str!("../README.md")]

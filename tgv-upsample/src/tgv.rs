@@ -169,6 +169,35 @@ pub struct TgvReport {
     pub energy_trace: Vec<(usize, f64)>,
 }
 
+/// Fills the holes of a depth image: [`tgv_upsample`] with weight 1 where
+/// `depth` holds a positive finite value and 0 elsewhere (missing depth is
+/// 0, as in `rgbd_fusion::DepthImage`), guided by `guide` (e.g. the colour
+/// image's luma in `[0, 1]`).
+///
+/// # Errors
+/// As [`tgv_upsample`] ([`UpsampleError::NoData`] for a depth image without
+/// any measurement).
+///
+/// ```
+/// use tgv_upsample::{fill_missing, Plane, TgvParams};
+/// let depth = Plane::from_fn(16, 12, |x, y| if (6..9).contains(&x) && (4..7).contains(&y) { 0.0 } else { 0.8 });
+/// let (filled, _) = fill_missing(&depth, &Plane::filled(16, 12, 0.5), &TgvParams::default())?;
+/// assert!((filled.at(7, 5) - 0.8).abs() < 1e-3);
+/// # Ok::<(), tgv_upsample::UpsampleError>(())
+/// ```
+pub fn fill_missing(depth: &Plane, guide: &Plane, params: &TgvParams) -> Result<(Plane, TgvReport)> {
+    let (w, h) = depth.size();
+    let weight = Plane::from_fn(w, h, |x, y| {
+        let d = depth.at(x, y);
+        if d.is_finite() && d > 0.0 { 1.0 } else { 0.0 }
+    });
+    let data = Plane::from_fn(w, h, |x, y| {
+        let d = depth.at(x, y);
+        if d.is_finite() { d } else { 0.0 }
+    });
+    tgv_upsample(&data, &weight, guide, params)
+}
+
 /// TGV upsampling / inpainting of `data` guided by `guide`.
 ///
 /// `weight` is the per-pixel data confidence (0 = no data; any

@@ -15,7 +15,7 @@ use seg_net::data::{SegFrame, load_toolbox_frames};
 use seg_net::metrics::{PixelEvaluator, PixelMetrics};
 use seg_net::{DepthInput, FeatureCache, FrozenFront, SegNet, SegNetConfig, TrainConfig, encode_depth};
 use serde_json::{Value, json};
-use tgv_upsample::{Plane, TgvParams, tgv_upsample};
+use tgv_upsample::{Plane, TgvParams, fill_missing};
 
 /// Options common to the examples.
 pub struct Options {
@@ -132,14 +132,8 @@ pub struct Frame {
 /// The depth filled by guided TGV (weight 1 where measured, colour as guide), as the pipeline does.
 fn tgv_filled(f: &SegFrame) -> Result<DepthImage> {
     let (w, h) = (f.depth.width() as usize, f.depth.height() as usize);
-    let weight: Vec<f32> = f.depth.as_slice().iter().map(|&d| if d > 0.0 { 1.0 } else { 0.0 }).collect();
-    let grey = f.rgb.luma_unit();
-    let (filled, _) = tgv_upsample(
-        &Plane::new(w, h, f.depth.as_slice().to_vec())?,
-        &Plane::new(w, h, weight)?,
-        &Plane::new(w, h, grey)?,
-        &TgvParams::default(),
-    )?;
+    let depth = Plane::new(w, h, f.depth.as_slice().to_vec())?;
+    let (filled, _) = fill_missing(&depth, &Plane::new(w, h, f.rgb.luma_unit())?, &TgvParams::default())?;
     Ok(DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?.0)
 }
 
