@@ -16,6 +16,9 @@ use crate::front::{FrontFeatures, FrozenFront};
 use crate::net::SegHead;
 use crate::probs::ClassScores;
 
+/// Seed of [`SegNet::new`]'s initialisation.
+pub const INIT_SEED: u64 = 0x5e9_4e7;
+
 /// File of the config in a model directory.
 pub const CONFIG_FILE: &str = "config.json";
 /// File of the trained weights in a model directory.
@@ -51,12 +54,23 @@ pub struct SegNet {
 }
 
 impl SegNet {
-    /// A fresh (untrained) net for `config`.
+    /// A fresh (untrained) net for `config`, initialised from seed
+    /// [`INIT_SEED`] (so training runs are repeatable; this seeds `device`'s
+    /// random number generator).
     ///
     /// # Errors
     /// [`SegError::InvalidConfig`].
     pub fn new(config: SegNetConfig, device: &Device) -> Result<Self, SegError> {
+        Self::new_seeded(config, INIT_SEED, device)
+    }
+
+    /// [`SegNet::new`] initialised from `seed`.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`].
+    pub fn new_seeded(config: SegNetConfig, seed: u64, device: &Device) -> Result<Self, SegError> {
         config.validate()?;
+        device.seed(seed);
         let head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
         Ok(Self { config, head })
     }
