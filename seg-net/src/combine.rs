@@ -196,7 +196,9 @@ pub fn combine(seg: &ClassScores, dets: &[Detection], params: &CombineParams) ->
         _ => detection_map(dets, classes, (seg.width(), seg.height()), params.sigma_scale)?,
     };
     let mut out = seg.clone();
-    let det_max: Vec<f32> = (0..n).map(|i| (0..classes).map(|c| det[c * n + i]).fold(0f32, f32::max)).collect();
+    // Per pixel the strongest class of P_det (only the rules that touch the background read it).
+    let det_max =
+        || -> Vec<f32> { (0..n).map(|i| (0..classes).map(|c| det[c * n + i]).fold(0f32, f32::max)).collect() };
     match params.rule {
         CombineRule::Paper { floor } => {
             for c in 0..classes {
@@ -209,14 +211,14 @@ pub fn combine(seg: &ClassScores, dets: &[Detection], params: &CombineParams) ->
                 let d = &det[c * n..(c + 1) * n];
                 out.plane_mut(c + 1).iter_mut().zip(d).for_each(|(p, &d)| *p *= d);
             }
-            out.plane_mut(0).iter_mut().zip(&det_max).for_each(|(p, &m)| *p *= 1.0 - m);
+            out.plane_mut(0).iter_mut().zip(&det_max()).for_each(|(p, &m)| *p *= 1.0 - m);
         }
         CombineRule::Competition { .. } => {
             for c in 0..classes {
                 let d = &det[c * n..(c + 1) * n];
                 out.plane_mut(c + 1).iter_mut().zip(d).for_each(|(p, &d)| *p = (*p + d) / 2.0);
             }
-            out.plane_mut(0).iter_mut().zip(&det_max).for_each(|(p, &m)| *p = (*p + 1.0 - m) / 2.0);
+            out.plane_mut(0).iter_mut().zip(&det_max()).for_each(|(p, &m)| *p = (*p + 1.0 - m) / 2.0);
         }
     }
     Ok(out)

@@ -140,7 +140,11 @@ impl FeatureCache {
         let mut views = vec![];
         for flip in [false, true].into_iter().take(if flips { 2 } else { 1 }) {
             let f = front.extract(rgb, depth, flip)?;
-            let (l, label_dims) = subsample(&if flip { labels.flipped_x() } else { labels.clone() }, self.loss_stride);
+            let (l, label_dims) = if flip {
+                subsample(&labels.flipped_x(), self.loss_stride)
+            } else {
+                subsample(labels, self.loss_stride)
+            };
             views.push(CachedView {
                 features: to_host(&f.tensor)?,
                 dims: f.tensor.dims(),
