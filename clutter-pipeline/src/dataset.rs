@@ -110,3 +110,46 @@ impl DataSet {
             .collect()
     }
 }
+
+/// Parses a frame selection such as `0-6`, `7,9` or `0-2,5` (0-based
+/// indices into a data set's `count` labelled frames, ranges inclusive).
+///
+/// # Errors
+/// Malformed text, an empty or inverted range, an index ≥ `count`.
+pub fn parse_frame_list(text: &str, count: usize) -> anyhow::Result<Vec<usize>> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim) {
+        let (a, b) = part.split_once('-').unwrap_or((part, part));
+        let parse = |s: &str| -> anyhow::Result<usize> {
+            s.trim().parse().with_context(|| format!("frame list {text:?}: {s:?} is not a frame index"))
+        };
+        let (a, b) = (parse(a)?, parse(b)?);
+        if b < a {
+            bail!("frame list {text:?}: range {part} is inverted");
+        }
+        if b >= count {
+            bail!(
+                "frame list {text:?}: index {b} but the data set has {count} labelled frames (0–{})",
+                count.max(1) - 1
+            );
+        }
+        out.extend(a..=b);
+    }
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_lists() {
+        assert_eq!(parse_frame_list("0-2,5", 10).unwrap(), vec![0, 1, 2, 5]);
+        assert_eq!(parse_frame_list("7, 3-4,4", 10).unwrap(), vec![3, 4, 7]);
+        assert!(parse_frame_list("3-1", 10).unwrap_err().to_string().contains("inverted"));
+        assert!(parse_frame_list("0-10", 10).unwrap_err().to_string().contains("10 labelled frames"));
+        assert!(parse_frame_list("a", 10).is_err());
+    }
+}

@@ -21,6 +21,12 @@ use std::path::PathBuf;
 
 pub mod dataset;
 pub mod demo;
+pub mod eval;
+pub mod models;
+pub mod perceive;
+pub mod pick;
+pub mod prepare;
+pub mod setup;
 pub mod split;
 
 /// Environment variable that overrides the location of the shared data sets.

@@ -62,6 +62,7 @@
 //! ```
 
 mod error;
+pub mod fit;
 mod interior;
 mod pixels;
 mod rank;

@@ -171,7 +171,7 @@ fn write_scene(
             color_k: unit.color.matrix(),
             depth_k: unit.depth.matrix(),
             color_from_depth: unit.color_from_depth,
-            world_from_bin: Some(scene.container.world_from_container),
+            world_from_bin: Some(toolbox_bin_frame(&scene.container)),
             world_from_camera: Vec::new(),
         };
         for (fname, frame) in &rendered {
@@ -291,4 +291,17 @@ pub fn write_dataset(
     let coco = json!({"images": images, "annotations": annotations, "categories": categories});
     write_text(&out.join("annotations.json"), &serde_json::to_string(&coco).expect("json"))?;
     Ok(DatasetSummary { frames: opts.frames, scenes, out: out.to_owned() })
+}
+
+/// The toolbox's "bin" frame of a container: for a shelf bin the centre of
+/// the opening's bottom edge (x into the bin, z up; the APC 2016 toolbox's
+/// and `ur10-kinematics`' `ShelfBin` convention), for a container open at
+/// the top the centre of its floor.
+fn toolbox_bin_frame(c: &crate::scene::Container) -> Isometry3<f64> {
+    match c.open_side {
+        crate::scene::OpenSide::Front => {
+            c.world_from_container * nalgebra::Translation3::new(-0.5 * c.size_m.x, 0.0, 0.0)
+        }
+        crate::scene::OpenSide::Top => c.world_from_container,
+    }
 }

@@ -132,8 +132,26 @@ pub fn detection_map(
     sigma_scale: [f32; 2],
 ) -> Result<Vec<f32>, SegError> {
     check_detections(dets, classes)?;
-    let (w, h) = (width as usize, height as usize);
-    let mut map = vec![0f32; classes * w * h];
+    let n = width as usize * height as usize;
+    let mut map = vec![0f32; classes * n];
+    for (c, plane) in blob_maps(dets, classes, (width as usize, height as usize), sigma_scale).into_iter().enumerate() {
+        if let Some(p) = plane {
+            map[c * n..(c + 1) * n].copy_from_slice(&p);
+        }
+    }
+    Ok(map)
+}
+
+/// The normalised blob map of each class that has detections (`None`:
+/// none, all 0). A blob is separable, `score · g(x) · g(y)`: two short
+/// exponential tables per detection instead of one exponential per pixel.
+fn blob_maps(
+    dets: &[Detection],
+    classes: usize,
+    (w, h): (usize, usize),
+    sigma_scale: [f32; 2],
+) -> Vec<Option<Vec<f32>>> {
+    let mut maps: Vec<Option<Vec<f32>>> = vec![None; classes];
     for d in dets {
         let [x0, y0, x1, y1] = d.bbox;
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
@@ -144,40 +162,48 @@ pub fn detection_map(
             ..=((cx + BLOB_CUTOFF_SIGMA * sx).ceil().max(0.0) as usize).min(w.saturating_sub(1));
         let yr = (cy - BLOB_CUTOFF_SIGMA * sy).floor().max(0.0) as usize
             ..=((cy + BLOB_CUTOFF_SIGMA * sy).ceil().max(0.0) as usize).min(h.saturating_sub(1));
-        let plane = &mut map[d.class * w * h..(d.class + 1) * w * h];
-        for y in yr.clone() {
-            let gy = ((y as f32 - cy) / sy).powi(2);
-            for x in xr.clone() {
-                let gx = ((x as f32 - cx) / sx).powi(2);
-                plane[y * w + x] += d.score * (-0.5 * (gx + gy)).exp();
-            }
+        if xr.is_empty() || yr.is_empty() {
+            continue; // entirely outside the image
+        }
+        let gx: Vec<f32> = xr.clone().map(|x| (-0.5 * ((x as f32 - cx) / sx).powi(2)).exp()).collect();
+        let plane = maps[d.class].get_or_insert_with(|| vec![0f32; w * h]);
+        for y in yr {
+            let gy = d.score * (-0.5 * ((y as f32 - cy) / sy).powi(2)).exp();
+            let row = &mut plane[y * w + *xr.start()..=y * w + *xr.end()];
+            row.iter_mut().zip(&gx).for_each(|(p, &g)| *p += gy * g);
         }
     }
-    for plane in map.chunks_exact_mut((w * h).max(1)) {
+    for plane in maps.iter_mut().flatten() {
         let max = plane.iter().copied().fold(0f32, f32::max);
         if max > 0.0 {
             plane.iter_mut().for_each(|v| *v /= max);
         }
     }
-    Ok(map)
+    maps
 }
 
-/// Hard-box logistic map of the competition rule: per class and pixel the
-/// best logistic score of the class's boxes covering it.
-fn box_map(dets: &[Detection], classes: usize, (w, h): (usize, usize), slope: f32, midpoint: f32) -> Vec<f32> {
-    let mut map = vec![0f32; classes * w * h];
+/// Hard-box logistic map of the competition rule: per class with boxes and
+/// pixel the best logistic score of the class's boxes covering it.
+fn box_maps(
+    dets: &[Detection],
+    classes: usize,
+    (w, h): (usize, usize),
+    slope: f32,
+    midpoint: f32,
+) -> Vec<Option<Vec<f32>>> {
+    let mut maps: Vec<Option<Vec<f32>>> = vec![None; classes];
     for d in dets {
         let s = 1.0 / (1.0 + (-slope * (d.score - midpoint)).exp());
         let [x0, y0, x1, y1] = d.bbox;
         let xs = x0.round().max(0.0) as usize..=(x1.round().max(0.0) as usize).min(w.saturating_sub(1));
-        let plane = &mut map[d.class * w * h..(d.class + 1) * w * h];
+        let plane = maps[d.class].get_or_insert_with(|| vec![0f32; w * h]);
         for y in y0.round().max(0.0) as usize..=(y1.round().max(0.0) as usize).min(h.saturating_sub(1)) {
             for x in xs.clone() {
                 plane[y * w + x] = plane[y * w + x].max(s);
             }
         }
     }
-    map
+    maps
 }
 
 /// Joins segmentation scores and detections (module doc).
@@ -188,37 +214,51 @@ pub fn combine(seg: &ClassScores, dets: &[Detection], params: &CombineParams) ->
     let classes = seg.classes();
     let (w, h) = (seg.width() as usize, seg.height() as usize);
     let n = w * h;
+    check_detections(dets, classes)?;
     let det = match params.rule {
-        CombineRule::Competition { slope, midpoint } => {
-            check_detections(dets, classes)?;
-            box_map(dets, classes, (w, h), slope, midpoint)
-        }
-        _ => detection_map(dets, classes, (seg.width(), seg.height()), params.sigma_scale)?,
+        CombineRule::Competition { slope, midpoint } => box_maps(dets, classes, (w, h), slope, midpoint),
+        _ => blob_maps(dets, classes, (w, h), params.sigma_scale),
     };
     let mut out = seg.clone();
     // Per pixel the strongest class of P_det (only the rules that touch the background read it).
-    let det_max =
-        || -> Vec<f32> { (0..n).map(|i| (0..classes).map(|c| det[c * n + i]).fold(0f32, f32::max)).collect() };
+    let det_max = || -> Vec<f32> {
+        let mut m = vec![0f32; n];
+        for d in det.iter().flatten() {
+            m.iter_mut().zip(d).for_each(|(m, &d)| *m = m.max(d));
+        }
+        m
+    };
     match params.rule {
         CombineRule::Paper { floor } => {
-            for c in 0..classes {
-                let d = &det[c * n..(c + 1) * n];
-                out.plane_mut(c + 1).iter_mut().zip(d).for_each(|(p, &d)| *p *= floor + (1.0 - floor) * d);
+            for (c, d) in det.iter().enumerate() {
+                let plane = out.plane_mut(c + 1);
+                match d {
+                    Some(d) => plane.iter_mut().zip(d).for_each(|(p, &d)| *p *= floor + (1.0 - floor) * d),
+                    None => plane.iter_mut().for_each(|p| *p *= floor),
+                }
             }
         }
         CombineRule::Released => {
-            for c in 0..classes {
-                let d = &det[c * n..(c + 1) * n];
-                out.plane_mut(c + 1).iter_mut().zip(d).for_each(|(p, &d)| *p *= d);
+            let m = det_max();
+            for (c, d) in det.iter().enumerate() {
+                let plane = out.plane_mut(c + 1);
+                match d {
+                    Some(d) => plane.iter_mut().zip(d).for_each(|(p, &d)| *p *= d),
+                    None => plane.fill(0.0),
+                }
             }
-            out.plane_mut(0).iter_mut().zip(&det_max()).for_each(|(p, &m)| *p *= 1.0 - m);
+            out.plane_mut(0).iter_mut().zip(&m).for_each(|(p, &m)| *p *= 1.0 - m);
         }
         CombineRule::Competition { .. } => {
-            for c in 0..classes {
-                let d = &det[c * n..(c + 1) * n];
-                out.plane_mut(c + 1).iter_mut().zip(d).for_each(|(p, &d)| *p = (*p + d) / 2.0);
+            let m = det_max();
+            for (c, d) in det.iter().enumerate() {
+                let plane = out.plane_mut(c + 1);
+                match d {
+                    Some(d) => plane.iter_mut().zip(d).for_each(|(p, &d)| *p = (*p + d) / 2.0),
+                    None => plane.iter_mut().for_each(|p| *p /= 2.0),
+                }
             }
-            out.plane_mut(0).iter_mut().zip(&det_max()).for_each(|(p, &m)| *p = (*p + 1.0 - m) / 2.0);
+            out.plane_mut(0).iter_mut().zip(&m).for_each(|(p, &m)| *p = (*p + 1.0 - m) / 2.0);
         }
     }
     Ok(out)
@@ -264,6 +304,15 @@ mod tests {
             combine(&seg, &dets, &CombineParams { rule: CombineRule::Released, ..Default::default() }).unwrap();
         assert!((released.plane(1)[10 * 100 + 65] - 0.5).abs() < 1e-3);
         assert!((released.plane(0)[10 * 100 + 15]).abs() < 1e-5);
+    }
+
+    #[test]
+    fn boxes_outside_the_image_leave_the_map_empty() {
+        let map = detection_map(&[det([500.0, 5.0, 510.0, 9.0], 0, 0.9)], 1, (40, 20), [0.5, 0.5]).unwrap();
+        assert!(map.iter().all(|&v| v == 0.0));
+        let seg = uniform(40, 20, 2, 0.5);
+        let out = combine(&seg, &[det([500.0, 5.0, 510.0, 9.0], 0, 0.9)], &CombineParams::default()).unwrap();
+        assert!((out.plane(1)[0] - 0.05).abs() < 1e-6);
     }
 
     #[test]

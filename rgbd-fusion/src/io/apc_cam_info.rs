@@ -40,7 +40,10 @@ pub struct ApcCamInfo {
     /// The "depth-to-color" extrinsics: maps depth-camera points into the
     /// colour camera.
     pub color_from_depth: Isometry3<f64>,
-    /// Shelf bin pose in the world, if given.
+    /// Pose of the container's "bin" frame in the world, if given: for a
+    /// shelf bin the centre of the opening's bottom edge, x into the bin, z up
+    /// (the APC 2016 toolbox's convention); `scene-sim` writes the floor
+    /// centre for containers open at the top.
     pub world_from_bin: Option<Isometry3<f64>>,
     /// Colour camera pose per frame, in file order: (`frame-000000`, pose).
     pub world_from_camera: Vec<(String, Isometry3<f64>)>,

@@ -1,0 +1,221 @@
+//! `clutter eval`: the paper's evaluation by k-fold cross-validation on
+//! iterative stratified folds ([`crate::split`]). Per fold both nets are
+//! trained on the other folds ([`crate::models::train_models`]) and scored
+//! on the fold; detections and pixels of all folds are pooled into one set
+//! of figures: detection mAP @ 0.5 uninformed and informed, localisation F1,
+//! pixel F1 of the segmentation alone and combined with the detections,
+//! per object.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Context as _;
+use densecap_net::metrics::{ApReading, F1Precision, localization_f1, mean_average_precision};
+use seg_net::metrics::{PixelEvaluator, PixelMetrics};
+use seg_net::{CombineParams, Detection};
+use serde::Serialize;
+
+use crate::dataset::DataSet;
+use crate::models::{Models, TrainOptions, TrainStage, load_frames, train_models};
+use crate::setup::Setup;
+
+/// Per-object figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct ObjectRow {
+    /// Class name.
+    pub object: String,
+    /// Frames holding it.
+    pub frames: usize,
+    /// Informed detection AP @ 0.5 (paper reading).
+    pub informed_ap: Option<f32>,
+    /// Localisation F1 (informed).
+    pub localization_f1: Option<f32>,
+    /// Pixel F1, segmentation alone: informed, uninformed.
+    pub pixel_f1_seg: [Option<f64>; 2],
+    /// Pixel F1, combined: informed, uninformed.
+    pub pixel_f1_combined: [Option<f64>; 2],
+}
+
+/// Every figure of a cross-validation.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    /// Setup.
+    pub setup: String,
+    /// Folds.
+    pub folds: usize,
+    /// Frames per fold.
+    pub fold_sizes: Vec<usize>,
+    /// Detector and segmenter epochs per fold.
+    pub epochs: [usize; 2],
+    /// Detection mAP @ 0.5, uninformed (paper reading).
+    pub uninformed_map: f32,
+    /// Detection mAP @ 0.5, informed.
+    pub informed_map: f32,
+    /// Localisation F1 (informed detections, precision = IoU).
+    pub localization_f1: f32,
+    /// Pixel F1 of the segmentation alone: informed, uninformed.
+    pub pixel_f1_seg: [f64; 2],
+    /// Pixel F1 of detection + segmentation: informed, uninformed.
+    pub pixel_f1_combined: [f64; 2],
+    /// Per object (classes present in the data).
+    pub per_object: Vec<ObjectRow>,
+    /// Training wall time over all folds, s.
+    pub train_s: f64,
+    /// Scoring wall time over all folds, s.
+    pub test_s: f64,
+}
+
+fn convert(d: &densecap_net::Detection) -> Detection {
+    Detection { bbox: d.bbox.to_array(), class: d.class, score: d.score.clamp(0.0, 1.0), class_probs: Vec::new() }
+}
+
+/// Pixel evaluators: segmentation / combined × informed / uninformed.
+#[derive(Default)]
+struct PixelScores {
+    seg: [PixelEvaluator; 2],
+    combined: [PixelEvaluator; 2],
+}
+
+/// Cross-validates `setup` on `set` over `folds` (indices into
+/// `set.frames`); each fold's model folder goes to `work/fold-K`.
+/// `progress(fold, stage, done, total)`.
+///
+/// # Errors
+/// As [`train_models`]; an empty fold; metric input errors.
+pub fn cross_validate(
+    setup: &Setup,
+    set: &DataSet,
+    folds: &[Vec<usize>],
+    opts: &TrainOptions,
+    work: &Path,
+    mut progress: impl FnMut(usize, TrainStage, usize, usize),
+) -> anyhow::Result<EvalReport> {
+    anyhow::ensure!(folds.len() >= 2, "need at least two folds, got {}", folds.len());
+    if let Some(k) = folds.iter().position(Vec::is_empty) {
+        anyhow::bail!("fold {k} is empty");
+    }
+    let classes = setup.classes.len();
+    let (mut dets, mut informed, mut gts) = (Vec::new(), Vec::new(), Vec::new());
+    let mut pixels = PixelScores::default();
+    let (mut train_s, mut test_s) = (0.0, 0.0);
+    let mut next_id = 0u64;
+    for (k, test) in folds.iter().enumerate() {
+        let train: Vec<usize> =
+            folds.iter().enumerate().filter(|(j, _)| *j != k).flat_map(|(_, f)| f.clone()).collect();
+        let t = std::time::Instant::now();
+        let dir = work.join(format!("fold-{k}"));
+        train_models(setup, set, &train, opts, &dir, |s, d, n| progress(k, s, d, n))
+            .with_context(|| format!("training fold {k}"))?;
+        train_s += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let models = Models::load(&dir, Some(setup), &opts.weights)?;
+        let frames = load_frames(setup, set, test, next_id, |_, _| {})?;
+        next_id += frames.len() as u64;
+        let det_frames: Vec<_> = frames.iter().map(|f| f.det.clone()).collect();
+        let r = densecap_net::eval::evaluate(
+            &models.extractor,
+            &models.detector,
+            &det_frames,
+            densecap_net::eval::Classifier::Softmax,
+            densecap_net::eval::external_proposals,
+        )?;
+        let params = CombineParams { rule: setup.combine, ..CombineParams::default() };
+        for f in &frames {
+            let id = f.det.image_id;
+            let seg = models.segmenter.segment(&f.seg.rgb, Some(&f.depth_image))?;
+            let of = |v: &[densecap_net::Detection]| -> Vec<Detection> {
+                v.iter().filter(|d| d.image_id == id).map(convert).collect()
+            };
+            let known = Some(f.seg.known.as_slice());
+            for (i, (k, d)) in [(known, of(&r.informed_detections)), (None, of(&r.detections))].into_iter().enumerate()
+            {
+                pixels.seg[i].add(&seg.labels(k)?, &f.seg.labels)?;
+                let c = seg_net::combine::combine(&seg, &d, &params)?;
+                pixels.combined[i].add(&c.labels(k)?, &f.seg.labels)?;
+            }
+            gts.extend(f.det.ground_truth());
+        }
+        dets.extend(r.detections);
+        informed.extend(r.informed_detections);
+        test_s += t.elapsed().as_secs_f64();
+    }
+    let inf = mean_average_precision(&informed, &gts, classes, ApReading::Paper);
+    let f1 = localization_f1(&informed, &gts, classes, F1Precision::Iou);
+    let [seg_i, seg_u] = pixels.seg.map(|p| p.finish());
+    let [com_i, com_u] = pixels.combined.map(|p| p.finish());
+    let f1_of = |m: &PixelMetrics, c: usize| m.per_class.get(&((c + 1) as u16)).map(|s| s.f1);
+    let mut frames_of: BTreeMap<usize, std::collections::BTreeSet<u64>> = BTreeMap::new();
+    for g in &gts {
+        frames_of.entry(g.class).or_default().insert(g.image_id);
+    }
+    let per_object = frames_of
+        .iter()
+        .map(|(&c, f)| ObjectRow {
+            object: setup.classes[c].clone(),
+            frames: f.len(),
+            informed_ap: inf.per_class[c],
+            localization_f1: f1.per_class[c],
+            pixel_f1_seg: [f1_of(&seg_i, c), f1_of(&seg_u, c)],
+            pixel_f1_combined: [f1_of(&com_i, c), f1_of(&com_u, c)],
+        })
+        .collect();
+    Ok(EvalReport {
+        setup: setup.name.clone(),
+        folds: folds.len(),
+        fold_sizes: folds.iter().map(Vec::len).collect(),
+        epochs: [opts.detector_epochs, opts.segmenter_epochs],
+        uninformed_map: mean_average_precision(&dets, &gts, classes, ApReading::Paper).map,
+        informed_map: inf.map,
+        localization_f1: f1.f1,
+        pixel_f1_seg: [seg_i.mean_f1, seg_u.mean_f1],
+        pixel_f1_combined: [com_i.mean_f1, com_u.mean_f1],
+        per_object,
+        train_s,
+        test_s,
+    })
+}
+
+fn cell<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or_else(|| "–".to_owned(), |v| v.to_string())
+}
+
+impl EvalReport {
+    /// The paper's tables as Markdown; the per-object pixel F1 in the
+    /// informed setting or not.
+    pub fn markdown(&self, informed: bool) -> String {
+        let i = usize::from(!informed);
+        let mut s = format!(
+            "{}-fold cross-validation, setup {}, fold sizes {:?}, {} detector / {} segmenter epochs\n\n",
+            self.folds, self.setup, self.fold_sizes, self.epochs[0], self.epochs[1]
+        );
+        s += "| detection mAP uninformed | detection mAP informed | localisation F1 | pixel F1 seg (informed / uninformed) | pixel F1 combined (informed / uninformed) |\n";
+        s += "|---|---|---|---|---|\n";
+        s += &format!(
+            "| {:.3} | {:.3} | {:.3} | {:.3} / {:.3} | {:.3} / {:.3} |\n\n",
+            self.uninformed_map,
+            self.informed_map,
+            self.localization_f1,
+            self.pixel_f1_seg[0],
+            self.pixel_f1_seg[1],
+            self.pixel_f1_combined[0],
+            self.pixel_f1_combined[1]
+        );
+        let setting = if informed { "informed" } else { "uninformed" };
+        s += &format!(
+            "| object | frames | AP (informed) | localisation F1 | pixel F1 seg ({setting}) | pixel F1 combined ({setting}) |\n"
+        );
+        s += "|---|---|---|---|---|---|\n";
+        for r in &self.per_object {
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                r.object,
+                r.frames,
+                cell(r.informed_ap.map(|v| format!("{v:.3}"))),
+                cell(r.localization_f1.map(|v| format!("{v:.3}"))),
+                cell(r.pixel_f1_seg[i].map(|v| format!("{v:.3}"))),
+                cell(r.pixel_f1_combined[i].map(|v| format!("{v:.3}"))),
+            );
+        }
+        s
+    }
+}

@@ -1,0 +1,251 @@
+//! The two shipped setups of the paper's system (`setups/picking.json`,
+//! `setups/disaster.json`) and reading a user's own: which sensor, how depth
+//! enters the nets, the detector's input size, the training budgets, the
+//! combination rule, the container and whether a grasp is planned.
+//!
+//! Unknown or missing fields are errors that name the field and the file.
+
+use std::path::Path;
+
+use anyhow::{Context as _, bail};
+use serde::{Deserialize, Serialize};
+
+/// The shipped picking setup (APC 2016 shelf and tote).
+pub const PICKING_JSON: &str = include_str!("../setups/picking.json");
+/// The shipped disaster-response setup (CENTAURO workbench).
+pub const DISASTER_JSON: &str = include_str!("../setups/disaster.json");
+
+/// The sensor rig the setup was built for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorKind {
+    /// Two SR300 units (the lower rotated 180°) and stereo between their colour cameras.
+    DualSr300,
+    /// One Kinect v2.
+    KinectV2,
+}
+
+/// How depth enters both networks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthEncoding {
+    /// HHA (Gupta et al. 2014).
+    Hha,
+    /// Raw depth replicated to three channels, `min_m..max_m` → 1..255.
+    Raw {
+        /// Depth mapped to 1, m.
+        min_m: f32,
+        /// Depth mapped to 255, m.
+        max_m: f32,
+    },
+}
+
+impl DepthEncoding {
+    /// The segmenter's depth input for this encoding.
+    pub fn seg_input(self) -> seg_net::DepthInput {
+        match self {
+            Self::Hha => seg_net::DepthInput::Hha,
+            Self::Raw { min_m, max_m } => seg_net::DepthInput::RawDepth { min_m, max_m },
+        }
+    }
+}
+
+/// The detector's part of a setup.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorSetup {
+    /// Input longest side, px (paper: 720; the disaster setup 720, 1080 or 1470).
+    pub longest_side_px: usize,
+    /// Concatenate the depth image, pooled to the feature grid, to the features.
+    pub hha_concat: bool,
+    /// Add the RGB-D segment proposals of `rgbd-fusion` to the RPN's.
+    pub rgbd_proposals: bool,
+    /// Training epochs of `clutter train`.
+    pub epochs: usize,
+    /// Training epochs of `clutter demo` (its time budget).
+    pub demo_epochs: usize,
+}
+
+/// The segmenter's part of a setup.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmenterSetup {
+    /// `fast` (frozen EfficientNet-Lite0 front) or `faithful` (the published one).
+    pub preset: String,
+    /// Training epochs of `clutter train`.
+    pub epochs: usize,
+    /// Training epochs of `clutter demo`.
+    pub demo_epochs: usize,
+}
+
+/// Where the objects are.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ContainerSetup {
+    /// From each recording's `cam.info.txt`: `Environment` (shelf or tote),
+    /// `Bin ID` (a Kiva pod bin's size) and the bin-to-world pose.
+    FromScene {
+        /// Inner size (depth, width, height) of a shelf bin without a Kiva bin letter, m.
+        shelf_bin_size_m: [f64; 3],
+        /// Inner size (length, width, height) of a tote, m.
+        tote_size_m: [f64; 3],
+    },
+    /// No container (a workbench): no grasp planning.
+    None,
+}
+
+/// One setup of the system.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Setup {
+    /// Name (`picking`, `disaster` or a user's).
+    pub name: String,
+    /// One line on what it is.
+    pub description: String,
+    /// Object classes (class id = index; label files store 6 × (id + 1)).
+    pub classes: Vec<String>,
+    /// Sensor rig.
+    pub sensor: SensorKind,
+    /// Depth for both nets.
+    pub depth_encoding: DepthEncoding,
+    /// Fill missing depth by guided TGV before encoding it.
+    pub fill_depth: bool,
+    /// Detector.
+    pub detector: DetectorSetup,
+    /// Segmenter.
+    pub segmenter: SegmenterSetup,
+    /// How detection and segmentation are joined.
+    pub combine: seg_net::CombineRule,
+    /// Restrict both nets to the objects known to be in the container.
+    pub informed: bool,
+    /// The container.
+    pub container: ContainerSetup,
+    /// Plan a suction grasp and the arm motion to it.
+    pub grasp: bool,
+}
+
+impl Setup {
+    /// A shipped setup by name (`picking` or `disaster`), or a JSON file
+    /// when `name` is a path that exists.
+    ///
+    /// # Errors
+    /// An unknown name, an unreadable file, a field that is missing, unknown
+    /// or of the wrong type (the error names it and the file), values out of range.
+    pub fn named(name: &str) -> anyhow::Result<Self> {
+        match name {
+            "picking" => Self::parse(PICKING_JSON, "setups/picking.json (shipped)"),
+            "disaster" => Self::parse(DISASTER_JSON, "setups/disaster.json (shipped)"),
+            path if Path::new(path).is_file() => Self::from_file(Path::new(path)),
+            other => bail!("unknown setup {other:?}: expected picking, disaster or a setup JSON file"),
+        }
+    }
+
+    /// Reads a setup file.
+    ///
+    /// # Errors
+    /// As [`Setup::named`].
+    pub fn from_file(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading setup {}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses setup JSON; `origin` names it in errors.
+    ///
+    /// # Errors
+    /// As [`Setup::named`].
+    pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
+        let s: Self = serde_json::from_str(text).with_context(|| format!("setup {origin}"))?;
+        s.validate().with_context(|| format!("setup {origin}"))?;
+        Ok(s)
+    }
+
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// The first bad field, by name.
+    pub fn validate(&self) -> anyhow::Result<()> {
+        if self.classes.is_empty() {
+            bail!("classes: the list is empty");
+        }
+        if let Some(dup) = self.classes.iter().enumerate().find(|(i, c)| self.classes[..*i].contains(c)) {
+            bail!("classes: {:?} is listed twice", dup.1);
+        }
+        if !(64..=4096).contains(&self.detector.longest_side_px) {
+            bail!("detector.longest_side_px = {}: expected 64..=4096", self.detector.longest_side_px);
+        }
+        if !["fast", "faithful"].contains(&self.segmenter.preset.as_str()) {
+            bail!("segmenter.preset = {:?}: expected \"fast\" or \"faithful\"", self.segmenter.preset);
+        }
+        if let DepthEncoding::Raw { min_m, max_m } = self.depth_encoding
+            && !(min_m.is_finite() && max_m.is_finite() && 0.0 <= min_m && min_m < max_m)
+        {
+            bail!("depth_encoding.raw: need 0 <= min_m < max_m, got {min_m} and {max_m}");
+        }
+        if let ContainerSetup::FromScene { shelf_bin_size_m, tote_size_m } = self.container {
+            for (name, s) in [("shelf_bin_size_m", shelf_bin_size_m), ("tote_size_m", tote_size_m)] {
+                if !s.iter().all(|v| v.is_finite() && *v > 0.0) {
+                    bail!("container.{name} = {s:?}: expected three positive sizes in metres");
+                }
+            }
+        }
+        if self.grasp && self.container == ContainerSetup::None {
+            bail!("grasp = true needs a container (container.kind = \"from_scene\")");
+        }
+        Ok(())
+    }
+
+    /// The segmenter config of this setup.
+    pub fn seg_config(&self) -> seg_net::SegNetConfig {
+        let classes = self.classes.clone();
+        let mut c = match self.segmenter.preset.as_str() {
+            "faithful" => seg_net::SegNetConfig::faithful(classes),
+            _ => seg_net::SegNetConfig::fast(classes),
+        };
+        c.depth = self.depth_encoding.seg_input();
+        c
+    }
+
+    /// The detector config of this setup.
+    pub fn detector_config(&self) -> densecap_net::DenseCapConfig {
+        let mut c =
+            densecap_net::DenseCapConfig::fast(self.classes.clone()).with_input_side(self.detector.longest_side_px);
+        c.depth.hha_concat = self.detector.hha_concat;
+        c.depth.external_proposals = self.detector.rgbd_proposals;
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_setups_parse() {
+        let p = Setup::named("picking").unwrap();
+        assert_eq!(p.depth_encoding, DepthEncoding::Hha);
+        assert!(p.grasp && p.informed);
+        let apc: Vec<&str> = scene_sim::objects::APC2016_CLASSES.iter().map(|c| c.name).collect();
+        assert_eq!(p.classes, apc);
+        let d = Setup::named("disaster").unwrap();
+        assert_eq!(d.depth_encoding, DepthEncoding::Raw { min_m: 0.3, max_m: 3.0 });
+        assert_eq!(d.detector.longest_side_px, 1470);
+        let tools: Vec<&str> = scene_sim::objects::WORKBENCH_CLASSES.iter().map(|c| c.name).collect();
+        assert_eq!(d.classes, tools);
+        assert_eq!(d.seg_config().depth, seg_net::DepthInput::RawDepth { min_m: 0.3, max_m: 3.0 });
+    }
+
+    #[test]
+    fn bad_fields_are_named() {
+        let e = Setup::named("kitchen").unwrap_err().to_string();
+        assert!(e.contains("unknown setup"), "{e}");
+        let missing = PICKING_JSON.replace("\"fill_depth\": true,", "");
+        let e = format!("{:#}", Setup::parse(&missing, "x.json").unwrap_err());
+        assert!(e.contains("x.json") && e.contains("fill_depth"), "{e}");
+        let unknown = PICKING_JSON.replace("\"fill_depth\": true,", "\"fill_depth\": true, \"colour\": 1,");
+        let e = format!("{:#}", Setup::parse(&unknown, "x.json").unwrap_err());
+        assert!(e.contains("colour"), "{e}");
+        let bad = PICKING_JSON.replace("\"longest_side_px\": 720", "\"longest_side_px\": 7");
+        let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
+        assert!(e.contains("detector.longest_side_px"), "{e}");
+    }
+}
