@@ -1,234 +1,504 @@
-//! The `clutter demo` command.
+//! `clutter demo`: the whole picking system on a fresh machine, within a
+//! stated time budget, with a report.
+//!
+//! 1. The stage checks of [`crate::checks`].
+//! 2. A synthetic shelf data set (scene-sim, cached in `OUT/data`): a few
+//!    scenes, several viewpoints each.
+//! 3. Detector and segmenter trained on all but the last viewpoint of each
+//!    scene plus frames 0–6 of the shared real APC bin (cached in
+//!    `OUT/models`: a second run with the same plan skips training). As at
+//!    the APC, the objects are known; the views are new.
+//! 4. The paper's figures on the held-out synthetic views and on the real
+//!    frames 7–9.
+//! 5. Picks: the training scenes from fresh viewpoints through the full
+//!    sensor chain (dual SR300 + stereo fusion, TGV, HHA, both nets, grasp,
+//!    UR10 motion) and every object of the real bin in frames 7–9.
+//! 6. `OUT/report.html`, `OUT/summary.json` and the pictures.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use anyhow::Context as _;
-use rgbd_fusion::ReprojectOptions;
-use rgbd_fusion::datasets::apc::{ApcScene, ReprojectionReport, reprojection_check};
+use nalgebra::Translation3;
+use rgbd_fusion::datasets::apc::ApcScene;
+use scene_sim::scene::SceneKind;
+use serde::Serialize;
 
-/// Runs the depth-to-colour reprojection check on an APC toolbox scene.
-///
-/// # Errors
-/// When the scene cannot be read.
-pub fn run_reprojection_demo(scene_dir: &Path) -> anyhow::Result<ReprojectionReport> {
-    let scene = ApcScene::open(scene_dir).with_context(|| {
-        format!(
-            "cannot open the APC scene at {} (set {} to the shared data folder)",
-            scene_dir.display(),
-            crate::SHARED_DATA_ENV
-        )
-    })?;
-    Ok(reprojection_check(&scene, &ReprojectOptions::default())?)
+use crate::dataset::DataSet;
+use crate::eval::{Figures, Scorer};
+use crate::models::{Models, TrainOptions, TrainStage, load_frames, train_models};
+use crate::pick::{PickTrace, PickView, pick, pick_view};
+use crate::report::{depth_picture, detections_picture, grasp_picture, labels_picture, save, write_report};
+use crate::setup::Setup;
+use crate::synthetic::render_fused;
+use crate::workcell::Workcell;
+
+/// The real bin's folder name in the shared data.
+pub const REAL_BIN: &str = "apc2016-shelf-bin-b";
+/// Real frames used for training; the others are held out.
+const REAL_TRAIN_FRAMES: std::ops::Range<usize> = 0..7;
+
+/// What the demo trains and tests on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct DemoPlan {
+    /// Synthetic frames generated.
+    pub synthetic_frames: usize,
+    /// Views per synthetic scene.
+    pub views_per_scene: usize,
+    /// Viewpoints per scene trained on (the rest are held out).
+    pub train_views: usize,
+    /// Detector epochs.
+    pub detector_epochs: usize,
+    /// Segmenter epochs.
+    pub segmenter_epochs: usize,
+    /// Train on mirrored views too.
+    pub flips: bool,
+    /// Synthetic picks (fresh viewpoints of the data set's scenes).
+    pub synthetic_picks: usize,
+    /// Seed of the data set's first scene.
+    pub scene_seed: u64,
 }
 
-/// Result of [`run_reach_demo`].
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct ReachReport {
-    /// Motion duration, s.
-    pub duration_s: f64,
-    /// Trajectory samples checked for collisions.
-    pub samples: usize,
-    /// True when no sample collides with the shelf or itself.
-    pub collision_free: bool,
-    /// How far the TCP got into bin E, m (from its opening).
-    pub max_depth_in_bin_m: f64,
+impl DemoPlan {
+    /// The default plan (≈ 5 min of training on 2 cores) or the `--full` one (≈ 15 min).
+    pub fn new(full: bool) -> Self {
+        if full {
+            Self {
+                synthetic_frames: 64,
+                views_per_scene: 4,
+                train_views: 3,
+                detector_epochs: 10,
+                segmenter_epochs: 12,
+                flips: false,
+                synthetic_picks: 6,
+                scene_seed: 7,
+            }
+        } else {
+            Self {
+                synthetic_frames: 24,
+                views_per_scene: 4,
+                train_views: 3,
+                detector_epochs: 8,
+                segmenter_epochs: 10,
+                flips: false,
+                synthetic_picks: 3,
+                scene_seed: 7,
+            }
+        }
+    }
 }
 
-/// Plans the shipped "reach into shelf bin E" keyframe motion for the UR10
-/// with the suction end effector and checks it for collisions.
+/// One pick of the demo.
+#[derive(Debug, Clone, Serialize)]
+pub struct PickRow {
+    /// `synthetic` or `real`.
+    pub source: String,
+    /// Scene seed or frame name.
+    pub frame: String,
+    /// Target object.
+    pub object: String,
+    /// Why it failed (`None` = picked).
+    pub error: Option<String>,
+    /// Grasp pixel.
+    pub pixel: Option<[u32; 2]>,
+    /// Whether the grasp pixel is on the object's true region.
+    pub on_object: Option<bool>,
+    /// Distance of the contact from the object's true surface (synthetic only), m.
+    pub contact_error_m: Option<f64>,
+    /// Heuristic of the grasp.
+    pub heuristic: Option<String>,
+    /// Per-frame wall time, ms.
+    pub total_ms: Option<f64>,
+    /// Stage times, ms.
+    pub stages_ms: std::collections::BTreeMap<String, f64>,
+    /// The picture of the grasp.
+    pub picture: String,
+}
+
+/// Everything the demo measured (`summary.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoSummary {
+    /// The plan.
+    pub plan: DemoPlan,
+    /// Model folder.
+    pub model_dir: String,
+    /// Whether this run trained (else the cached model was used).
+    pub trained_now: bool,
+    /// Training frames: synthetic, real.
+    pub train_frames: [usize; 2],
+    /// Detector and segmenter epochs.
+    pub epochs: [usize; 2],
+    /// Training wall time of the model (this run's or the earlier one's), s.
+    pub train_s: f64,
+    /// Held-out synthetic frames.
+    pub synthetic: Figures,
+    /// Held-out real frames.
+    pub real: Figures,
+    /// The picks.
+    pub picks: Vec<PickRow>,
+    /// Picture galleries: (title, [(file, caption)]).
+    pub galleries: Vec<(String, Vec<(String, String)>)>,
+    /// The stage checks.
+    pub checks: serde_json::Value,
+    /// Wall time per demo step, s.
+    pub steps_s: std::collections::BTreeMap<String, f64>,
+    /// Whole demo wall time, s.
+    pub wall_s: f64,
+}
+
+/// Options of [`run_demo`].
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Report folder (also caches data and models).
+    pub out: PathBuf,
+    /// The longer plan.
+    pub full: bool,
+    /// Backbone weights.
+    pub weights: PathBuf,
+    /// The shared data folder.
+    pub shared_data: PathBuf,
+}
+
+/// Progress of the demo: a step name, then `(done, total)` within it.
+pub type DemoProgress<'a> = dyn FnMut(&str, usize, usize) + 'a;
+
+fn synthetic_data(out: &Path, plan: &DemoPlan, progress: &mut DemoProgress<'_>) -> anyhow::Result<PathBuf> {
+    let root = out.join("data").join(format!(
+        "shelf-{}x{}",
+        plan.synthetic_frames / plan.views_per_scene,
+        plan.views_per_scene
+    ));
+    if root.join("dataset.json").is_file() {
+        return Ok(root);
+    }
+    let mut opts = scene_sim::dataset::DatasetOptions::new(SceneKind::Shelf, plan.synthetic_frames, plan.scene_seed);
+    opts.views_per_scene = plan.views_per_scene;
+    let tmp = root.with_extension("partial");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    scene_sim::dataset::write_dataset(&tmp, &opts, &|n| done.store(n, std::sync::atomic::Ordering::Relaxed))?;
+    progress("synthetic data", plan.synthetic_frames, plan.synthetic_frames);
+    std::fs::rename(&tmp, &root).with_context(|| format!("moving the data set to {}", root.display()))?;
+    Ok(root)
+}
+
+/// Runs the demo (module doc).
 ///
 /// # Errors
-/// When the motion cannot be planned (a bug: the motion is shipped).
-pub fn run_reach_demo() -> anyhow::Result<ReachReport> {
-    use ur10_kinematics::collision::{KivaShelf, RobotCollisionModel};
-    use ur10_kinematics::motion::{KeyframeTarget, Motion, REACH_BIN_E_YAML, check_trajectory, plan_motion};
-    use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
-    use ur10_kinematics::robot::Ur10Suction;
-
-    let robot = Ur10Suction::new();
-    let shelf = KivaShelf::new(&KivaShelf::default_placement())?;
-    let model = RobotCollisionModel::new(&robot, 0.005)?;
-    let motion = Motion::from_yaml(REACH_BIN_E_YAML)?;
-    let mut params = RedundantIkParams::default();
-    // Front approach: keep the rotary finger joint straight.
-    params.fixed_joints[7] = true;
-    let KeyframeTarget::Cartesian(c) = motion.keyframes[0].target else {
-        anyhow::bail!("the shipped motion starts with a Cartesian keyframe");
-    };
-    let pre = nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::new(c[0], c[1], c[2]),
-        nalgebra::UnitQuaternion::from_euler_angles(c[3], c[4], c[5]),
+/// Missing shared data or weights, and any stage's error; the report is
+/// then not written (an older one is removed first).
+pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::Result<DemoSummary> {
+    let start = Instant::now();
+    let plan = DemoPlan::new(opts.full);
+    let out = &opts.out;
+    let img = out.join("img");
+    std::fs::create_dir_all(&img).with_context(|| format!("creating {}", img.display()))?;
+    for stale in ["report.html", "summary.json"] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    let real_dir = opts.shared_data.join(REAL_BIN);
+    anyhow::ensure!(
+        real_dir.is_dir(),
+        "the shared real APC bin is missing at {} (set {} to the shared data folder)",
+        real_dir.display(),
+        crate::SHARED_DATA_ENV
     );
-    let start = solve_redundant(&robot, &IkTarget::Pose(pre), &params.q_convenient, &params)?.q;
-    let traj = plan_motion(&robot, &motion, &start, 100.0, &params)?;
-    let hit = check_trajectory(&robot, &model, &shelf.scene, &traj)?;
-    let bin = shelf.bin('E').ok_or_else(|| anyhow::anyhow!("shelf has bin E"))?;
-    let depth = traj
-        .positions
-        .iter()
-        .map(|q| (bin.base_from_bin.inverse() * nalgebra::Point3::from(robot.fk(q).translation.vector)).x)
-        .fold(f64::NEG_INFINITY, f64::max);
-    Ok(ReachReport {
-        duration_s: traj.duration(),
-        samples: traj.positions.len(),
-        collision_free: hit.is_none(),
-        max_depth_in_bin_m: depth,
-    })
-}
-
-/// Result of [`run_perception_demo`].
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct PerceptionReport {
-    /// Coverage of the fused depth (fraction of pixels with exact depth).
-    pub fused_coverage: f64,
-    /// Mean absolute error of the fused depth, m.
-    pub fused_mean_abs_m: f64,
-    /// Coverage of the fusion of the two RGB-D units alone (no stereo).
-    pub fused_without_stereo_coverage: f64,
-    /// Mean absolute error of the fusion without stereo, m.
-    pub fused_without_stereo_mean_abs_m: f64,
-    /// Coverage of the stereo depth (upper/lower colour cameras, robot's
-    /// 2016 ELAS settings) in the reference camera.
-    pub stereo_coverage: f64,
-    /// Mean absolute error of the stereo depth, m.
-    pub stereo_mean_abs_m: f64,
-    /// Stereo matching time (rectification + matching + back to depth), ms.
-    pub stereo_ms: f64,
-    /// Mean absolute error after TGV filling, m (all pixels with exact depth).
-    pub filled_mean_abs_m: f64,
-    /// TGV iterations (full resolution).
-    pub tgv_iterations: usize,
-    /// TGV fill time (coarse-to-fine levels + full resolution), ms.
-    pub tgv_ms: f64,
-    /// Target object of the grasp.
-    pub target: String,
-    /// Distance of the chosen suction contact from the true object surface, m.
-    pub grasp_contact_error_m: f64,
-    /// Cup-disc support of the chosen grasp.
-    pub grasp_support: f64,
-    /// Rotary fingertip joint angle of the chosen grasp's checked sweep, rad.
-    pub grasp_bend_rad: f64,
-}
-
-/// The perception chain on a synthetic shelf frame with ground truth: dense
-/// stereo between the two units' colour cameras (the lower unit rotated
-/// 180°), dual SR300 depth plus the stereo depth fused into the upper colour
-/// camera (paper rule with the wall-artefact weights), filled with guided TGV using the fusion
-/// confidence as data weight, HHA-encoded with known gravity, and a suction
-/// grasp chosen on the ground-truth mask of the largest visible object
-/// (detection and segmentation are not in the workspace yet).
-///
-/// # Errors
-/// When a stage fails (a bug for this fixed scene).
-pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
-    use rgbd_fusion::fusion::{FusionRule, fuse_depth};
-    use rgbd_fusion::metrics::DepthErrorAccumulator;
-    use scene_sim::render::{Rig, render, sample_view};
-    use scene_sim::scene::{Scene, SceneKind};
-    use scene_sim::sensor::SensorParams;
-
-    let scene = Scene::generate(SceneKind::Shelf, seed);
-    let rig = Rig::dual_sr300(SensorParams::default());
-    let frame = render(&scene, &rig, &sample_view(&scene, seed), seed);
-    let (up, su) = (&frame.units[0], &rig.units[0]);
-    // Trust each unit less where it has its wall artefact.
-    let band = rig.wall_artifact_weights(0, 0.05);
-    let mut sources = scene_sim::render::fusion_sources(&rig, &frame, &[Some(&band), Some(&band)]);
-    // Stereo between the colour cameras: upper = left (reference), lower = right.
-    let t0 = std::time::Instant::now();
-    let stereo_rig = rgbd_fusion::stereo::StereoRig {
-        left: su.color,
-        right: rig.units[1].color,
-        right_from_left: rig.units[1].reference_from_color.inverse() * su.reference_from_color,
+    let mut steps = std::collections::BTreeMap::new();
+    let mut step = |name: &str, t: Instant| {
+        steps.insert(name.to_owned(), t.elapsed().as_secs_f64());
     };
-    let rect = rgbd_fusion::stereo::rectify(&stereo_rig, su.color.width(), su.color.height())?;
-    let gray = |k: usize| rgbd_fusion::io::GrayImage::from_rgb(&frame.units[k].color);
-    let (left, right) = (rect.rectify_left(&gray(0))?, rect.rectify_right(&gray(1))?);
-    let disparity = rgbd_fusion::stereo::match_stereo(&left, &right, &rgbd_fusion::stereo::ElasParams::robot_2016())?;
-    let stereo_depth = rect.disparity_to_depth(&disparity)?;
-    let stereo_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let gt = &up.depth_exact_color;
-    let mut acc = DepthErrorAccumulator::default();
-    acc.add(&stereo_depth, gt)?;
-    let ss = acc.finish();
-    sources.push(rgbd_fusion::fusion::DepthSource {
-        depth: &stereo_depth,
-        intrinsics: &su.color,
-        reference_from_source: nalgebra::Isometry3::identity(),
-        role: rgbd_fusion::fusion::SourceRole::Stereo,
-        calibration: Default::default(),
-        pixel_weight: None,
+
+    let t = Instant::now();
+    progress("stage checks", 0, 1);
+    let checks = serde_json::json!({
+        "reprojection": crate::checks::run_reprojection_demo(&real_dir)?,
+        "reach": crate::checks::run_reach_demo()?,
+        "sensor_chain_on_ground_truth_mask": crate::checks::run_perception_demo(3)?,
     });
-    let without_stereo = fuse_depth(&sources[..2], &su.color, &FusionRule::paper())?;
-    let mut acc = DepthErrorAccumulator::default();
-    acc.add(&without_stereo.depth, gt)?;
-    let ws = acc.finish();
-    let fused = fuse_depth(&sources, &su.color, &FusionRule::paper())?;
-    let mut acc = DepthErrorAccumulator::default();
-    acc.add(&fused.depth, gt)?;
-    let fs = acc.finish();
-    // TGV fill guided by the colour image.
-    let (w, h) = (gt.width() as usize, gt.height() as usize);
-    let grey = up.color.luma_unit();
-    let plane = |v: Vec<f32>| tgv_upsample::Plane::new(w, h, v);
-    let tgv_start = std::time::Instant::now();
-    let (filled, rep) = tgv_upsample::tgv_upsample(
-        &plane(fused.depth.as_slice().to_vec())?,
-        &plane(fused.weight.clone())?,
-        &plane(grey)?,
-        &tgv_upsample::TgvParams::default(),
-    )?;
-    let tgv_ms = tgv_start.elapsed().as_secs_f64() * 1e3;
-    let (filled, _) = rgbd_fusion::DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?;
-    let mut acc = DepthErrorAccumulator::default();
-    acc.add(&filled, gt)?;
-    let filled_stats = acc.finish();
-    let _hha = rgbd_fusion::hha::hha_known_gravity(
-        &filled,
-        &su.color,
-        &up.world_from_color,
-        scene.container.world_from_container.translation.vector.z,
-    )?;
-    // Grasp the largest visible object.
-    let (obj, _) = scene
+    step("checks", t);
+
+    let t = Instant::now();
+    let synth_root = synthetic_data(out, &plan, progress)?;
+    step("synthetic data", t);
+    let setup = Setup::named("picking")?;
+    let synth = DataSet::open(&synth_root)?;
+    let real = DataSet::open(&real_dir)?;
+    anyhow::ensure!(
+        synth.frames.len() == plan.synthetic_frames,
+        "{} synthetic frames, planned {}",
+        synth.frames.len(),
+        plan.synthetic_frames
+    );
+    // Frames are stored scene by scene.
+    let (synth_train, synth_test): (Vec<usize>, Vec<usize>) =
+        (0..synth.frames.len()).partition(|i| i % plan.views_per_scene < plan.train_views);
+    let split = synth_train.len();
+    let mut train_set = DataSet {
+        frames: synth_train.iter().map(|&i| synth.frames[i].clone()).collect(),
+        classes: Some(setup.classes.clone()),
+    };
+    train_set.frames.extend(real.frames[REAL_TRAIN_FRAMES].iter().cloned());
+    let train_idx: Vec<usize> = (0..train_set.frames.len()).collect();
+
+    let t = Instant::now();
+    let model_dir = out.join("models").join(if opts.full { "full" } else { "quick" });
+    let mut topts = TrainOptions::for_setup(&setup);
+    (topts.detector_epochs, topts.segmenter_epochs, topts.flips) =
+        (plan.detector_epochs, plan.segmenter_epochs, plan.flips);
+    topts.weights = opts.weights.clone();
+    let expected: Vec<String> = train_set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
+    let cached = Models::read_manifest(&model_dir).ok().filter(|m| {
+        m.trained_on == expected
+            && m.detector_epochs == plan.detector_epochs
+            && m.segmenter_epochs == plan.segmenter_epochs
+            && m.setup == setup
+    });
+    let trained_now = cached.is_none();
+    let manifest = match cached {
+        Some(m) => m,
+        None => train_models(&setup, &train_set, &train_idx, &topts, &model_dir, |s: TrainStage, d, n| {
+            progress(s.label(), d, n)
+        })?,
+    };
+    step("training", t);
+    let t = Instant::now();
+    let models = Models::load(&model_dir, Some(&setup), &opts.weights)?;
+    let mut synthetic = Scorer::default();
+    let test_idx = synth_test;
+    for (k, chunk) in test_idx.chunks(4).enumerate() {
+        progress("scoring synthetic frames", k * 4, test_idx.len());
+        synthetic.add(&models, &load_frames(&setup, &synth, chunk, (k * 4) as u64, |_, _| {})?)?;
+    }
+    let real_test: Vec<usize> = (REAL_TRAIN_FRAMES.end..real.frames.len()).collect();
+    let mut real_scores = Scorer::default();
+    real_scores.add(&models, &load_frames(&setup, &real, &real_test, 0, |_, _| {})?)?;
+    step("scoring", t);
+
+    let t = Instant::now();
+    let mut picks = Vec::new();
+    let mut galleries = Vec::new();
+    for k in 0..plan.synthetic_picks {
+        progress("synthetic picks", k, plan.synthetic_picks);
+        let scenes = (plan.synthetic_frames / plan.views_per_scene) as u64;
+        let scene_seed = plan.scene_seed + k as u64 % scenes;
+        let (row, gallery) = synthetic_pick(&models, &img, scene_seed, 5000 + k as u64, k == 0)?;
+        picks.push(row);
+        galleries.extend(gallery);
+    }
+    step("synthetic picks", t);
+    let t = Instant::now();
+    let scene = ApcScene::open(&real_dir)?;
+    for (k, &i) in real_test.iter().enumerate() {
+        progress("real picks", k, real_test.len());
+        let frame: usize = real.frames[i].name.trim_start_matches("frame-").parse()?;
+        for (j, object) in scene.info().objects.clone().iter().enumerate() {
+            let (row, gallery) = real_pick(&models, &scene, &img, frame, object, k == 0 && j == 0)?;
+            picks.push(row);
+            galleries.extend(gallery);
+        }
+    }
+    step("real picks", t);
+    let summary = DemoSummary {
+        plan,
+        model_dir: model_dir.display().to_string(),
+        trained_now,
+        train_frames: [split, REAL_TRAIN_FRAMES.len()],
+        epochs: [plan.detector_epochs, plan.segmenter_epochs],
+        train_s: manifest.times_s.detector_features
+            + manifest.times_s.detector_train
+            + manifest.times_s.segmenter_features
+            + manifest.times_s.segmenter_train
+            + manifest.times_s.load,
+        synthetic: synthetic.figures(&setup.classes),
+        real: real_scores.figures(&setup.classes),
+        picks: picks
+            .into_iter()
+            .map(|mut p| {
+                p.picture = format!("img/{}", p.picture);
+                p
+            })
+            .collect(),
+        galleries: galleries
+            .into_iter()
+            .map(|(t, items): (String, Vec<(String, String)>)| {
+                (t, items.into_iter().map(|(f, c)| (format!("img/{f}"), c)).collect())
+            })
+            .collect(),
+        checks,
+        steps_s: steps,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    write_report(out, &summary)?;
+    Ok(summary)
+}
+
+type Gallery = Option<(String, Vec<(String, String)>)>;
+
+/// Pictures of every stage of one pick.
+fn stage_gallery(
+    img: &Path,
+    prefix: &str,
+    rgb: &rgbd_fusion::RgbImage,
+    trace: &PickTrace,
+    extra: Vec<(String, rgbd_fusion::RgbImage)>,
+) -> anyhow::Result<Vec<(String, String)>> {
+    let p = &trace.perception;
+    let mut items = vec![(save(img, &format!("{prefix}-colour.png"), rgb)?, "colour (upper camera)".to_owned())];
+    for (caption, picture) in extra {
+        let name = format!("{prefix}-{}.png", caption.split(' ').next().unwrap_or("x").replace(['(', ')', ','], ""));
+        items.push((save(img, &name, &picture)?, caption));
+    }
+    items.push((
+        save(img, &format!("{prefix}-filled.png"), &depth_picture(&trace.depth.depth))?,
+        "depth after the TGV fill".into(),
+    ));
+    items.push((save(img, &format!("{prefix}-hha.png"), &trace.depth.image)?, "HHA of the filled depth".into()));
+    items.push((
+        save(img, &format!("{prefix}-detections.png"), &detections_picture(rgb, &p.detections, 0.3))?,
+        format!("detections (score ≥ 0.3): {} boxes", p.detections.iter().filter(|d| d.score >= 0.3).count()),
+    ));
+    let known: Option<Vec<usize>> = None;
+    items.push((
+        save(
+            img,
+            &format!("{prefix}-segmentation.png"),
+            &labels_picture(rgb, &p.segmentation.labels(known.as_deref())?),
+        )?,
+        "segmentation alone (uninformed arg-max)".into(),
+    ));
+    items.push((
+        save(img, &format!("{prefix}-combined.png"), &labels_picture(rgb, &p.labels))?,
+        "detection + segmentation (informed)".into(),
+    ));
+    Ok(items)
+}
+
+fn synthetic_pick(
+    models: &Models,
+    img: &Path,
+    scene_seed: u64,
+    seed: u64,
+    gallery: bool,
+) -> anyhow::Result<(PickRow, Gallery)> {
+    let v = render_fused(SceneKind::Shelf, scene_seed, seed)?;
+    let up = &v.frame.units[0];
+    let (obj, _) = v
+        .scene
         .objects
         .iter()
         .zip(&up.objects)
+        .filter(|(o, _)| o.class_id > 0)
         .max_by_key(|(_, t)| t.visible_pixels)
-        .ok_or_else(|| anyhow::anyhow!("empty scene"))?;
-    let mask: Vec<f32> = up.instance.iter().map(|&i| (i == obj.instance_id) as u8 as f32).collect();
-    let container = grasp_select::Container {
-        world_from_container: scene.container.world_from_container,
-        size_m: scene.container.size_m,
-        kind: grasp_select::ContainerKind::Shelf,
+        .context("empty scene")?;
+    let c = &v.scene.container;
+    let cell =
+        Workcell::shelf(c.world_from_container * Translation3::new(-0.5 * c.size_m.x, 0.0, 0.0), 'E', Some(c.size_m))?;
+    let known = v.known_classes();
+    let name = format!("scene {scene_seed}, view {seed}");
+    let view = PickView {
+        name: &name,
+        frame: seed as usize,
+        rgb: &up.color,
+        depth: &v.fused,
+        weight: Some(&v.weight),
+        cam: v.camera(),
+        world_from_camera: v.world_from_camera(),
+        known: &known,
     };
-    let input = grasp_select::GraspInput {
-        mask: &mask,
-        depth: &filled,
-        intrinsics: &su.color,
-        world_from_camera: up.world_from_color,
-        container: &container,
+    let trace = pick_view(models, &view, cell, obj.class_name)?;
+    let truth: Vec<f32> = up.instance.iter().map(|&i| f32::from(u8::from(i == obj.instance_id))).collect();
+    let mut row = row_of("synthetic", name.clone(), obj.class_name, &trace, format!("synthetic-{seed}-grasp.png"));
+    // The sensor front end ran before the pick: stereo and fusion of the two units.
+    if row.error.is_none() {
+        row.stages_ms.insert("stereo".into(), v.stereo_ms);
+        row.stages_ms.insert("fusion".into(), v.fusion_ms);
+        row.total_ms = row.total_ms.map(|t| t + v.stereo_ms + v.fusion_ms);
+        row.stages_ms.insert("total".into(), row.total_ms.unwrap_or_default());
+    }
+    if let Ok(r) = &trace.result {
+        let contact = nalgebra::Point3::from(nalgebra::Vector3::from(r.grasp.contact_m));
+        row.contact_error_m = Some(obj.mesh.distance_to(&obj.world_from_object, contact));
+        let [u, w] = r.grasp.pixel;
+        row.on_object = Some(truth[(w * up.color.width() + u) as usize] > 0.5);
+    }
+    let class = models.classes().iter().position(|n| n == obj.class_name).unwrap_or(0);
+    let picture =
+        grasp_picture(&up.color, &trace.perception.mask(class), v.camera(), &v.world_from_camera(), grasp_of(&trace));
+    save(img, &row.picture, &picture)?;
+    let gallery = if gallery {
+        let mut extra = Vec::new();
+        for (k, u) in v.frame.units.iter().enumerate() {
+            let which = if k == 0 { "upper" } else { "lower (rotated 180°)" };
+            extra.push((format!("raw{k} SR300 depth, {which} unit, its depth camera"), depth_picture(&u.depth_sensor)));
+        }
+        extra.push(("stereo depth between the colour cameras".to_owned(), depth_picture(&v.stereo)));
+        extra.push(("fused depth (two SR300 + stereo)".to_owned(), depth_picture(&v.fused)));
+        extra.push(("truth depth (scene-sim ground truth)".to_owned(), depth_picture(&up.depth_exact_color)));
+        let mut items = stage_gallery(img, &format!("synthetic-{seed}"), &up.color, &trace, extra)?;
+        items.push((row.picture.clone(), format!("target {} and the chosen grasp", obj.class_name)));
+        Some((format!("Synthetic shelf scene {scene_seed}, new viewpoint {seed}: every stage"), items))
+    } else {
+        None
     };
-    let grasps = grasp_select::select_grasps(
-        &input,
-        &grasp_select::ObjectSettings::apc2016(obj.class_name),
-        &grasp_select::GraspParams::default(),
-    )?;
-    let best = grasps[0];
-    Ok(PerceptionReport {
-        fused_coverage: fs.coverage,
-        fused_mean_abs_m: fs.mean_abs_m,
-        fused_without_stereo_coverage: ws.coverage,
-        fused_without_stereo_mean_abs_m: ws.mean_abs_m,
-        stereo_coverage: ss.coverage,
-        stereo_mean_abs_m: ss.mean_abs_m,
-        stereo_ms,
-        filled_mean_abs_m: filled_stats.mean_abs_m,
-        tgv_iterations: rep.iterations,
-        tgv_ms,
-        target: obj.class_name.to_owned(),
-        grasp_contact_error_m: obj.mesh.distance_to(&obj.world_from_object, best.contact_world),
-        grasp_support: best.parts.support,
-        grasp_bend_rad: best.parts.bend_rad,
+    Ok((row, gallery))
+}
+
+fn real_pick(
+    models: &Models,
+    scene: &ApcScene,
+    img: &Path,
+    frame: usize,
+    object: &str,
+    gallery: bool,
+) -> anyhow::Result<(PickRow, Gallery)> {
+    let trace = pick(models, scene.dir(), frame, object)?;
+    let index = scene.frames().iter().position(|f| *f == format!("frame-{frame:06}")).context("frame")?;
+    let rgb = scene.color(index)?;
+    let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
+    let name = format!("frame-{frame:06}");
+    let pose = scene.info().world_from_camera.iter().find(|(n, _)| *n == name).context("camera pose")?.1;
+    let class = models.classes().iter().position(|n| n == object).context("object")?;
+    let truth = scene.class_labels(index, models.classes().len())?;
+    let mut row = row_of("real", format!("frame-{frame:06}"), object, &trace, format!("real-{frame}-{object}.png"));
+    if let Ok(r) = &trace.result {
+        row.on_object = Some(truth.get(r.grasp.pixel[0], r.grasp.pixel[1]) == Some((class + 1) as u16));
+    }
+    save(img, &row.picture, &grasp_picture(&rgb, &trace.perception.mask(class), &cam, &pose, grasp_of(&trace)))?;
+    let gallery = if gallery {
+        let raw = scene.raw_depth(index)?;
+        let extra = vec![
+            ("raw SR300 depth (depth camera)".to_owned(), depth_picture(&raw)),
+            ("registered depth (colour camera)".to_owned(), depth_picture(&scene.registered_depth(index)?)),
+            ("truth labels".to_owned(), labels_picture(&rgb, &truth)),
+        ];
+        let mut items = stage_gallery(img, &format!("real-{frame}"), &rgb, &trace, extra)?;
+        items.push((row.picture.clone(), format!("target {object} and the chosen grasp")));
+        Some((format!("Real APC bin, frame {frame}: every stage"), items))
+    } else {
+        None
+    };
+    Ok((row, gallery))
+}
+
+fn grasp_of(trace: &PickTrace) -> Option<(nalgebra::Point3<f64>, nalgebra::Vector3<f64>)> {
+    trace.result.as_ref().ok().map(|r| {
+        (nalgebra::Point3::from(nalgebra::Vector3::from(r.grasp.contact_m)), nalgebra::Vector3::from(r.grasp.approach))
     })
+}
+
+fn row_of(source: &str, frame: String, object: &str, trace: &PickTrace, picture: String) -> PickRow {
+    let r = trace.result.as_ref();
+    PickRow {
+        source: source.into(),
+        frame,
+        object: object.into(),
+        error: r.err().map(|e| format!("{e:#}")),
+        pixel: r.ok().map(|r| r.grasp.pixel),
+        on_object: None,
+        contact_error_m: None,
+        heuristic: r.ok().map(|r| format!("{:?}", r.grasp.heuristic).to_lowercase()),
+        total_ms: r.ok().and_then(|r| r.stages_ms.get("total").copied()),
+        stages_ms: r.ok().map(|r| r.stages_ms.clone()).unwrap_or_default(),
+        picture,
+    }
 }

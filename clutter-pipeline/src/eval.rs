@@ -16,7 +16,7 @@ use seg_net::{CombineParams, Detection};
 use serde::Serialize;
 
 use crate::dataset::DataSet;
-use crate::models::{Models, TrainOptions, TrainStage, load_frames, train_models};
+use crate::models::{Models, TrainFrame, TrainOptions, TrainStage, load_frames, train_models};
 use crate::setup::Setup;
 
 /// Per-object figures.
@@ -36,6 +36,25 @@ pub struct ObjectRow {
     pub pixel_f1_combined: [Option<f64>; 2],
 }
 
+/// The paper's figures over a set of test frames.
+#[derive(Debug, Clone, Serialize)]
+pub struct Figures {
+    /// Test frames.
+    pub frames: usize,
+    /// Detection mAP @ 0.5, uninformed (paper reading).
+    pub uninformed_map: f32,
+    /// Detection mAP @ 0.5, informed.
+    pub informed_map: f32,
+    /// Localisation F1 (informed detections, precision = IoU).
+    pub localization_f1: f32,
+    /// Pixel F1 of the segmentation alone: informed, uninformed.
+    pub pixel_f1_seg: [f64; 2],
+    /// Pixel F1 of detection + segmentation: informed, uninformed.
+    pub pixel_f1_combined: [f64; 2],
+    /// Per object (classes present in the test frames).
+    pub per_object: Vec<ObjectRow>,
+}
+
 /// Every figure of a cross-validation.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvalReport {
@@ -47,18 +66,9 @@ pub struct EvalReport {
     pub fold_sizes: Vec<usize>,
     /// Detector and segmenter epochs per fold.
     pub epochs: [usize; 2],
-    /// Detection mAP @ 0.5, uninformed (paper reading).
-    pub uninformed_map: f32,
-    /// Detection mAP @ 0.5, informed.
-    pub informed_map: f32,
-    /// Localisation F1 (informed detections, precision = IoU).
-    pub localization_f1: f32,
-    /// Pixel F1 of the segmentation alone: informed, uninformed.
-    pub pixel_f1_seg: [f64; 2],
-    /// Pixel F1 of detection + segmentation: informed, uninformed.
-    pub pixel_f1_combined: [f64; 2],
-    /// Per object (classes present in the data).
-    pub per_object: Vec<ObjectRow>,
+    /// The figures, all folds pooled.
+    #[serde(flatten)]
+    pub figures: Figures,
     /// Training wall time over all folds, s.
     pub train_s: f64,
     /// Scoring wall time over all folds, s.
@@ -74,6 +84,84 @@ fn convert(d: &densecap_net::Detection) -> Detection {
 struct PixelScores {
     seg: [PixelEvaluator; 2],
     combined: [PixelEvaluator; 2],
+}
+
+/// Pools detections, ground truth and pixel counts over test frames.
+#[derive(Default)]
+pub(crate) struct Scorer {
+    dets: Vec<densecap_net::Detection>,
+    informed: Vec<densecap_net::Detection>,
+    gts: Vec<densecap_net::GroundTruth>,
+    pixels: PixelScores,
+    frames: usize,
+}
+
+impl Scorer {
+    /// Scores `frames` (unique image ids across calls) with `models`.
+    pub(crate) fn add(&mut self, models: &Models, frames: &[TrainFrame]) -> anyhow::Result<()> {
+        let det_frames: Vec<_> = frames.iter().map(|f| f.det.clone()).collect();
+        let r = densecap_net::eval::evaluate(
+            &models.extractor,
+            &models.detector,
+            &det_frames,
+            densecap_net::eval::Classifier::Softmax,
+            densecap_net::eval::external_proposals,
+        )?;
+        let params = CombineParams { rule: models.manifest.setup.combine, ..CombineParams::default() };
+        for f in frames {
+            let id = f.det.image_id;
+            let seg = models.segmenter.segment(&f.seg.rgb, Some(&f.depth_image))?;
+            let of = |v: &[densecap_net::Detection]| -> Vec<Detection> {
+                v.iter().filter(|d| d.image_id == id).map(convert).collect()
+            };
+            let known = Some(f.seg.known.as_slice());
+            for (i, (k, d)) in [(known, of(&r.informed_detections)), (None, of(&r.detections))].into_iter().enumerate()
+            {
+                self.pixels.seg[i].add(&seg.labels(k)?, &f.seg.labels)?;
+                let c = seg_net::combine::combine(&seg, &d, &params)?;
+                self.pixels.combined[i].add(&c.labels(k)?, &f.seg.labels)?;
+            }
+            self.gts.extend(f.det.ground_truth());
+        }
+        self.dets.extend(r.detections);
+        self.informed.extend(r.informed_detections);
+        self.frames += frames.len();
+        Ok(())
+    }
+
+    /// The figures of everything added.
+    pub(crate) fn figures(&self, class_names: &[String]) -> Figures {
+        let classes = class_names.len();
+        let inf = mean_average_precision(&self.informed, &self.gts, classes, ApReading::Paper);
+        let f1 = localization_f1(&self.informed, &self.gts, classes, F1Precision::Iou);
+        let [seg_i, seg_u] = [0, 1].map(|i| self.pixels.seg[i].finish());
+        let [com_i, com_u] = [0, 1].map(|i| self.pixels.combined[i].finish());
+        let f1_of = |m: &PixelMetrics, c: usize| m.per_class.get(&((c + 1) as u16)).map(|s| s.f1);
+        let mut frames_of: BTreeMap<usize, std::collections::BTreeSet<u64>> = BTreeMap::new();
+        for g in &self.gts {
+            frames_of.entry(g.class).or_default().insert(g.image_id);
+        }
+        let per_object = frames_of
+            .iter()
+            .map(|(&c, f)| ObjectRow {
+                object: class_names[c].clone(),
+                frames: f.len(),
+                informed_ap: inf.per_class[c],
+                localization_f1: f1.per_class[c],
+                pixel_f1_seg: [f1_of(&seg_i, c), f1_of(&seg_u, c)],
+                pixel_f1_combined: [f1_of(&com_i, c), f1_of(&com_u, c)],
+            })
+            .collect();
+        Figures {
+            frames: self.frames,
+            uninformed_map: mean_average_precision(&self.dets, &self.gts, classes, ApReading::Paper).map,
+            informed_map: inf.map,
+            localization_f1: f1.f1,
+            pixel_f1_seg: [seg_i.mean_f1, seg_u.mean_f1],
+            pixel_f1_combined: [com_i.mean_f1, com_u.mean_f1],
+            per_object,
+        }
+    }
 }
 
 /// Cross-validates `setup` on `set` over `folds` (indices into
@@ -94,9 +182,7 @@ pub fn cross_validate(
     if let Some(k) = folds.iter().position(Vec::is_empty) {
         anyhow::bail!("fold {k} is empty");
     }
-    let classes = setup.classes.len();
-    let (mut dets, mut informed, mut gts) = (Vec::new(), Vec::new(), Vec::new());
-    let mut pixels = PixelScores::default();
+    let mut scorer = Scorer::default();
     let (mut train_s, mut test_s) = (0.0, 0.0);
     let mut next_id = 0u64;
     for (k, test) in folds.iter().enumerate() {
@@ -111,65 +197,15 @@ pub fn cross_validate(
         let models = Models::load(&dir, Some(setup), &opts.weights)?;
         let frames = load_frames(setup, set, test, next_id, |_, _| {})?;
         next_id += frames.len() as u64;
-        let det_frames: Vec<_> = frames.iter().map(|f| f.det.clone()).collect();
-        let r = densecap_net::eval::evaluate(
-            &models.extractor,
-            &models.detector,
-            &det_frames,
-            densecap_net::eval::Classifier::Softmax,
-            densecap_net::eval::external_proposals,
-        )?;
-        let params = CombineParams { rule: setup.combine, ..CombineParams::default() };
-        for f in &frames {
-            let id = f.det.image_id;
-            let seg = models.segmenter.segment(&f.seg.rgb, Some(&f.depth_image))?;
-            let of = |v: &[densecap_net::Detection]| -> Vec<Detection> {
-                v.iter().filter(|d| d.image_id == id).map(convert).collect()
-            };
-            let known = Some(f.seg.known.as_slice());
-            for (i, (k, d)) in [(known, of(&r.informed_detections)), (None, of(&r.detections))].into_iter().enumerate()
-            {
-                pixels.seg[i].add(&seg.labels(k)?, &f.seg.labels)?;
-                let c = seg_net::combine::combine(&seg, &d, &params)?;
-                pixels.combined[i].add(&c.labels(k)?, &f.seg.labels)?;
-            }
-            gts.extend(f.det.ground_truth());
-        }
-        dets.extend(r.detections);
-        informed.extend(r.informed_detections);
+        scorer.add(&models, &frames)?;
         test_s += t.elapsed().as_secs_f64();
     }
-    let inf = mean_average_precision(&informed, &gts, classes, ApReading::Paper);
-    let f1 = localization_f1(&informed, &gts, classes, F1Precision::Iou);
-    let [seg_i, seg_u] = pixels.seg.map(|p| p.finish());
-    let [com_i, com_u] = pixels.combined.map(|p| p.finish());
-    let f1_of = |m: &PixelMetrics, c: usize| m.per_class.get(&((c + 1) as u16)).map(|s| s.f1);
-    let mut frames_of: BTreeMap<usize, std::collections::BTreeSet<u64>> = BTreeMap::new();
-    for g in &gts {
-        frames_of.entry(g.class).or_default().insert(g.image_id);
-    }
-    let per_object = frames_of
-        .iter()
-        .map(|(&c, f)| ObjectRow {
-            object: setup.classes[c].clone(),
-            frames: f.len(),
-            informed_ap: inf.per_class[c],
-            localization_f1: f1.per_class[c],
-            pixel_f1_seg: [f1_of(&seg_i, c), f1_of(&seg_u, c)],
-            pixel_f1_combined: [f1_of(&com_i, c), f1_of(&com_u, c)],
-        })
-        .collect();
     Ok(EvalReport {
         setup: setup.name.clone(),
         folds: folds.len(),
         fold_sizes: folds.iter().map(Vec::len).collect(),
         epochs: [opts.detector_epochs, opts.segmenter_epochs],
-        uninformed_map: mean_average_precision(&dets, &gts, classes, ApReading::Paper).map,
-        informed_map: inf.map,
-        localization_f1: f1.f1,
-        pixel_f1_seg: [seg_i.mean_f1, seg_u.mean_f1],
-        pixel_f1_combined: [com_i.mean_f1, com_u.mean_f1],
-        per_object,
+        figures: scorer.figures(&setup.classes),
         train_s,
         test_s,
     })
@@ -183,11 +219,23 @@ impl EvalReport {
     /// The paper's tables as Markdown; the per-object pixel F1 in the
     /// informed setting or not.
     pub fn markdown(&self, informed: bool) -> String {
+        format!(
+            "{}-fold cross-validation, setup {}, fold sizes {:?}, {} detector / {} segmenter epochs\n\n{}",
+            self.folds,
+            self.setup,
+            self.fold_sizes,
+            self.epochs[0],
+            self.epochs[1],
+            self.figures.markdown(informed)
+        )
+    }
+}
+
+impl Figures {
+    /// The tables as Markdown; the per-object pixel F1 in the informed setting or not.
+    pub fn markdown(&self, informed: bool) -> String {
         let i = usize::from(!informed);
-        let mut s = format!(
-            "{}-fold cross-validation, setup {}, fold sizes {:?}, {} detector / {} segmenter epochs\n\n",
-            self.folds, self.setup, self.fold_sizes, self.epochs[0], self.epochs[1]
-        );
+        let mut s = String::new();
         s += "| detection mAP uninformed | detection mAP informed | localisation F1 | pixel F1 seg (informed / uninformed) | pixel F1 combined (informed / uninformed) |\n";
         s += "|---|---|---|---|---|\n";
         s += &format!(

@@ -5,20 +5,33 @@
 //! picking (APC shelf / tote) and disaster-response pipelines of Schwarz et
 //! al. (IJRR 2017).
 //!
-//! **Status:** the sensor-calibration check and the arm motion exist so far
-//! (the perception stages land with their issues); `clutter demo` runs the
-//! calibration check on the real APC 2016 scene in `../shared/data` and a
-//! collision-checked UR10 reach into a shelf bin.
+//! Modules: [`setup`] (the shipped picking and disaster setups, a user's
+//! own as JSON), [`models`] (training both nets into a model folder,
+//! loading it), [`prepare`] (depth fill + encoding shared by training and
+//! inference), [`perceive`] (detector ∥ segmenter, combination),
+//! [`workcell`] and [`pick`] (container placement, grasp, UR10 IK and a
+//! checked motion), [`synthetic`] (the dual-SR300 + stereo front end on
+//! scene-sim frames), [`run`], [`eval`], [`split`], [`bench`], [`demo`] and
+//! [`report`] (the `clutter` commands), [`checks`] (stage checks against
+//! known answers).
 //!
 //! ```no_run
-//! let data = clutter_pipeline::shared_data_dir();
-//! let report = clutter_pipeline::demo::run_reprojection_demo(&data.join("apc2016-shelf-bin-b"))?;
-//! println!("median error {:.4} m", report.stats.median_abs_m);
+//! use clutter_pipeline::models::{Models, default_weights};
+//! use clutter_pipeline::setup::Setup;
+//! // A model folder written by `clutter train` for the picking setup.
+//! let setup = Setup::named("picking")?;
+//! let models = Models::load("model".as_ref(), Some(&setup), &default_weights())?;
+//! let bin = clutter_pipeline::shared_data_dir().join("apc2016-shelf-bin-b");
+//! let trace = clutter_pipeline::pick::pick(&models, &bin, 7, "kleenex_tissue_box")?;
+//! let grasp = trace.result?;
+//! println!("grasp at pixel {:?}, joints {:?}", grasp.grasp.pixel, grasp.joints);
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 
 use std::path::PathBuf;
 
+pub mod bench;
+pub mod checks;
 pub mod dataset;
 pub mod demo;
 pub mod eval;
@@ -26,8 +39,12 @@ pub mod models;
 pub mod perceive;
 pub mod pick;
 pub mod prepare;
+pub mod report;
+pub mod run;
 pub mod setup;
 pub mod split;
+pub mod synthetic;
+pub mod workcell;
 
 /// Environment variable that overrides the location of the shared data sets.
 pub const SHARED_DATA_ENV: &str = "CLUTTER_SHARED_DATA";

@@ -2,42 +2,25 @@
 //! scene-sim): depth fill → encoding → detector ∥ segmenter → combination →
 //! the requested object's mask → suction grasp (grasp-select, per-object
 //! hints) → UR10 IK for the grasp and a collision-checked keyframe motion
-//! into the container and back out.
-//!
-//! The robot: the UR10 with the linear + rotary suction finger in front of
-//! the Kiva shelf at [`KivaShelf::default_placement`]. A recording's
-//! container is placed on it through its `cam.info.txt` bin-to-world pose:
-//! a shelf bin onto the Kiva bin of its letter (`E`, the centre bin, when
-//! the recording names none), a tote at [`BASE_FROM_TOTE`].
+//! into the container and back out ([`crate::workcell`]; the recording's
+//! container is placed through its `cam.info.txt` bin-to-world pose).
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context as _, bail};
-use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use rgbd_fusion::datasets::apc::ApcScene;
 use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 use serde::Serialize;
-use ur10_kinematics::collision::{CollisionScene, KivaShelf, RobotCollisionModel, tote};
-use ur10_kinematics::motion::{Keyframe, Motion, check_trajectory, plan_motion};
-use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
-use ur10_kinematics::robot::{Joints, Ur10Suction};
+use ur10_kinematics::robot::Joints;
 
 use crate::models::Models;
 use crate::perceive::Perception;
 use crate::prepare::{PreparedDepth, prepare_depth};
 use crate::setup::{ContainerSetup, Setup};
-
-/// Where a tote's floor centre sits in the robot base frame (m): in front
-/// of the robot, below its base.
-pub const BASE_FROM_TOTE: [f64; 3] = [0.85, 0.0, -0.45];
-/// Index of the rotary fingertip joint.
-const FINGERTIP: usize = 7;
-/// How far beyond the container's opening the motion starts and ends, m.
-const CLEAR_OF_OPENING_M: f64 = 0.08;
-/// Reachable candidates tried for a collision-free motion.
-const MOTION_TRIES: usize = 5;
+use crate::workcell::{Workcell, reach};
 
 /// One recorded frame with what the pipeline needs of its `cam.info.txt`.
 #[derive(Debug, Clone)]
@@ -111,24 +94,9 @@ pub fn read_frame(dir: &Path, frame: usize, classes: &[String]) -> anyhow::Resul
     })
 }
 
-/// The container of a recording, as grasp selection and the robot see it.
-#[derive(Debug, Clone)]
-pub struct Workcell {
-    /// For grasp selection (the recording's world frame).
-    pub container: grasp_select::Container,
-    /// The robot's obstacles (base frame).
-    pub obstacles: CollisionScene,
-    /// The recording's world in the robot base frame.
-    pub base_from_world: Isometry3<f64>,
-    /// How far the recorded container floor was moved to the observed one, m.
-    pub floor_shift_m: f64,
-}
-
-/// Largest correction of a recorded container floor, m.
-pub const MAX_FLOOR_SHIFT_M: f64 = 0.05;
-
-/// Places the recording's container in the robot's workcell (module doc)
-/// as recorded (see [`Workcell::with_floor_under_objects`]).
+/// The recording's container in the robot's workcell, as recorded (see
+/// [`Workcell::with_floor_under_objects`]): `Environment` shelf (bin of
+/// `Bin ID`, or the setup's bin size without one) or tote.
 ///
 /// # Errors
 /// A setup without a container, a recording without a bin-to-world pose,
@@ -138,67 +106,14 @@ pub fn workcell(setup: &Setup, frame: &RecordedFrame) -> anyhow::Result<Workcell
         bail!("setup {:?} has no container (container.kind = \"none\")", setup.name);
     };
     let recorded = frame.world_from_bin.context("the recording's cam.info.txt has no bin-to-world pose")?;
-    let cell = match frame.environment.as_deref().unwrap_or("shelf") {
-        "shelf" => {
-            let shelf = KivaShelf::new(&KivaShelf::default_placement())?;
-            let letter = frame.bin_id.unwrap_or('E');
-            let bin = shelf.bin(letter).with_context(|| format!("no Kiva shelf bin {letter:?} (A–L)"))?;
-            let size = if frame.bin_id.is_some() { bin.size_m } else { Vector3::from(shelf_bin_size_m) };
-            Workcell {
-                container: grasp_select::Container {
-                    world_from_container: recorded * Translation3::new(0.5 * size.x, 0.0, 0.0),
-                    size_m: size,
-                    kind: grasp_select::ContainerKind::Shelf,
-                },
-                base_from_world: bin.base_from_bin,
-                obstacles: shelf.scene,
-                floor_shift_m: 0.0,
-            }
-        }
-        "tote" => {
-            let size = Vector3::from(tote_size_m);
-            let base_from_tote = Isometry3::from(Translation3::from(Vector3::from(BASE_FROM_TOTE)));
-            Workcell {
-                container: grasp_select::Container {
-                    world_from_container: recorded,
-                    size_m: size,
-                    kind: grasp_select::ContainerKind::Tote,
-                },
-                base_from_world: base_from_tote,
-                obstacles: tote(&base_from_tote, size, 0.01)?,
-                floor_shift_m: 0.0,
-            }
-        }
+    match frame.environment.as_deref().unwrap_or("shelf") {
+        "shelf" => Workcell::shelf(
+            recorded,
+            frame.bin_id.unwrap_or('E'),
+            frame.bin_id.is_none().then(|| Vector3::from(shelf_bin_size_m)),
+        ),
+        "tote" => Workcell::tote(recorded, Vector3::from(tote_size_m)),
         other => bail!("environment {other:?}: the picking setup handles shelf bins and totes"),
-    };
-    // Until here `base_from_world` holds base_from_bin.
-    Ok(Workcell { base_from_world: cell.base_from_world * recorded.inverse(), ..cell })
-}
-
-impl Workcell {
-    /// The workcell with the container floor lowered under the objects
-    /// (`objects`: pixels of any object in `frame`, e.g. the perception's
-    /// non-background labels; at most [`MAX_FLOOR_SHIFT_M`]): recorded bin
-    /// poses are centimetres off (see `grasp_select::fit`). The robot's
-    /// view of the world moves with it, so the objects sit on its bin floor.
-    ///
-    /// # Errors
-    /// A mask of another size than the frame.
-    pub fn with_floor_under_objects(self, frame: &RecordedFrame, objects: &[f32]) -> anyhow::Result<Self> {
-        let (container, shift) = self.container.with_floor_under_objects(
-            &frame.depth,
-            objects,
-            &frame.cam,
-            &frame.world_from_camera,
-            MAX_FLOOR_SHIFT_M,
-        )?;
-        let moved = container.world_from_container.rotation * Vector3::new(0.0, 0.0, shift);
-        Ok(Workcell {
-            container,
-            base_from_world: self.base_from_world * Translation3::from(-moved),
-            floor_shift_m: self.floor_shift_m + shift,
-            ..self
-        })
     }
 }
 
@@ -242,17 +157,39 @@ pub struct PickResult {
     pub stages_ms: BTreeMap<String, f64>,
 }
 
-/// Everything [`pick`] computed, for reports and pictures.
-#[derive(Debug, Clone)]
+/// Everything a pick computed, for reports and pictures.
+#[derive(Debug)]
 pub struct PickTrace {
-    /// The frame.
-    pub frame: RecordedFrame,
-    /// Its prepared depth.
+    /// The prepared depth.
     pub depth: PreparedDepth,
     /// Perception output.
     pub perception: Perception,
-    /// The result.
-    pub result: PickResult,
+    /// The workcell (container floor fitted).
+    pub cell: Workcell,
+    /// The grasp and motion, or why there is none.
+    pub result: anyhow::Result<PickResult>,
+}
+
+/// One view to pick in.
+#[derive(Debug, Clone, Copy)]
+pub struct PickView<'a> {
+    /// Frame name for messages.
+    pub name: &'a str,
+    /// Frame number for the result.
+    pub frame: usize,
+    /// Colour.
+    pub rgb: &'a RgbImage,
+    /// Depth in the colour camera (0 = missing), before the fill.
+    pub depth: &'a DepthImage,
+    /// Per-pixel confidence of `depth` for the TGV fill (e.g. the fusion's;
+    /// `None` = 1 where measured).
+    pub weight: Option<&'a [f32]>,
+    /// Colour camera.
+    pub cam: &'a CameraIntrinsics,
+    /// Colour camera pose.
+    pub world_from_camera: Isometry3<f64>,
+    /// 0-based classes in the container (used when the setup is informed).
+    pub known: &'a [usize],
 }
 
 fn ms(t: Instant) -> f64 {
@@ -269,42 +206,94 @@ fn ms(t: Instant) -> f64 {
 /// collision-free motion.
 pub fn pick(models: &Models, dir: &Path, frame: usize, object: &str) -> anyhow::Result<PickTrace> {
     let setup = &models.manifest.setup;
-    if !setup.grasp {
-        bail!("setup {:?} plans no grasps (grasp = false)", setup.name);
-    }
-    let class = setup.classes.iter().position(|c| c == object).with_context(|| {
-        format!("unknown object {object:?}: the model's setup {:?} lists {} classes", setup.name, setup.classes.len())
-    })?;
-    let mut stages = BTreeMap::new();
-    let total = Instant::now();
+    let class = object_class(setup, object)?;
     let t = Instant::now();
     let rec = read_frame(dir, frame, &setup.classes)?;
-    stages.insert("load".to_owned(), ms(t));
+    let load_ms = ms(t);
     if setup.informed && !rec.known.contains(&class) {
         bail!("{object:?} is not in this container's object list ({}/cam.info.txt)", dir.display());
     }
     let cell = workcell(setup, &rec)?;
-    let depth = prepare_depth(setup, &rec.rgb, &rec.depth, None, &rec.cam)?;
+    let view = PickView {
+        name: &rec.name,
+        frame,
+        rgb: &rec.rgb,
+        depth: &rec.depth,
+        weight: None,
+        cam: &rec.cam,
+        world_from_camera: rec.world_from_camera,
+        known: &rec.known,
+    };
+    let mut trace = pick_view(models, &view, cell, object)?;
+    if let Ok(r) = &mut trace.result {
+        r.stages_ms.insert("load".to_owned(), load_ms);
+        *r.stages_ms.entry("total".to_owned()).or_default() += load_ms;
+    }
+    Ok(trace)
+}
+
+/// The class id of `object` in the setup.
+///
+/// # Errors
+/// A setup that plans no grasps; an object it does not list.
+pub fn object_class(setup: &Setup, object: &str) -> anyhow::Result<usize> {
+    if !setup.grasp {
+        bail!("setup {:?} plans no grasps (grasp = false)", setup.name);
+    }
+    setup.classes.iter().position(|c| c == object).with_context(|| {
+        format!("unknown object {object:?}: the model's setup {:?} lists {} classes", setup.name, setup.classes.len())
+    })
+}
+
+/// Picks `object` in `view` with the container `cell`: depth fill and
+/// encoding, perception, the container floor fitted under the perceived
+/// objects, grasp selection on the object's mask, reach and motion.
+///
+/// # Errors
+/// Errors before perception ends (bad images, an unknown object) are
+/// returned; later ones (object not found, no grasp, unreachable) are in
+/// [`PickTrace::result`], with the perception kept for pictures.
+pub fn pick_view(models: &Models, view: &PickView<'_>, cell: Workcell, object: &str) -> anyhow::Result<PickTrace> {
+    let setup = &models.manifest.setup;
+    let class = object_class(setup, object)?;
+    let mut stages = BTreeMap::new();
+    let total = Instant::now();
+    let depth = prepare_depth(setup, view.rgb, view.depth, view.weight, view.cam)?;
     stages.insert("fill".to_owned(), depth.fill_ms);
     stages.insert("encode".to_owned(), depth.encode_ms);
-    let perception = models.perceive(&rec.rgb, &depth, &rec.cam, setup.informed.then_some(rec.known.as_slice()))?;
+    let perception = models.perceive(view.rgb, &depth, view.cam, setup.informed.then_some(view.known))?;
     stages.insert("detector".to_owned(), perception.detector_ms);
     stages.insert("segmenter".to_owned(), perception.segmenter_ms);
     stages.insert("nets_parallel".to_owned(), perception.nets_ms);
     stages.insert("combine".to_owned(), perception.combine_ms);
     let objects: Vec<f32> = perception.labels.as_slice().iter().map(|&v| f32::from(u8::from(v > 0))).collect();
-    let cell = cell.with_floor_under_objects(&rec, &objects)?;
+    let cell = cell.with_floor_under_objects(view.depth, &objects, view.cam, &view.world_from_camera)?;
+    let result = grasp_and_reach(view, &depth, &perception, &cell, object, class, stages, total);
+    Ok(PickTrace { depth, perception, cell, result })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn grasp_and_reach(
+    view: &PickView<'_>,
+    depth: &PreparedDepth,
+    perception: &Perception,
+    cell: &Workcell,
+    object: &str,
+    class: usize,
+    mut stages: BTreeMap<String, f64>,
+    total: Instant,
+) -> anyhow::Result<PickResult> {
     let mask = perception.mask(class);
     let mask_pixels = mask.iter().filter(|&&m| m > 0.0).count();
     if mask_pixels == 0 {
-        bail!("{object:?} was not found in {}/{} (no pixel labelled as it)", dir.display(), rec.name);
+        bail!("{object:?} was not found in {} (no pixel labelled as it)", view.name);
     }
     let t = Instant::now();
     let input = grasp_select::GraspInput {
         mask: &mask,
         depth: &depth.depth,
-        intrinsics: &rec.cam,
-        world_from_camera: rec.world_from_camera,
+        intrinsics: view.cam,
+        world_from_camera: view.world_from_camera,
         container: &cell.container,
     };
     let candidates = grasp_select::select_grasps(
@@ -312,21 +301,21 @@ pub fn pick(models: &Models, dir: &Path, frame: usize, object: &str) -> anyhow::
         &grasp_select::ObjectSettings::apc2016(object),
         &grasp_select::GraspParams::default(),
     )
-    .with_context(|| format!("no grasp for {object:?} in {}", rec.name))?;
+    .with_context(|| format!("no grasp for {object:?} in {}", view.name))?;
     stages.insert("grasp".to_owned(), ms(t));
     let t = Instant::now();
-    let (reached, motion_s) = reach(&candidates, &cell)?;
+    let (reached, motion_s) = reach(&candidates, cell)?;
     stages.insert("ik_motion".to_owned(), ms(t));
     stages.insert("total".to_owned(), ms(total));
     let c = reached.candidate;
-    let p = rec.world_from_camera.inverse() * c.contact_world;
-    let px = rec.cam.project(&p).context("the grasp contact is behind the camera")?;
+    let p = view.world_from_camera.inverse() * c.contact_world;
+    let px = view.cam.project(&p).context("the grasp contact is behind the camera")?;
     let clamp = |v: f64, n: u32| (v.round().max(0.0) as u32).min(n - 1);
-    let result = PickResult {
+    Ok(PickResult {
         object: object.to_owned(),
-        frame,
+        frame: view.frame,
         grasp: GraspReport {
-            pixel: [clamp(px.x, rec.rgb.width()), clamp(px.y, rec.rgb.height())],
+            pixel: [clamp(px.x, view.rgb.width()), clamp(px.y, view.rgb.height())],
             contact_m: c.contact_world.coords.into(),
             approach: c.approach_world.into_inner().into(),
             heuristic: c.heuristic,
@@ -339,84 +328,5 @@ pub fn pick(models: &Models, dir: &Path, frame: usize, object: &str) -> anyhow::
         mask_pixels,
         floor_shift_m: cell.floor_shift_m,
         stages_ms: stages,
-    };
-    Ok(PickTrace { frame: rec, depth, perception, result })
-}
-
-/// The first of the best candidates with a reachable grasp pose and a
-/// collision-free motion from outside the container to it and back.
-fn reach(
-    candidates: &[grasp_select::GraspCandidate],
-    cell: &Workcell,
-) -> anyhow::Result<(grasp_select::reach::ReachableGrasp, f64)> {
-    let robot = Ur10Suction::new();
-    let model = RobotCollisionModel::new(&robot, 0.005)?;
-    let ik = RedundantIkParams::default();
-    let filter = grasp_select::reach::ReachFilter {
-        robot: &robot,
-        collision: &model,
-        scene: &cell.obstacles,
-        base_from_world: cell.base_from_world,
-        seed: ik.q_convenient,
-        ik: ik.clone(),
-        follow_sweep: true,
-    };
-    let usable: Vec<_> = candidates.iter().filter(|c| c.seals && c.clear).copied().collect();
-    let pool = if usable.is_empty() { candidates } else { &usable };
-    let reachable = grasp_select::reach::filter_reachable(&pool[..pool.len().min(4 * MOTION_TRIES)], &filter)
-        .context("the robot reaches none of the grasp candidates without collision")?;
-    let mut last_err = None;
-    for g in reachable.iter().take(MOTION_TRIES) {
-        match motion_for(&robot, &model, cell, g.q, &g.candidate) {
-            Ok(duration) => return Ok((*g, duration)),
-            Err(e) => last_err = Some(e),
-        }
-    }
-    Err(last_err.unwrap_or_else(|| anyhow::anyhow!("no candidate")))
-        .context("no collision-free motion into the container reaches a grasp")
-}
-
-/// Plans and checks out-of-container → grasp → out again; returns its duration, s.
-fn motion_for(
-    robot: &Ur10Suction,
-    model: &RobotCollisionModel,
-    cell: &Workcell,
-    q_grasp: Joints,
-    c: &grasp_select::GraspCandidate,
-) -> anyhow::Result<f64> {
-    let at_grasp = robot.fk(&q_grasp);
-    let finger_base = cell.base_from_world.rotation * c.finger_axis_world.into_inner();
-    let back = retreat_m(&cell.container, &c.contact_world, &c.finger_axis_world.into_inner());
-    let outside =
-        Isometry3::from_parts(Translation3::from(-finger_base * back), nalgebra::UnitQuaternion::identity()) * at_grasp;
-    let mut ik = RedundantIkParams::default();
-    ik.fixed_joints[FINGERTIP] = true;
-    let start = solve_redundant(robot, &IkTarget::Pose(outside), &q_grasp, &ik)
-        .context("no IK solution outside the container")?
-        .q;
-    let motion = Motion {
-        name: "pick".into(),
-        keyframes: vec![Keyframe::cartesian("approach", &at_grasp), Keyframe::cartesian("retreat", &outside)],
-    };
-    let traj = plan_motion(robot, &motion, &start, 100.0, &ik)?;
-    if let Some(hit) = check_trajectory(robot, model, &cell.obstacles, &traj)? {
-        bail!("the motion collides at {:.2} s: {:?}", hit.time, hit.collisions.first());
-    }
-    Ok(traj.duration())
-}
-
-/// Distance along −`finger` (world) from `contact` to beyond the
-/// container's opening, plus a margin.
-fn retreat_m(container: &grasp_select::Container, contact: &Point3<f64>, finger: &Vector3<f64>) -> f64 {
-    let local = container.world_from_container.inverse() * contact;
-    let out = container.world_from_container.inverse_transform_vector(&-finger);
-    let s = container.size_m;
-    let t = match container.kind {
-        // Opening at x = −d/2.
-        grasp_select::ContainerKind::Shelf if out.x < -1e-3 => (-0.5 * s.x - local.x) / out.x,
-        // Opening at the top, z = h.
-        grasp_select::ContainerKind::Tote if out.z > 1e-3 => (s.z - local.z) / out.z,
-        _ => s.norm(),
-    };
-    t.max(0.0) + CLEAR_OF_OPENING_M
+    })
 }

@@ -44,18 +44,19 @@ fn inputs() -> Option<PathBuf> {
     None
 }
 
-/// A copy of the recording with frame 7's colour image truncated.
-fn corrupt_copy(bin: &Path, to: &Path) {
+/// A copy of the recording with only `frames` (colour, depth, labels).
+fn copy_frames(bin: &Path, to: &Path, frames: &[usize]) {
     std::fs::create_dir_all(to.join("segm")).unwrap();
-    for e in std::fs::read_dir(bin).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_file() {
-            std::fs::copy(&p, to.join(p.file_name().unwrap())).unwrap();
+    std::fs::copy(bin.join("cam.info.txt"), to.join("cam.info.txt")).unwrap();
+    for f in frames {
+        for file in [
+            format!("frame-{f:06}.color.png"),
+            format!("frame-{f:06}.depth.png"),
+            format!("segm/frame-{f:06}.segm.png"),
+        ] {
+            std::fs::copy(bin.join(&file), to.join(&file)).unwrap();
         }
     }
-    let color = to.join("frame-000007.color.png");
-    let bytes = std::fs::read(&color).unwrap();
-    std::fs::write(&color, &bytes[..bytes.len() / 3]).unwrap();
 }
 
 #[test]
@@ -121,7 +122,31 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
     fails_with(&pick("7", chenille, b, m, "disaster"), "trained for setup \"picking\"");
     fails_with(&pick("7", chenille, b, b, "picking"), "not a trained model folder");
     let broken = tmp.join("corrupt");
-    corrupt_copy(&bin, &broken);
+    copy_frames(&bin, &broken, &[7]);
+    let color = broken.join("frame-000007.color.png");
+    let bytes = std::fs::read(&color).unwrap();
+    std::fs::write(&color, &bytes[..bytes.len() / 3]).unwrap();
     fails_with(&pick("7", chenille, broken.to_str().unwrap(), m, "picking"), "frame-000007");
+
+    // `clutter run` over a recording of the three held-out frames: labels, overlays, detections, figures.
+    let held_out = tmp.join("held-out");
+    copy_frames(&bin, &held_out, &[7, 8, 9]);
+    let run_out = tmp.join("run");
+    let (h, r) = (held_out.to_str().unwrap(), run_out.to_str().unwrap());
+    let o = clutter(&["run", "--setup", "picking", "--scene", h, "--model", m, "--out", r, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 3);
+    // Informed on its own training bin's other views: every object found.
+    assert!(v["figures"]["pixel_f1_combined"][0].as_f64().unwrap() > 0.6, "{v}");
+    for f in 7..10 {
+        let labels = run_out.join(format!("segm/frame-{f:06}.segm.png"));
+        let l = rgbd_fusion::io::read_gray8_png(&labels).unwrap();
+        assert!(l.data.iter().all(|&v| v % 6 == 0) && l.data.iter().any(|&v| v == 6 * 22), "{}", labels.display());
+        assert!(run_out.join(format!("overlay/frame-{f:06}.png")).is_file());
+    }
+    let dets: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_out.join("detections.json")).unwrap()).unwrap();
+    assert!(dets.as_array().unwrap().iter().any(|d| d["class"] == "kleenex_tissue_box"));
     std::fs::remove_dir_all(&tmp).ok();
 }

@@ -2,7 +2,7 @@
 
 #[test]
 fn reach_demo_enters_the_bin_without_collision() {
-    let r = clutter_pipeline::demo::run_reach_demo().unwrap();
+    let r = clutter_pipeline::checks::run_reach_demo().unwrap();
     assert!(r.collision_free);
     // The shipped motion goes 0.35 m past the point 0.10 m before the opening.
     assert!((r.max_depth_in_bin_m - 0.25).abs() < 1e-3, "{}", r.max_depth_in_bin_m);
@@ -17,14 +17,14 @@ fn reprojection_demo_on_shared_scene() {
         eprintln!("SKIPPED: shared data not found at {}", dir.display());
         return;
     }
-    let r = clutter_pipeline::demo::run_reprojection_demo(&dir).unwrap();
+    let r = clutter_pipeline::checks::run_reprojection_demo(&dir).unwrap();
     assert_eq!(r.frames, 10);
     assert!(r.stats.median_abs_m <= 0.005 && r.stats.coverage >= 0.8, "{:?}", r.stats);
 }
 
 #[test]
 fn perception_demo_fuses_fills_and_grasps() {
-    let r = clutter_pipeline::demo::run_perception_demo(3).unwrap();
+    let r = clutter_pipeline::checks::run_perception_demo(3).unwrap();
     assert!(r.fused_coverage > 0.8, "{r:?}");
     // Stereo between the colour cameras (one rotated 180°) finds the textured
     // parts; the synthetic scene's large untextured surfaces stay invalid.
