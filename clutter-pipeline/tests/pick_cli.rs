@@ -142,7 +142,7 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
     for f in 7..10 {
         let labels = run_out.join(format!("segm/frame-{f:06}.segm.png"));
         let l = rgbd_fusion::io::read_gray8_png(&labels).unwrap();
-        assert!(l.data.iter().all(|&v| v % 6 == 0) && l.data.iter().any(|&v| v == 6 * 22), "{}", labels.display());
+        assert!(l.data.iter().all(|&v| v % 6 == 0) && l.data.contains(&(6 * 22)), "{}", labels.display());
         assert!(run_out.join(format!("overlay/frame-{f:06}.png")).is_file());
     }
     let dets: serde_json::Value =

@@ -312,22 +312,15 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
 
 /// Colour with the label overlay (a colour per class) beside the ground truth.
 fn draw(dir: &Path, f: &Frame, labels: &rgbd_fusion::ClassMap) -> Result<()> {
-    use rgbd_fusion::viz::ramp_color;
+    use rgbd_fusion::viz::overlay_labels;
     std::fs::create_dir_all(dir)?;
     let (w, h) = (f.seg.rgb.width(), f.seg.rgb.height());
     let mut img = RgbImage::new_black(2 * w, h);
     for (half, map) in [labels, &f.seg.labels].into_iter().enumerate() {
+        let o = overlay_labels(&f.seg.rgb, map);
         for y in 0..h {
             for x in 0..w {
-                let c = f.seg.rgb.pixel(x, y).unwrap_or([0; 3]);
-                let k = map.get(x, y).unwrap_or(0);
-                let px = if k == 0 {
-                    c.map(|v| v / 2)
-                } else {
-                    let m = ramp_color((k as usize * 7 % 39) as f32 / 38.0);
-                    [0, 1, 2].map(|i| ((c[i] as u16 + 2 * m[i] as u16) / 3) as u8)
-                };
-                img.put_pixel(half as u32 * w + x, y, px);
+                img.put_pixel(half as u32 * w + x, y, o.pixel(x, y).unwrap_or([0; 3]));
             }
         }
     }
