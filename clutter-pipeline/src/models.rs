@@ -16,7 +16,7 @@ use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{DataSet, FrameRef};
-use crate::prepare::prepare_depth;
+use crate::prepare::{crop_view, prepare_depth};
 use crate::setup::Setup;
 
 /// The manifest's file name.
@@ -159,7 +159,21 @@ fn load_frame(setup: &Setup, f: &FrameRef, id: u64) -> anyhow::Result<TrainFrame
     let mut seg = seg_net::data::load_toolbox_frames(&f.dir, &setup.classes, range.clone()).with_context(what)?;
     let mut det =
         densecap_net::data::load_toolbox_frames(&f.dir, &setup.classes, range, false, id).with_context(what)?;
-    let (Some(seg), Some(mut det)) = (seg.pop(), det.pop()) else { bail!("{}: no labelled frame", what()) };
+    let (Some(mut seg), Some(mut det)) = (seg.pop(), det.pop()) else { bail!("{}: no labelled frame", what()) };
+    if let Some(c) = setup.crop {
+        (seg.rgb, seg.depth, seg.cam) = crop_view(setup, seg.rgb, seg.depth, seg.cam).with_context(what)?;
+        seg.labels = seg.labels.cropped(c)?;
+        (det.rgb, det.cam) = (seg.rgb.clone(), seg.cam);
+        let (dx, dy) = (c.x0 as f32, c.y0 as f32);
+        det.objects = det
+            .objects
+            .iter()
+            .map(|&(k, b)| {
+                (k, densecap_net::BoxXyxy::new(b.x0 - dx, b.y0 - dy, b.x1 - dx, b.y1 - dy).clip(c.width, c.height))
+            })
+            .filter(|(_, b)| b.is_valid())
+            .collect();
+    }
     let prepared = prepare_depth(setup, &seg.rgb, &seg.depth, None, &seg.cam).with_context(what)?;
     det.depth = prepared.depth;
     if setup.detector_config().depth.needs_hha() {
@@ -325,6 +339,7 @@ impl Models {
                 (m.classes != s.classes, "class list"),
                 (m.depth_encoding != s.depth_encoding, "depth encoding"),
                 (m.fill_depth != s.fill_depth, "depth fill"),
+                (m.crop != s.crop, "crop"),
                 (m.detector.longest_side_px != s.detector.longest_side_px, "detector input size"),
                 (m.detector.hha_concat != s.detector.hha_concat, "detector depth input"),
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),

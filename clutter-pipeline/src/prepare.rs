@@ -65,3 +65,22 @@ pub fn prepare_depth(
         .context("the setup's depth encoding gives no image")?;
     Ok(PreparedDepth { depth, image, fill_ms, encode_ms: t.elapsed().as_secs_f64() * 1e3 })
 }
+
+/// `rgb`, `depth` and `cam` cropped to the setup's crop (unchanged without one).
+///
+/// # Errors
+/// A crop that does not fit the image.
+pub fn crop_view(
+    setup: &Setup,
+    rgb: RgbImage,
+    depth: DepthImage,
+    cam: CameraIntrinsics,
+) -> anyhow::Result<(RgbImage, DepthImage, CameraIntrinsics)> {
+    let Some(c) = setup.crop else { return Ok((rgb, depth, cam)) };
+    let what = || format!("setup {:?}: crop {}x{}+{}+{}", setup.name, c.width, c.height, c.x0, c.y0);
+    Ok((
+        rgb.cropped(c).with_context(what)?,
+        depth.cropped(c).with_context(what)?,
+        cam.cropped(c.x0, c.y0, c.width, c.height).with_context(what)?,
+    ))
+}

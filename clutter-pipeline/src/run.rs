@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::dataset::DataSet;
 use crate::eval::{Figures, Scorer};
 use crate::models::{Models, load_frames};
-use crate::prepare::prepare_depth;
+use crate::prepare::{crop_view, prepare_depth};
 use crate::report::{detections_picture, labels_picture, save};
 
 /// One detection in `detections.json`.
@@ -69,6 +69,7 @@ pub fn run_recording(
         let rgb = scene.color(i).with_context(what)?;
         let depth = scene.registered_depth(i).with_context(what)?;
         let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
+        let (rgb, depth, cam) = crop_view(setup, rgb, depth, cam)?;
         let prepared = prepare_depth(setup, &rgb, &depth, None, &cam).with_context(what)?;
         let p = models.perceive(&rgb, &prepared, &cam, setup.informed.then_some(known.as_slice()))?;
         for (k, v) in [

@@ -106,6 +106,12 @@ pub struct Setup {
     pub classes: Vec<String>,
     /// Sensor rig.
     pub sensor: SensorKind,
+    /// Crop of the colour image and its registered depth applied before
+    /// everything else (the disaster setup's 1470 × 1035 centre of the
+    /// Kinect v2 image); `null` = the whole image. Label images written by
+    /// `clutter run` have the cropped size.
+    #[serde(default)]
+    pub crop: Option<rgbd_fusion::Crop>,
     /// Depth for both nets.
     pub depth_encoding: DepthEncoding,
     /// Fill missing depth by guided TGV before encoding it.
@@ -188,6 +194,14 @@ impl Setup {
                 }
             }
         }
+        if let Some(c) = self.crop
+            && (c.width == 0 || c.height == 0)
+        {
+            bail!("crop: {}x{} is empty", c.width, c.height);
+        }
+        if self.grasp && self.crop.is_some() {
+            bail!("crop: grasp planning works on the whole image (set crop to null or grasp to false)");
+        }
         if self.grasp && self.container == ContainerSetup::None {
             bail!("grasp = true needs a container (container.kind = \"from_scene\")");
         }
@@ -229,6 +243,8 @@ mod tests {
         let d = Setup::named("disaster").unwrap();
         assert_eq!(d.depth_encoding, DepthEncoding::Raw { min_m: 0.3, max_m: 3.0 });
         assert_eq!(d.detector.longest_side_px, 1470);
+        assert_eq!(d.crop, Some(rgbd_fusion::Crop { x0: 225, y0: 22, width: 1470, height: 1035 }));
+        assert_eq!(p.crop, None);
         let tools: Vec<&str> = scene_sim::objects::WORKBENCH_CLASSES.iter().map(|c| c.name).collect();
         assert_eq!(d.classes, tools);
         assert_eq!(d.seg_config().depth, seg_net::DepthInput::RawDepth { min_m: 0.3, max_m: 3.0 });

@@ -30,6 +30,14 @@ pub struct DepthImage {
 }
 
 impl DepthImage {
+    /// The sub-image `crop`.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a crop that is empty or leaves the image.
+    pub fn cropped(&self, crop: Crop) -> Result<Self> {
+        Ok(Self { width: crop.width, height: crop.height, data: crop.apply(&self.data, self.width, self.height, 1)? })
+    }
+
     /// An image with every pixel missing.
     pub fn zeros(width: u32, height: u32) -> Self {
         DepthImage { width, height, data: vec![0.0; width as usize * height as usize] }
@@ -183,6 +191,14 @@ pub struct ClassMap {
 }
 
 impl ClassMap {
+    /// The sub-image `crop`.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a crop that is empty or leaves the image.
+    pub fn cropped(&self, crop: Crop) -> Result<Self> {
+        Ok(Self { width: crop.width, height: crop.height, data: crop.apply(&self.data, self.width, self.height, 1)? })
+    }
+
     /// Wraps `width · height` class values.
     ///
     /// # Errors
@@ -252,6 +268,14 @@ pub struct RgbImage {
 }
 
 impl RgbImage {
+    /// The sub-image `crop`.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a crop that is empty or leaves the image.
+    pub fn cropped(&self, crop: Crop) -> Result<Self> {
+        Ok(Self { width: crop.width, height: crop.height, data: crop.apply(&self.data, self.width, self.height, 3)? })
+    }
+
     /// A black image.
     pub fn new_black(width: u32, height: u32) -> Self {
         RgbImage { width, height, data: vec![0; 3 * width as usize * height as usize] }
@@ -387,6 +411,47 @@ impl RgbdFrame {
     }
 }
 
+/// A crop rectangle: top-left pixel and size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Crop {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl Crop {
+    fn check(&self, width: u32, height: u32) -> Result<()> {
+        let fits = self.width > 0
+            && self.height > 0
+            && self.x0.checked_add(self.width).is_some_and(|e| e <= width)
+            && self.y0.checked_add(self.height).is_some_and(|e| e <= height);
+        if !fits {
+            return Err(RgbdError::InvalidArgument(format!(
+                "crop {}x{}+{}+{} does not fit in {width}x{height}",
+                self.width, self.height, self.x0, self.y0
+            )));
+        }
+        Ok(())
+    }
+
+    /// The rows of `data` (`channels` values per pixel, `width` pixels per row) inside the crop.
+    fn apply<T: Copy>(&self, data: &[T], width: u32, height: u32, channels: usize) -> Result<Vec<T>> {
+        self.check(width, height)?;
+        let (w, c) = (width as usize, channels);
+        let mut out = Vec::with_capacity(self.width as usize * self.height as usize * c);
+        for y in self.y0 as usize..(self.y0 + self.height) as usize {
+            let row = (y * w + self.x0 as usize) * c;
+            out.extend_from_slice(&data[row..row + self.width as usize * c]);
+        }
+        Ok(out)
+    }
+}
+
 pub(crate) fn check_len(what: &str, width: u32, height: u32, len: usize) -> Result<()> {
     let expected = width as usize * height as usize;
     if len != expected {
@@ -411,6 +476,19 @@ pub(crate) fn check_size(what: &str, expected: (u32, u32), found: (u32, u32)) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn crops_keep_the_pixels_and_reject_what_does_not_fit() {
+        let rgb = RgbImage::from_vec(3, 2, (0..18).collect()).unwrap();
+        let c = Crop { x0: 1, y0: 1, width: 2, height: 1 };
+        assert_eq!(rgb.cropped(c).unwrap().as_raw(), &[12, 13, 14, 15, 16, 17]);
+        let d = DepthImage::from_vec(3, 2, (0..6).map(|v| v as f32).collect()).unwrap();
+        assert_eq!(d.cropped(c).unwrap().as_slice(), &[4.0, 5.0]);
+        let l = ClassMap::new(3, 2, vec![0, 1, 2, 3, 4, 5]).unwrap();
+        assert_eq!(l.cropped(Crop { x0: 0, y0: 0, width: 1, height: 2 }).unwrap().as_slice(), &[0, 3]);
+        assert!(d.cropped(Crop { x0: 2, y0: 0, width: 2, height: 1 }).is_err());
+        assert!(d.cropped(Crop { x0: 0, y0: 0, width: 0, height: 1 }).is_err());
+    }
 
     #[test]
     fn depth_rejects_bad_values() {

@@ -79,7 +79,7 @@ pub mod viz;
 
 pub use camera::{BrownConrady, CameraIntrinsics};
 pub use error::{BoxedSource, Result, RgbdError};
-pub use image::{ClassMap, DepthImage, RgbImage, RgbdFrame, luma_bt601};
+pub use image::{ClassMap, Crop, DepthImage, RgbImage, RgbdFrame, luma_bt601};
 pub use pointcloud::PointCloud;
 pub use reproject::{ReprojectOptions, reproject_depth};
 
