@@ -11,7 +11,7 @@
 //! inference), [`perceive`] (detector ∥ segmenter, combination),
 //! [`workcell`] and [`pick`] (container placement, grasp, UR10 IK and a
 //! checked motion), [`synthetic`] (the dual-SR300 + stereo front end on
-//! scene-sim frames), [`run`], [`eval`], [`split`], [`bench`], [`demo`] and
+//! scene-sim frames), [`run`], [`eval`], [`split`], [`mod@bench`], [`demo`] and
 //! [`report`] (the `clutter` commands), [`checks`] (stage checks against
 //! known answers).
 //!

@@ -150,6 +150,9 @@ enum Command {
         /// Seed of the folds and the training.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Do not train on mirrored views.
+        #[arg(long)]
+        no_flips: bool,
         /// Folder for the per-fold models (default: a temporary one, removed after).
         #[arg(long)]
         work: Option<PathBuf>,
@@ -285,6 +288,7 @@ struct EvalArgs {
     data: PathBuf,
     folds: usize,
     informed: bool,
+    no_flips: bool,
     setup: String,
     detector_epochs: Option<usize>,
     segmenter_epochs: Option<usize>,
@@ -303,6 +307,7 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     opts.detector_epochs = a.detector_epochs.unwrap_or(opts.detector_epochs);
     opts.segmenter_epochs = a.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
     opts.seed = a.seed;
+    opts.flips = !a.no_flips;
     if let Some(w) = a.weights {
         opts.weights = w;
     }
@@ -505,6 +510,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             data,
             folds,
             informed,
+            no_flips,
             setup,
             detector_epochs,
             segmenter_epochs,
@@ -516,6 +522,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             data,
             folds,
             informed,
+            no_flips,
             setup,
             detector_epochs,
             segmenter_epochs,
