@@ -27,6 +27,8 @@ pub const MAX_FLOOR_SHIFT_M: f64 = 0.05;
 const FINGERTIP: usize = 7;
 /// How far beyond the container's opening the motion starts and ends, m.
 const CLEAR_OF_OPENING_M: f64 = 0.08;
+/// Pre-grasp distance back along the approach, m.
+pub const PRE_GRASP_M: f64 = 0.04;
 /// Reachable candidates tried for a collision-free motion.
 const MOTION_TRIES: usize = 5;
 
@@ -145,7 +147,11 @@ pub(crate) fn reach(
         .context("no collision-free motion into the container reaches a grasp")
 }
 
-/// Plans and checks out-of-container → grasp → out again; returns its duration, s.
+/// Plans and checks out-of-container → pre-grasp → grasp → pre-grasp →
+/// out again; returns its duration, s. The pre-grasp pose stands
+/// [`PRE_GRASP_M`] back along the approach (so a cup bent down onto a low
+/// object enters above the bin's front lip); when that motion is not free,
+/// the finger goes straight to the grasp along its axis.
 fn motion_for(
     robot: &Ur10Suction,
     model: &RobotCollisionModel,
@@ -155,23 +161,36 @@ fn motion_for(
 ) -> anyhow::Result<f64> {
     let at_grasp = robot.fk(&q_grasp);
     let finger_base = cell.base_from_world.rotation * c.finger_axis_world.into_inner();
-    let back = retreat_m(&cell.container, &c.contact_world, &c.finger_axis_world.into_inner());
-    let outside =
-        Isometry3::from_parts(Translation3::from(-finger_base * back), nalgebra::UnitQuaternion::identity()) * at_grasp;
+    let approach = c.approach_world.into_inner();
     let mut ik = RedundantIkParams::default();
     ik.fixed_joints[FINGERTIP] = true;
-    let start = solve_redundant(robot, &IkTarget::Pose(outside), &q_grasp, &ik)
-        .context("no IK solution outside the container")?
-        .q;
-    let motion = Motion {
-        name: "pick".into(),
-        keyframes: vec![Keyframe::cartesian("approach", &at_grasp), Keyframe::cartesian("retreat", &outside)],
-    };
-    let traj = plan_motion(robot, &motion, &start, 100.0, &ik)?;
-    if let Some(hit) = check_trajectory(robot, model, &cell.obstacles, &traj)? {
-        bail!("the motion collides at {:.2} s: {:?}", hit.time, hit.collisions.first());
+    let shift = |v: Vector3<f64>, pose: &Isometry3<f64>| Isometry3::from(Translation3::from(v)) * pose;
+    let mut last = None;
+    for pre_m in [PRE_GRASP_M, 0.0] {
+        let pre = shift(cell.base_from_world.rotation * (-approach * pre_m), &at_grasp);
+        let back = retreat_m(&cell.container, &(c.contact_world - approach * pre_m), &c.finger_axis_world.into_inner());
+        let outside = shift(-finger_base * back, &pre);
+        let attempt = || -> anyhow::Result<f64> {
+            let start = solve_redundant(robot, &IkTarget::Pose(outside), &q_grasp, &ik)
+                .context("no IK solution outside the container")?
+                .q;
+            let mut keyframes = vec![Keyframe::cartesian("approach", &pre)];
+            if pre_m > 0.0 {
+                keyframes.extend([Keyframe::cartesian("contact", &at_grasp), Keyframe::cartesian("lift", &pre)]);
+            }
+            keyframes.push(Keyframe::cartesian("retreat", &outside));
+            let traj = plan_motion(robot, &Motion { name: "pick".into(), keyframes }, &start, 100.0, &ik)?;
+            if let Some(hit) = check_trajectory(robot, model, &cell.obstacles, &traj)? {
+                bail!("the motion collides at {:.2} s: {:?}", hit.time, hit.collisions.first());
+            }
+            Ok(traj.duration())
+        };
+        match attempt() {
+            Ok(d) => return Ok(d),
+            Err(e) => last = Some(e),
+        }
     }
-    Ok(traj.duration())
+    Err(last.expect("two attempts"))
 }
 
 /// Distance along −`finger` (world) from `contact` to beyond the
