@@ -52,16 +52,7 @@ fn detect(
     let hha = config.depth.needs_hha().then_some(&depth.image);
     let features = models.extractor.extract(rgb, hha, false)?;
     let external = if config.depth.external_proposals {
-        let props = rgbd_fusion::proposals::rgbd_proposals(
-            rgb,
-            &depth.depth,
-            cam,
-            &rgbd_fusion::proposals::ProposalParams::default(),
-        )?;
-        props
-            .iter()
-            .map(|p| densecap_net::BoxXyxy::from_pixel_range(p.bbox[0], p.bbox[1], p.bbox[2], p.bbox[3]))
-            .collect()
+        densecap_net::eval::rgbd_proposal_boxes(rgb, &depth.depth, cam)?
     } else {
         Vec::new()
     };

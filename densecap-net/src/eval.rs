@@ -44,7 +44,20 @@ pub fn cache_frames(
 /// # Errors
 /// [`DetectError::Rgbd`] for inconsistent sizes or no depth.
 pub fn external_proposals(frame: &LabelledFrame) -> Result<Vec<BoxXyxy>, DetectError> {
-    let props = rgbd_proposals(&frame.rgb, &frame.depth, &frame.cam, &ProposalParams::default())?;
+    rgbd_proposal_boxes(&frame.rgb, &frame.depth, &frame.cam)
+}
+
+/// RGB-D segment proposals of colour `rgb` with registered `depth` as boxes
+/// (image pixels), with the default proposal parameters.
+///
+/// # Errors
+/// [`DetectError::Rgbd`] for inconsistent sizes or no depth.
+pub fn rgbd_proposal_boxes(
+    rgb: &rgbd_fusion::RgbImage,
+    depth: &rgbd_fusion::DepthImage,
+    cam: &rgbd_fusion::CameraIntrinsics,
+) -> Result<Vec<BoxXyxy>, DetectError> {
+    let props = rgbd_proposals(rgb, depth, cam, &ProposalParams::default())?;
     Ok(props.iter().map(|p| BoxXyxy::from_pixel_range(p.bbox[0], p.bbox[1], p.bbox[2], p.bbox[3])).collect())
 }
 
