@@ -194,31 +194,12 @@ pub(crate) fn random_conv(spec: ConvSpec, seed: u64, device: &Device) -> Conv2d 
     let fan_in = (shape[1] * shape[2] * shape[3]) as f32;
     let std = (2.0 / fan_in).sqrt();
     let n: usize = shape.iter().product();
-    let mut rng = SplitMix(seed);
-    let data: Vec<f32> = (0..n).map(|_| rng.normal() * std).collect();
+    let mut rng = <rand::rngs::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(seed);
+    let data: Vec<f32> =
+        (0..n).map(|_| rand::RngExt::sample::<f32, _>(&mut rng, rand_distr::StandardNormal) * std).collect();
     let w = Tensor::from_data(TensorData::new(data, shape), device);
     let b = Tensor::zeros([spec.c_out], device);
     make_conv(spec, w, Some(b))
-}
-
-/// Deterministic generator for initialisation (SplitMix64 + Box–Muller).
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self) -> f32 {
-        ((self.next_u64() >> 40) as f32 + 0.5) / (1u64 << 24) as f32
-    }
-    fn normal(&mut self) -> f32 {
-        let (u1, u2) = (self.uniform(), self.uniform());
-        (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
-    }
 }
 
 /// ReLU6.

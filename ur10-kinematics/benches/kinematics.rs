@@ -9,11 +9,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use ur10_kinematics::collision::KivaShelf;
 use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
 use ur10_kinematics::robot::Ur10Suction;
-use ur10_kinematics::sampling::{Rng, random_arm_joints, shelf_targets};
+use ur10_kinematics::sampling::{random_arm_joints, seeded_rng, shelf_targets};
 use ur10_kinematics::ur::UR10;
 
 fn benches(c: &mut Criterion) {
-    let mut rng = Rng::new(1);
+    let mut rng = seeded_rng(1);
     let qs: Vec<[f64; 6]> = (0..1024).map(|_| random_arm_joints(&mut rng)).collect();
     let poses: Vec<_> = qs.iter().map(|q| UR10.fk_rt(q)).collect();
     let mut i = 0;

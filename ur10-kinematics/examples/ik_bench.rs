@@ -18,7 +18,7 @@ use clap::Parser;
 use ur10_kinematics::collision::KivaShelf;
 use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
 use ur10_kinematics::robot::Ur10Suction;
-use ur10_kinematics::sampling::{Rng, random_arm_joints, shelf_targets};
+use ur10_kinematics::sampling::{random_arm_joints, seeded_rng, shelf_targets};
 use ur10_kinematics::ur::{UR10, wrap_angle};
 
 #[derive(Parser)]
@@ -45,7 +45,7 @@ use rgbd_fusion::metrics::percentile;
 
 fn main() {
     let args = Args::parse();
-    let mut rng = Rng::new(42);
+    let mut rng = seeded_rng(42);
     let qs: Vec<[f64; 6]> = (0..args.samples).map(|_| random_arm_joints(&mut rng)).collect();
     let targets: Vec<_> = qs.iter().map(|q| UR10.fk_rt(q)).collect();
 

@@ -1,7 +1,7 @@
 //! The ur_kinematics test set: all 5⁶ joint vectors over
 //! {−π, −π/2, 0, π/2, π} plus 10 000 random ones, FK → IK → FK.
 
-use ur10_kinematics::sampling::{Rng, random_arm_joints};
+use ur10_kinematics::sampling::{random_arm_joints, seeded_rng};
 use ur10_kinematics::ur::{UR10, wrap_angle};
 
 fn err(
@@ -49,7 +49,7 @@ fn grid_of_5_pow_6_round_trips() {
 
 #[test]
 fn random_joint_vectors_round_trip() {
-    let mut rng = Rng::new(3);
+    let mut rng = seeded_rng(3);
     let mut total = 0;
     for _ in 0..10_000 {
         total += check(&random_arm_joints(&mut rng), true);
