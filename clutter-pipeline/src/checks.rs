@@ -172,7 +172,7 @@ pub fn run_perception_demo(seed: u64) -> anyhow::Result<PerceptionReport> {
     let container = grasp_select::Container {
         world_from_container: scene.container.world_from_container,
         size_m: scene.container.size_m,
-        kind: grasp_select::ContainerKind::Shelf,
+        open_side: grasp_select::OpenSide::Front,
     };
     let input = grasp_select::GraspInput {
         mask: &mask,

@@ -60,7 +60,7 @@ impl Workcell {
             container: grasp_select::Container {
                 world_from_container: world_from_bin * Translation3::new(0.5 * size.x, 0.0, 0.0),
                 size_m: size,
-                kind: grasp_select::ContainerKind::Shelf,
+                open_side: grasp_select::OpenSide::Front,
             },
             base_from_world: bin.base_from_bin * world_from_bin.inverse(),
             obstacles: shelf.scene,
@@ -78,7 +78,7 @@ impl Workcell {
             container: grasp_select::Container {
                 world_from_container: world_from_tote,
                 size_m,
-                kind: grasp_select::ContainerKind::Tote,
+                open_side: grasp_select::OpenSide::Top,
             },
             base_from_world: base_from_tote * world_from_tote.inverse(),
             obstacles: tote(&base_from_tote, size_m, 0.01)?,
@@ -102,8 +102,14 @@ impl Workcell {
         cam: &CameraIntrinsics,
         world_from_camera: &Isometry3<f64>,
     ) -> anyhow::Result<Self> {
-        let (container, shift) =
-            self.container.with_floor_under_objects(depth, objects, cam, world_from_camera, MAX_FLOOR_SHIFT_M)?;
+        let (container, shift) = grasp_select::fit::floor_under_objects(
+            &self.container,
+            depth,
+            objects,
+            cam,
+            world_from_camera,
+            MAX_FLOOR_SHIFT_M,
+        )?;
         let moved = container.world_from_container.rotation * Vector3::new(0.0, 0.0, shift);
         Ok(Workcell {
             container,
@@ -199,11 +205,11 @@ fn retreat_m(container: &grasp_select::Container, contact: &Point3<f64>, finger:
     let local = container.world_from_container.inverse() * contact;
     let out = container.world_from_container.inverse_transform_vector(&-finger);
     let s = container.size_m;
-    let t = match container.kind {
+    let t = match container.open_side {
         // Opening at x = −d/2.
-        grasp_select::ContainerKind::Shelf if out.x < -1e-3 => (-0.5 * s.x - local.x) / out.x,
+        grasp_select::OpenSide::Front if out.x < -1e-3 => (-0.5 * s.x - local.x) / out.x,
         // Opening at the top, z = h.
-        grasp_select::ContainerKind::Tote if out.z > 1e-3 => (s.z - local.z) / out.z,
+        grasp_select::OpenSide::Top if out.z > 1e-3 => (s.z - local.z) / out.z,
         _ => s.norm(),
     };
     t.max(0.0) + CLEAR_OF_OPENING_M

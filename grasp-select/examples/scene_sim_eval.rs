@@ -28,13 +28,11 @@
 use std::time::Instant;
 
 use clap::Parser;
-use grasp_select::{
-    Container, ContainerKind, GraspCandidate, GraspError, GraspInput, GraspParams, ObjectSettings, select_grasps,
-};
+use grasp_select::{Container, GraspCandidate, GraspError, GraspInput, GraspParams, ObjectSettings, select_grasps};
 use nalgebra::{Point3, Vector3};
 use rgbd_fusion::{ReprojectOptions, reproject_depth};
 use scene_sim::render::{Rig, render, sample_view};
-use scene_sim::scene::{OpenSide, Scene, SceneKind, SceneObject};
+use scene_sim::scene::{Scene, SceneKind, SceneObject};
 use scene_sim::sensor::SensorParams;
 
 #[derive(Parser)]
@@ -280,7 +278,7 @@ fn main() {
         let container = Container {
             world_from_container: scene.container.world_from_container,
             size_m: scene.container.size_m,
-            kind: if scene.container.open_side == OpenSide::Front { ContainerKind::Shelf } else { ContainerKind::Tote },
+            open_side: scene.container.open_side,
         };
         for (o, t) in scene.objects.iter().zip(&u.objects) {
             if t.visible_fraction < 0.3 || n >= args.targets {

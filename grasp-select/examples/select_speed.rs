@@ -10,10 +10,10 @@
 use std::time::Instant;
 
 use clap::Parser;
-use grasp_select::{Container, ContainerKind, GraspInput, GraspParams, ObjectSettings, select_grasps};
+use grasp_select::{Container, GraspInput, GraspParams, ObjectSettings, select_grasps};
 use rgbd_fusion::CameraIntrinsics;
 use scene_sim::render::{Rig, render, sample_view};
-use scene_sim::scene::{OpenSide, Scene, SceneKind};
+use scene_sim::scene::{Scene, SceneKind};
 use scene_sim::sensor::SensorParams;
 
 #[derive(Parser)]
@@ -55,7 +55,7 @@ fn main() -> anyhow::Result<()> {
         let container = Container {
             world_from_container: scene.container.world_from_container,
             size_m: scene.container.size_m,
-            kind: if scene.container.open_side == OpenSide::Front { ContainerKind::Shelf } else { ContainerKind::Tote },
+            open_side: scene.container.open_side,
         };
         for (o, t) in scene.objects.iter().zip(&u.objects) {
             if t.visible_fraction < 0.3 {

@@ -74,7 +74,7 @@ pub mod settings;
 mod sweep;
 
 pub use error::{GraspError, Result};
-pub use select::{Container, ContainerKind, GraspCandidate, GraspInput, ScoreParts, evaluate_grasps, select_grasps};
+pub use select::{Container, GraspCandidate, GraspInput, OpenSide, ScoreParts, evaluate_grasps, select_grasps};
 pub use settings::{GraspParams, Heuristic, ObjectSettings};
 
 /// The README's examples, compiled and run as doc tests.

@@ -4,7 +4,7 @@
 
 use nalgebra::{Point3, Unit, Vector3};
 
-use crate::select::{ContainerKind, Ctx, GraspCandidate, ScoreParts};
+use crate::select::{Ctx, GraspCandidate, OpenSide, ScoreParts};
 use crate::settings::Heuristic;
 
 /// A proposed grasp before scoring: (heuristic, its rank in the object's
@@ -30,7 +30,7 @@ impl Ctx<'_> {
         // The end effector's preferred approach axes (container frame):
         // straight down, and into the shelf through its opening.
         let mut axes = vec![-Vector3::z_axis()];
-        if self.input.container.kind == ContainerKind::Shelf {
+        if self.input.container.open_side == OpenSide::Front {
             axes.push(Vector3::x_axis());
         }
         let max_tilt = params.max_axis_tilt_rad.cos();

@@ -9,12 +9,13 @@
 //! position and approach axis alone, roll and fingertip joint free.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+use rgbd_fusion::transform::isometry_is_finite;
 use ur10_kinematics::collision::{CollisionScene, RobotCollisionModel};
 use ur10_kinematics::redundant::{IkTarget, RedundantIkParams, solve_redundant};
 use ur10_kinematics::robot::{Joints, Ur10Suction};
 
 use crate::error::{GraspError, Result};
-use crate::select::{GraspCandidate, pose_is_finite};
+use crate::select::GraspCandidate;
 
 /// Index of the rotary fingertip joint (`suc_fingertip_joint`).
 const FINGERTIP: usize = 7;
@@ -68,7 +69,7 @@ pub struct ReachableGrasp {
 /// [`GraspError::Unreachable`] when none is reachable;
 /// [`GraspError::NonFinite`] for a NaN pose or seed.
 pub fn filter_reachable(candidates: &[GraspCandidate], filter: &ReachFilter<'_>) -> Result<Vec<ReachableGrasp>> {
-    if !pose_is_finite(&filter.base_from_world) || !filter.seed.iter().all(|v| v.is_finite()) {
+    if !isometry_is_finite(&filter.base_from_world) || !filter.seed.iter().all(|v| v.is_finite()) {
         return Err(GraspError::NonFinite("reach filter pose or seed".into()));
     }
     let mut out = Vec::new();

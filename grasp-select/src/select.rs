@@ -5,34 +5,17 @@ use nalgebra::{Isometry3, Point2, Point3, Unit, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::Cuboid;
 use rgbd_fusion::metrics::percentile;
+use rgbd_fusion::transform::isometry_is_finite;
+use rgbd_fusion::transform::to_parry_pose;
 use rgbd_fusion::{CameraIntrinsics, DepthImage};
 
 use crate::error::{GraspError, Result};
 use crate::pixels::PixelIndex;
 use crate::rank::{RawCandidate, Round};
 use crate::settings::{GraspParams, Heuristic, ObjectSettings};
+use crate::sweep::container_walls;
 
-/// Shelf bin or tote.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ContainerKind {
-    /// A shelf bin, open at its front (`−x` face of the container frame).
-    Shelf,
-    /// A tote, open at the top.
-    Tote,
-}
-
-/// The container: a box in world coordinates, origin at the centre of its
-/// floor, z up; a shelf bin is open towards `−x`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Container {
-    /// Pose of the container frame.
-    pub world_from_container: Isometry3<f64>,
-    /// Inner size (x, y, z), m.
-    pub size_m: Vector3<f64>,
-    /// Shelf or tote.
-    pub kind: ContainerKind,
-}
+pub use rgbd_fusion::container::{Container, OpenSide};
 
 /// The inputs of one selection.
 #[derive(Debug, Clone, Copy)]
@@ -185,7 +168,7 @@ impl Ctx<'_> {
     /// the normal's upward component to ≥ 0.
     pub(crate) fn approach_from_normal(&self, n_cont: Vector3<f64>) -> Option<Unit<Vector3<f64>>> {
         let mut n = n_cont;
-        if self.input.container.kind == ContainerKind::Shelf {
+        if self.input.container.open_side == OpenSide::Front {
             n.z = n.z.max(0.0);
         }
         Unit::try_new(-n, 1e-9)
@@ -255,20 +238,6 @@ impl Ctx<'_> {
     }
 }
 
-/// True when every translation and quaternion component is finite.
-pub(crate) fn pose_is_finite(iso: &Isometry3<f64>) -> bool {
-    iso.translation.vector.iter().chain(iso.rotation.coords.iter()).all(|v| v.is_finite())
-}
-
-fn to_pose(iso: &Isometry3<f64>) -> Pose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.coords;
-    Pose::from_parts(
-        Vector::new(t.x as f32, t.y as f32, t.z as f32),
-        parry3d::math::Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
-    )
-}
-
 /// Checks the input and builds the selection context: the eroded mask, the
 /// target's and the other objects' points, the container's walls, the
 /// heuristic order and the object height.
@@ -287,7 +256,7 @@ fn prepare<'a>(
     if input.mask.iter().any(|m| !m.is_finite()) {
         return Err(GraspError::NonFinite("mask".into()));
     }
-    if !pose_is_finite(&input.world_from_camera) || !pose_is_finite(&input.container.world_from_container) {
+    if !isometry_is_finite(&input.world_from_camera) || !isometry_is_finite(&input.container.world_from_container) {
         return Err(GraspError::NonFinite("pose".into()));
     }
     params.validate()?;
@@ -366,7 +335,7 @@ fn prepare<'a>(
     // the container, clear of its walls (which the capsule-vs-wall test
     // covers); points on or beyond the walls, floor, shelf ceiling, or in
     // front of a shelf bin's opening are the container or its surroundings.
-    let shelf = input.container.kind == ContainerKind::Shelf;
+    let shelf = input.container.open_side == OpenSide::Front;
     let front = if shelf { -half.x } else { -half.x + 0.01 };
     for y in (0..h).step_by(2) {
         for x in (0..w).step_by(2) {
@@ -392,18 +361,15 @@ fn prepare<'a>(
     }
     let mut hs: Vec<f64> = cloud.target.iter().map(|t| t.2.z).collect();
     let object_height = percentile(&mut hs, 0.9);
-    let order = object.heuristics.clone().unwrap_or_else(|| match input.container.kind {
-        ContainerKind::Shelf if object_height < params.low_object_m => vec![Heuristic::Top, Heuristic::Center],
-        ContainerKind::Shelf => vec![Heuristic::Center, Heuristic::Top],
-        ContainerKind::Tote => vec![Heuristic::Center, Heuristic::Top],
+    let order = object.heuristics.clone().unwrap_or_else(|| match input.container.open_side {
+        OpenSide::Front if object_height < params.low_object_m => vec![Heuristic::Top, Heuristic::Center],
+        OpenSide::Front | OpenSide::Top => vec![Heuristic::Center, Heuristic::Top],
     });
-    let walls = input
-        .container
-        .walls()
+    let walls = container_walls(input.container)
         .into_iter()
         .map(|(c, hh)| {
             (
-                to_pose(&Isometry3::from(nalgebra::Translation3::from(c))),
+                to_parry_pose(&Isometry3::from(nalgebra::Translation3::from(c))),
                 Cuboid::new(Vector::new(hh.x as f32, hh.y as f32, hh.z as f32)),
             )
         })

@@ -14,7 +14,7 @@ use nalgebra::{Point3, Unit, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::Capsule;
 
-use crate::select::{Container, ContainerKind, Ctx};
+use crate::select::{Container, Ctx, OpenSide};
 use crate::settings::GraspParams;
 
 /// Result of the clearance check of one candidate (container frame).
@@ -36,60 +36,55 @@ impl Clearance {
     }
 }
 
-impl Container {
-    /// Directions the finger may enter along (container frame), preferred
-    /// first: into the shelf bin through its opening (`+x`), down into the
-    /// tote (`−z`); then those axes tilted by `tilt` rad (shelf: yawed
-    /// left / right and pitched down; tote: towards each wall).
-    pub(crate) fn entry_axes(&self, tilt: f64) -> Vec<Unit<Vector3<f64>>> {
-        let main = match self.kind {
-            ContainerKind::Shelf => Vector3::x_axis(),
-            ContainerKind::Tote => -Vector3::z_axis(),
+/// Directions the finger may enter a container along (container frame),
+/// preferred first: into the shelf bin through its opening (`+x`), down into
+/// the tote (`−z`); then those axes tilted by `tilt` rad (shelf: yawed
+/// left / right and pitched down; tote: towards each wall).
+fn entry_axes(container: &Container, tilt: f64) -> Vec<Unit<Vector3<f64>>> {
+    let main = match container.open_side {
+        OpenSide::Front => Vector3::x_axis(),
+        OpenSide::Top => -Vector3::z_axis(),
+    };
+    let mut out = vec![main];
+    if tilt > 0.0 {
+        let (c, s) = (tilt.cos(), tilt.sin());
+        let tilted: Vec<Vector3<f64>> = match container.open_side {
+            OpenSide::Front => {
+                vec![Vector3::new(c, s, 0.0), Vector3::new(c, -s, 0.0), Vector3::new(c, 0.0, -s)]
+            }
+            OpenSide::Top => vec![
+                Vector3::new(s, 0.0, -c),
+                Vector3::new(-s, 0.0, -c),
+                Vector3::new(0.0, s, -c),
+                Vector3::new(0.0, -s, -c),
+            ],
         };
-        let mut out = vec![main];
-        if tilt > 0.0 {
-            let (c, s) = (tilt.cos(), tilt.sin());
-            let tilted: Vec<Vector3<f64>> = match self.kind {
-                ContainerKind::Shelf => {
-                    vec![Vector3::new(c, s, 0.0), Vector3::new(c, -s, 0.0), Vector3::new(c, 0.0, -s)]
-                }
-                ContainerKind::Tote => vec![
-                    Vector3::new(s, 0.0, -c),
-                    Vector3::new(-s, 0.0, -c),
-                    Vector3::new(0.0, s, -c),
-                    Vector3::new(0.0, -s, -c),
-                ],
-            };
-            out.extend(tilted.into_iter().map(Unit::new_normalize));
-        }
-        out
+        out.extend(tilted.into_iter().map(Unit::new_normalize));
     }
+    out
+}
 
-    /// Thin boxes of its walls (and the shelf's front lip), container frame:
-    /// `(centre, half extents)`.
-    pub(crate) fn walls(&self) -> Vec<(Vector3<f64>, Vector3<f64>)> {
-        let s = self.size_m;
-        let t = 0.01;
-        let mut w = vec![
-            (Vector3::new(0.0, 0.0, -0.5 * t), Vector3::new(0.5 * s.x + t, 0.5 * s.y + t, 0.5 * t)),
-            (Vector3::new(0.0, 0.5 * s.y + 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
-            (Vector3::new(0.0, -0.5 * s.y - 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
-            (Vector3::new(0.5 * s.x + 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)),
-        ];
-        match self.kind {
-            ContainerKind::Shelf => {
-                w.push((Vector3::new(0.0, 0.0, s.z + 0.5 * t), Vector3::new(0.5 * s.x, 0.5 * s.y, 0.5 * t)));
-                w.push((Vector3::new(-0.5 * s.x + 0.005, 0.0, 0.01), Vector3::new(0.005, 0.5 * s.y, 0.01)));
-            }
-            ContainerKind::Tote => {
-                w.push((
-                    Vector3::new(-0.5 * s.x - 0.5 * t, 0.0, 0.5 * s.z),
-                    Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z),
-                ));
-            }
+/// Thin boxes of a container's walls (and the shelf's front lip), container
+/// frame: `(centre, half extents)`.
+pub(crate) fn container_walls(container: &Container) -> Vec<(Vector3<f64>, Vector3<f64>)> {
+    let s = container.size_m;
+    let t = 0.01;
+    let mut w = vec![
+        (Vector3::new(0.0, 0.0, -0.5 * t), Vector3::new(0.5 * s.x + t, 0.5 * s.y + t, 0.5 * t)),
+        (Vector3::new(0.0, 0.5 * s.y + 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+        (Vector3::new(0.0, -0.5 * s.y - 0.5 * t, 0.5 * s.z), Vector3::new(0.5 * s.x, 0.5 * t, 0.5 * s.z)),
+        (Vector3::new(0.5 * s.x + 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)),
+    ];
+    match container.open_side {
+        OpenSide::Front => {
+            w.push((Vector3::new(0.0, 0.0, s.z + 0.5 * t), Vector3::new(0.5 * s.x, 0.5 * s.y, 0.5 * t)));
+            w.push((Vector3::new(-0.5 * s.x + 0.005, 0.0, 0.01), Vector3::new(0.005, 0.5 * s.y, 0.01)));
         }
-        w
+        OpenSide::Top => {
+            w.push((Vector3::new(-0.5 * s.x - 0.5 * t, 0.0, 0.5 * s.z), Vector3::new(0.5 * t, 0.5 * s.y, 0.5 * s.z)));
+        }
     }
+    w
 }
 
 /// Capsules of a swept volume (container frame): axis end points, radius.
@@ -114,7 +109,7 @@ impl Ctx<'_> {
         if p.max_bend_rad <= 0.0 {
             return out;
         }
-        for entry in container.entry_axes(p.max_entry_tilt_rad) {
+        for entry in entry_axes(container, p.max_entry_tilt_rad) {
             let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
             if bend <= 1e-3 || bend > p.max_bend_rad + 1e-9 {
                 continue;
@@ -122,9 +117,9 @@ impl Ctx<'_> {
             // Back along the entry axis until out of the container: through
             // the front plane of a shelf bin, above a tote's rim.
             let back = -entry.into_inner();
-            let t = match container.kind {
-                ContainerKind::Shelf => (b.x + 0.5 * container.size_m.x + 0.05) / (-back.x).max(1e-6),
-                ContainerKind::Tote => (container.size_m.z + 0.05 - b.z) / back.z.max(1e-6),
+            let t = match container.open_side {
+                OpenSide::Front => (b.x + 0.5 * container.size_m.x + 0.05) / (-back.x).max(1e-6),
+                OpenSide::Top => (container.size_m.z + 0.05 - b.z) / back.z.max(1e-6),
             };
             let exit = b + back * t.clamp(0.0, 2.0);
             out.push((vec![(start, b, r_cup), (b, exit, r_finger)], unset(entry, bend)));

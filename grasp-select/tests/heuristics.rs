@@ -4,7 +4,7 @@ mod common;
 
 use common::{exact_input, flat_box, mask_of, object, setup, setup_with};
 use grasp_select::{
-    Container, ContainerKind, GraspError, GraspInput, GraspParams, Heuristic, ObjectSettings, select_grasps,
+    Container, GraspError, GraspInput, GraspParams, Heuristic, ObjectSettings, OpenSide, select_grasps,
 };
 use nalgebra::{Isometry3, Point3, Vector3};
 use rgbd_fusion::DepthImage;
@@ -74,7 +74,7 @@ fn bad_inputs_are_errors() {
     let container = Container {
         world_from_container: Isometry3::identity(),
         size_m: Vector3::new(0.6, 0.4, 0.2),
-        kind: ContainerKind::Tote,
+        open_side: OpenSide::Top,
     };
     let p = GraspParams::default();
     let s = ObjectSettings::default();

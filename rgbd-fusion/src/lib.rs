@@ -62,6 +62,7 @@
 //! ```
 
 pub mod camera;
+pub mod container;
 pub mod datasets;
 mod error;
 pub mod fusion;
@@ -78,6 +79,7 @@ pub mod transform;
 pub mod viz;
 
 pub use camera::{BrownConrady, CameraIntrinsics};
+pub use container::{Container, OpenSide};
 pub use error::{BoxedSource, Result, RgbdError};
 pub use image::{ClassMap, Crop, DepthImage, RgbImage, RgbdFrame, luma_bt601};
 pub use pointcloud::PointCloud;

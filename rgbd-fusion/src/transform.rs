@@ -44,14 +44,32 @@ pub fn isometry_from_matrix(m: &Matrix4<f64>, what: &str) -> Result<Isometry3<f6
     ))
 }
 
-/// Checks that an isometry has only finite components.
+/// True when every translation and quaternion component of an isometry is
+/// finite: the one finiteness rule for poses in the perception crates.
+pub fn isometry_is_finite(iso: &Isometry3<f64>) -> bool {
+    iso.translation.vector.iter().chain(iso.rotation.coords.iter()).all(|v| v.is_finite())
+}
+
+/// An isometry as parry3d's pose type (f32; the quaternion renormalised
+/// after rounding), the one conversion at the parry3d boundary for the
+/// perception crates (feature `parry`).
+#[cfg(feature = "parry")]
+pub fn to_parry_pose(iso: &Isometry3<f64>) -> parry3d::math::Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    parry3d::math::Pose::from_parts(
+        parry3d::math::Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        parry3d::math::Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
+    )
+}
+
+/// Checks that an isometry has only finite components
+/// ([`isometry_is_finite`]).
 ///
 /// # Errors
 /// [`RgbdError::NonFinite`] naming `what`.
 pub fn check_isometry(iso: &Isometry3<f64>, what: &str) -> Result<()> {
-    let finite =
-        iso.translation.vector.iter().all(|v| v.is_finite()) && iso.rotation.coords.iter().all(|v| v.is_finite());
-    if finite { Ok(()) } else { Err(RgbdError::NonFinite { what: what.into() }) }
+    if isometry_is_finite(iso) { Ok(()) } else { Err(RgbdError::NonFinite { what: what.into() }) }
 }
 
 #[cfg(test)]

@@ -8,6 +8,9 @@ use std::sync::Arc;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::Cuboid;
+use rgbd_fusion::transform::to_parry_pose;
+
+pub use rgbd_fusion::container::{Container, OpenSide};
 
 use crate::mesh::Mesh;
 use crate::objects::{APC2016_CLASSES, Material, ObjectClass, WORKBENCH_CLASSES};
@@ -62,29 +65,6 @@ pub struct StaticPart {
     pub color: [f32; 3],
 }
 
-/// The container the objects are in: a box in world coordinates (origin at
-/// the centre of its floor, z up) and which side is open.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Container {
-    /// Pose of the container frame.
-    pub world_from_container: Isometry3<f64>,
-    /// Inner size (x, y, z), m.
-    pub size_m: Vector3<f64>,
-    /// Open side: `+x` front opening (shelf bin: x points into the bin from
-    /// the opening at x = −size/2), or `+z` top (tote, table).
-    pub open_side: OpenSide,
-}
-
-/// Which side of a [`Container`] is open.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum OpenSide {
-    /// The `−x` face (shelf bin opening towards the robot).
-    Front,
-    /// The `+z` face.
-    Top,
-}
-
 /// A generated scene.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -126,15 +106,6 @@ impl Placer {
             .iter()
             .any(|(p, o)| parry3d::query::intersection_test(pose, c, p, o).map(|r| r.intersecting).unwrap_or(true))
     }
-}
-
-fn to_pose(iso: &Isometry3<f64>) -> Pose {
-    let t = iso.translation.vector;
-    let q = iso.rotation.coords;
-    Pose::from_parts(
-        Vector::new(t.x as f32, t.y as f32, t.z as f32),
-        parry3d::math::Rotation::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32).normalize(),
-    )
 }
 
 /// Lowest point (world z) of an oriented box.
@@ -188,7 +159,7 @@ impl Scene {
         }
         for (c, h) in walls {
             placer.placed.push((
-                to_pose(&(cw * Translation3::from(c))),
+                to_parry_pose(&(cw * Translation3::from(c))),
                 Cuboid::new(Vector::new(h.x as f32, h.y as f32, h.z as f32)),
             ));
         }
@@ -207,7 +178,9 @@ impl Scene {
             let h = class.size_cm.map(|v| v as f64 * 0.005);
             let h = Vector3::new(h[0], h[1], h[2]);
             if let Some(pose) = place(&mut rng, &placer, &container, &h) {
-                placer.placed.push((to_pose(&pose), Cuboid::new(Vector::new(h.x as f32, h.y as f32, h.z as f32))));
+                placer
+                    .placed
+                    .push((to_parry_pose(&pose), Cuboid::new(Vector::new(h.x as f32, h.y as f32, h.z as f32))));
                 objects.push(SceneObject {
                     instance_id: instance,
                     class_id,
@@ -262,7 +235,7 @@ fn place(rng: &mut Rng, placer: &Placer, c: &Container, h: &Vector3<f64>) -> Opt
         // 1 mm clearance so that touching boxes never count as overlapping.
         let cub = Cuboid::new(Vector::new(h.x as f32 + 0.001, h.y as f32 + 0.001, h.z as f32 + 0.001));
         for _ in 0..80 {
-            if !placer.collides(&to_pose(&iso), &cub) {
+            if !placer.collides(&to_parry_pose(&iso), &cub) {
                 // Must stay below the container's top: a shelf bin's
                 // ceiling (rising in steps must not carry the object through
                 // it to rest on top), a tote's rim plus 5 cm of heap.
@@ -473,7 +446,7 @@ mod tests {
                 .iter()
                 .map(|o| {
                     (
-                        to_pose(&o.world_from_object),
+                        to_parry_pose(&o.world_from_object),
                         Cuboid::new(Vector::new(
                             o.half_extents_m.x as f32,
                             o.half_extents_m.y as f32,

@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
-use crate::error::{KinematicsError, Result};
+use crate::error::{KinematicsError, Result, pose_is_finite};
 
 /// Type of a movable joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,7 +95,7 @@ impl SerialChain {
         let mut joints = Vec::new();
         for j in path {
             let origin = urdf_origin(*j.origin.xyz, *j.origin.rpy);
-            if origin.translation.vector.iter().chain(origin.rotation.coords.iter()).any(|v| !v.is_finite()) {
+            if !pose_is_finite(&origin) {
                 return Err(KinematicsError::NonFinite(format!("origin of joint {:?}", j.name)));
             }
             let kind = match j.joint_type {

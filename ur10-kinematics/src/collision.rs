@@ -10,10 +10,13 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::SharedShape;
 
-use crate::error::{KinematicsError, Result};
+use crate::error::{KinematicsError, Result, pose_is_finite};
 use crate::robot::{Joints, Ur10Suction};
 
-/// Converts an isometry to parry's pose type (f32).
+/// Converts an isometry to parry's pose type (f32; the quaternion
+/// renormalised after rounding). The same rule as
+/// `rgbd_fusion::transform::to_parry_pose`, which the perception crates use;
+/// this crate keeps its own so the arm model needs no perception crate.
 pub fn to_parry_pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation.coords;
@@ -99,11 +102,7 @@ impl CollisionScene {
 }
 
 fn check_pose(p: &Isometry3<f64>, what: &str) -> Result<()> {
-    if p.translation.vector.iter().chain(p.rotation.coords.iter()).all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(KinematicsError::NonFinite(format!("pose of {what}")))
-    }
+    if pose_is_finite(p) { Ok(()) } else { Err(KinematicsError::NonFinite(format!("pose of {what}"))) }
 }
 
 /// One bin of a [`KivaShelf`].

@@ -55,5 +55,13 @@ pub enum KinematicsError {
     },
 }
 
+/// True when every translation and quaternion component of a pose is finite
+/// (the crate's one finiteness rule for poses; `rgbd_fusion::transform` has
+/// the same rule for the perception crates, which this crate does not
+/// depend on).
+pub(crate) fn pose_is_finite(p: &nalgebra::Isometry3<f64>) -> bool {
+    p.translation.vector.iter().chain(p.rotation.coords.iter()).all(|v| v.is_finite())
+}
+
 /// Shorthand for `Result<T, KinematicsError>`.
 pub type Result<T, E = KinematicsError> = std::result::Result<T, E>;

@@ -27,7 +27,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, SMatrix, SVector, Translation3, Unit, UnitQuaternion, Vector3};
 
-use crate::error::{KinematicsError, Result};
+use crate::error::{KinematicsError, Result, pose_is_finite};
 use crate::robot::{DOF, Joints, Ur10Suction};
 
 /// What the TCP must reach, in `base_link`.
@@ -124,7 +124,7 @@ pub struct RedundantIkSolution {
 
 fn check_target(t: &IkTarget) -> Result<()> {
     let finite = match t {
-        IkTarget::Pose(p) => p.translation.vector.iter().chain(p.rotation.coords.iter()).all(|v| v.is_finite()),
+        IkTarget::Pose(p) => pose_is_finite(p),
         IkTarget::PositionApproach { position, approach } => {
             position.coords.iter().chain(approach.iter()).all(|v| v.is_finite())
         }

@@ -62,8 +62,10 @@ pub fn shelf_targets(robot: &Ur10Suction, shelf: &KivaShelf, n: usize, seed: u64
         let tilt = UnitQuaternion::from_scaled_axis(
             tilt_axis.try_normalize(1e-9).unwrap_or(Vector3::x()) * rng.random_range(0.0..15f64.to_radians()),
         );
-        let roll =
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
+        let roll = UnitQuaternion::from_axis_angle(
+            &Vector3::z_axis(),
+            rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
+        );
         let pose = Isometry3::from_parts(Translation3::from(p.coords), tilt * base * roll);
         let q7 = rng.random_range(0.0..0.36);
         let q8 = if top { rng.random_range(1.2..std::f64::consts::FRAC_PI_2) } else { rng.random_range(0.0..0.4) };

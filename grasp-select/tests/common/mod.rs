@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use grasp_select::{Container, ContainerKind, GraspInput};
+use grasp_select::{Container, GraspInput, OpenSide};
 use nalgebra::{Isometry3, Point3, Vector3};
 use scene_sim::mesh::Mesh;
 use scene_sim::objects::Material;
@@ -51,7 +51,7 @@ pub fn setup_with(
     let container = Container {
         world_from_container: scene.container.world_from_container,
         size_m: scene.container.size_m,
-        kind: if kind == SceneKind::Shelf { ContainerKind::Shelf } else { ContainerKind::Tote },
+        open_side: if kind == SceneKind::Shelf { OpenSide::Front } else { OpenSide::Top },
     };
     (frame.units.into_iter().next().unwrap(), container, rig)
 }
