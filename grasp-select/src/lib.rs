@@ -42,7 +42,7 @@
 //!
 //! ## Example
 //! ```
-//! use grasp_select::{select_grasps, Container, ContainerKind, GraspInput, GraspParams, ObjectSettings};
+//! use grasp_select::{select_grasps, Container, GraspInput, GraspParams, ObjectSettings};
 //! use nalgebra::{Isometry3, Vector3};
 //! use rgbd_fusion::{CameraIntrinsics, DepthImage};
 //!
@@ -50,7 +50,7 @@
 //! let cam = CameraIntrinsics::new(600.0, 600.0, 159.5, 119.5, 320, 240)?;
 //! let world_from_camera = Isometry3::rotation(Vector3::new(std::f64::consts::PI, 0.0, 0.0)) ;
 //! let world_from_camera = Isometry3::translation(0.0, 0.0, 0.6) * world_from_camera;
-//! let container = Container { world_from_container: Isometry3::identity(), size_m: Vector3::new(0.6, 0.4, 0.2), kind: ContainerKind::Tote };
+//! let container = Container::tote(Isometry3::identity(), Vector3::new(0.6, 0.4, 0.2));
 //! // A 10 cm box top 5 cm above the floor in the middle of the image.
 //! let depth = DepthImage::from_fn(320, 240, |x, y| if (130..190).contains(&x) && (90..150).contains(&y) { 0.55 } else { 0.6 });
 //! let mask: Vec<f32> = (0..320 * 240).map(|i| { let (x, y) = (i % 320, i / 320); ((130..190).contains(&x) && (90..150).contains(&y)) as u8 as f32 }).collect();
