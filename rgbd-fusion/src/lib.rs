@@ -62,11 +62,13 @@
 //! ```
 
 pub mod camera;
+pub mod carry;
 pub mod container;
 pub mod datasets;
 mod error;
 pub mod fusion;
 pub mod hha;
+pub mod icp;
 mod image;
 pub mod io;
 pub mod metrics;

@@ -1,0 +1,328 @@
+//! Carrying pixel labels from labelled views of a static scene into other
+//! views: each target pixel with depth is back-projected, moved into every
+//! labelled view and takes the labels of the views that see that surface
+//! (their depth agrees at the projected pixel, so occluded and out-of-view
+//! points cast no vote); then [`snap_to_edges`] re-decides the uncertain
+//! pixels — near label edges, unseen, or disputed — by flooding from the
+//! certain ones along the weakest colour and depth edges.
+//!
+//! ```
+//! use nalgebra::Isometry3;
+//! use rgbd_fusion::carry::{CarryParams, SourceView, carry_labels};
+//! use rgbd_fusion::{CameraIntrinsics, ClassMap, DepthImage};
+//!
+//! // A wall 1 m away, its left half labelled 1 in the source view; the
+//! // target camera is the same camera moved 10 cm to the right.
+//! let cam = CameraIntrinsics::new(200.0, 200.0, 49.5, 39.5, 100, 80)?;
+//! let depth = DepthImage::from_fn(100, 80, |_, _| 1.0);
+//! let labels = ClassMap::new(100, 80, (0..8000).map(|i| u16::from(i % 100 < 50)).collect())?;
+//! let target_from_source = Isometry3::translation(-0.1, 0.0, 0.0);
+//! let source = SourceView { labels: &labels, depth: &depth, cam: &cam, target_from_source };
+//! let carried = carry_labels(&[source], &depth, &cam, &CarryParams::default())?;
+//! // The label edge moves 0.1 m · 200 px/m = 20 px to the left.
+//! assert_eq!(carried.labels.get(29, 40), Some(1));
+//! assert_eq!(carried.labels.get(30, 40), Some(0));
+//! // The right-most 20 columns were outside the source view.
+//! assert!(!carried.seen[40 * 100 + 85] && carried.seen[40 * 100 + 75]);
+//! # Ok::<(), rgbd_fusion::RgbdError>(())
+//! ```
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use nalgebra::{Isometry3, Point2};
+use rayon::prelude::*;
+
+use crate::camera::CameraIntrinsics;
+use crate::error::{Result, RgbdError};
+use crate::image::{ClassMap, DepthImage, RgbImage};
+use crate::transform::check_isometry;
+
+/// A labelled view and where its camera is relative to the target's.
+#[derive(Debug, Clone, Copy)]
+pub struct SourceView<'a> {
+    /// Its labels (0 = background, which votes too).
+    pub labels: &'a ClassMap,
+    /// Its depth, registered with the labels.
+    pub depth: &'a DepthImage,
+    /// Its camera.
+    pub cam: &'a CameraIntrinsics,
+    /// The source camera's pose in the target camera (e.g. refined by
+    /// [`crate::icp::align_depth`]).
+    pub target_from_source: Isometry3<f64>,
+}
+
+/// Parameters of [`carry_labels`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CarryParams {
+    /// A source sees a point when its depth at the projected pixel is
+    /// within this of the point's depth, m …
+    pub visibility_m: f64,
+    /// … plus this share of the depth (sensor noise grows with range).
+    pub visibility_rel: f64,
+}
+
+impl Default for CarryParams {
+    fn default() -> Self {
+        CarryParams { visibility_m: 0.01, visibility_rel: 0.01 }
+    }
+}
+
+/// Labels carried into a target view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CarriedLabels {
+    /// Per pixel the label most sources voted for (0 where none saw it).
+    pub labels: ClassMap,
+    /// True where at least one source saw the pixel's surface.
+    pub seen: Vec<bool>,
+    /// Share of the votes the winning label got (0 where unseen).
+    pub agreement: Vec<f32>,
+}
+
+impl CarriedLabels {
+    /// Share of the target's pixels with depth that some source saw.
+    pub fn seen_share(&self, depth: &DepthImage) -> f64 {
+        let with_depth = depth.as_slice().iter().filter(|&&z| z > 0.0).count();
+        self.seen.iter().filter(|&&s| s).count() as f64 / with_depth.max(1) as f64
+    }
+}
+
+/// Carries the labels of `sources` into the target view (`target_depth`
+/// seen by `target_cam`).
+///
+/// # Errors
+/// [`RgbdError::SizeMismatch`] when a depth image or label map does not fit
+/// its camera; [`RgbdError::NonFinite`] for a NaN pose or parameter;
+/// [`RgbdError::InvalidArgument`] when there is no source.
+pub fn carry_labels(
+    sources: &[SourceView<'_>],
+    target_depth: &DepthImage,
+    target_cam: &CameraIntrinsics,
+    params: &CarryParams,
+) -> Result<CarriedLabels> {
+    if sources.is_empty() {
+        return Err(RgbdError::InvalidArgument("carry_labels: no labelled view to carry from".into()));
+    }
+    if !(params.visibility_m.is_finite() && params.visibility_rel.is_finite())
+        || params.visibility_m < 0.0
+        || params.visibility_rel < 0.0
+    {
+        return Err(RgbdError::NonFinite { what: format!("carry parameters {params:?} (must be finite, ≥ 0)") });
+    }
+    target_depth.check_size(target_cam.width(), target_cam.height(), "target depth vs intrinsics")?;
+    let classes = sources.iter().map(|s| s.labels.max_class()).max().unwrap_or(0) as usize + 1;
+    let mut moves = Vec::with_capacity(sources.len());
+    for (i, s) in sources.iter().enumerate() {
+        s.depth.check_size(s.cam.width(), s.cam.height(), &format!("depth of source view {i} vs intrinsics"))?;
+        if (s.labels.width(), s.labels.height()) != (s.depth.width(), s.depth.height()) {
+            return Err(RgbdError::SizeMismatch {
+                what: format!("labels vs depth of source view {i}"),
+                expected_width: s.depth.width(),
+                expected_height: s.depth.height(),
+                found_width: s.labels.width(),
+                found_height: s.labels.height(),
+            });
+        }
+        check_isometry(&s.target_from_source, &format!("pose of source view {i}"))?;
+        moves.push(s.target_from_source.inverse());
+    }
+    let w = target_depth.width() as usize;
+    let per_pixel: Vec<(u16, bool, f32)> = target_depth
+        .as_slice()
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || vec![0u32; classes],
+            |votes, (i, &z)| {
+                if z <= 0.0 {
+                    return (0, false, 0.0);
+                }
+                votes.iter_mut().for_each(|v| *v = 0);
+                let p = target_cam.back_project(Point2::new((i % w) as f64, (i / w) as f64), f64::from(z));
+                let mut total = 0;
+                for (s, source_from_target) in sources.iter().zip(&moves) {
+                    if let Some(label) = seen_label(s, &(source_from_target * p), params) {
+                        votes[label as usize] += 1;
+                        total += 1;
+                    }
+                }
+                if total == 0 {
+                    return (0, false, 0.0);
+                }
+                let (best, n) = votes.iter().enumerate().max_by_key(|(k, n)| (**n, Reverse(*k))).unwrap_or((0, &0));
+                (best as u16, true, *n as f32 / total as f32)
+            },
+        )
+        .collect();
+    let labels = ClassMap::new(target_depth.width(), target_depth.height(), per_pixel.iter().map(|p| p.0).collect())?;
+    Ok(CarriedLabels {
+        labels,
+        seen: per_pixel.iter().map(|p| p.1).collect(),
+        agreement: per_pixel.iter().map(|p| p.2).collect(),
+    })
+}
+
+/// The source's label at a point (source camera frame) when it sees it.
+fn seen_label(s: &SourceView<'_>, p: &nalgebra::Point3<f64>, params: &CarryParams) -> Option<u16> {
+    let (u, v) = s.cam.pixel_index(s.cam.project(p)?)?;
+    let z = f64::from(s.depth.get(u, v)?);
+    let tol = params.visibility_m + params.visibility_rel * p.z;
+    (z > 0.0 && (z - p.z).abs() <= tol).then(|| s.labels.get(u, v)).flatten()
+}
+
+/// Parameters of [`snap_to_edges`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SnapParams {
+    /// Pixels within this many pixels of a carried label edge are
+    /// re-decided (the pose and depth errors the edge may carry).
+    pub band_px: usize,
+    /// Pixels whose label got less than this share of the votes are
+    /// re-decided.
+    pub min_agreement: f32,
+    /// Weight of a relative depth jump against a colour step: the edge cost
+    /// between neighbours is `‖ΔRGB‖ + depth_weight · |Δz| / z`.
+    pub depth_weight: f64,
+}
+
+impl Default for SnapParams {
+    fn default() -> Self {
+        SnapParams { band_px: 4, min_agreement: 0.75, depth_weight: 2000.0 }
+    }
+}
+
+/// The carried labels with their uncertain pixels — within `band_px` of a
+/// label edge, unseen by every source (including pixels without depth), or
+/// disputed — re-labelled by a seeded watershed: every uncertain pixel
+/// takes the label of the certain region it reaches over the lowest
+/// highest edge (colour step plus weighted depth jump), so label edges
+/// settle on the colour and depth edges nearest them.
+///
+/// # Errors
+/// [`RgbdError::SizeMismatch`] when colour, depth and labels differ in size.
+pub fn snap_to_edges(
+    carried: &CarriedLabels,
+    color: &RgbImage,
+    depth: &DepthImage,
+    params: &SnapParams,
+) -> Result<ClassMap> {
+    let (w, h) = (carried.labels.width() as usize, carried.labels.height() as usize);
+    for (what, size) in [("colour", (color.width(), color.height())), ("depth", (depth.width(), depth.height()))] {
+        if size != (w as u32, h as u32) {
+            return Err(RgbdError::SizeMismatch {
+                what: format!("{what} vs carried labels"),
+                expected_width: w as u32,
+                expected_height: h as u32,
+                found_width: size.0,
+                found_height: size.1,
+            });
+        }
+    }
+    let labels = carried.labels.as_slice();
+    let certain = certain_pixels(carried, w, h, params);
+    let (rgb, z) = (color.as_raw(), depth.as_slice());
+    let cost = |a: usize, b: usize| -> u32 {
+        let dc: f64 = (0..3).map(|k| (f64::from(rgb[3 * a + k]) - f64::from(rgb[3 * b + k])).powi(2)).sum::<f64>().sqrt();
+        let dz = if z[a] > 0.0 && z[b] > 0.0 { f64::from((z[a] - z[b]).abs() / z[a].min(z[b])) } else { 0.0 };
+        (dc + params.depth_weight * dz).round().min(f64::from(u32::MAX >> 1)) as u32
+    };
+    let mut out: Vec<Option<u16>> = (0..w * h).map(|i| certain[i].then_some(labels[i])).collect();
+    let mut heap = BinaryHeap::new();
+    let push_neighbours = |i: usize, level: u32, heap: &mut BinaryHeap<Reverse<(u32, usize, usize)>>, out: &[Option<u16>]| {
+        let (x, y) = (i % w, i / w);
+        let mut visit = |j: usize| {
+            if out[j].is_none() {
+                heap.push(Reverse((level.max(cost(i, j)), j, i)));
+            }
+        };
+        if x > 0 {
+            visit(i - 1);
+        }
+        if x + 1 < w {
+            visit(i + 1);
+        }
+        if y > 0 {
+            visit(i - w);
+        }
+        if y + 1 < h {
+            visit(i + w);
+        }
+    };
+    for i in 0..w * h {
+        if out[i].is_some() {
+            push_neighbours(i, 0, &mut heap, &out);
+        }
+    }
+    while let Some(Reverse((level, j, from))) = heap.pop() {
+        if out[j].is_some() {
+            continue;
+        }
+        out[j] = out[from];
+        push_neighbours(j, level, &mut heap, &out);
+    }
+    // No certain pixel at all: keep the carried labels.
+    ClassMap::new(w as u32, h as u32, out.iter().zip(labels).map(|(o, &l)| o.unwrap_or(l)).collect())
+}
+
+/// Seen, agreed pixels farther than `band_px` from a label edge.
+fn certain_pixels(carried: &CarriedLabels, w: usize, h: usize, params: &SnapParams) -> Vec<bool> {
+    let labels = carried.labels.as_slice();
+    let mut certain: Vec<bool> =
+        (0..w * h).map(|i| carried.seen[i] && carried.agreement[i] >= params.min_agreement).collect();
+    // Edge pixels: a 4-neighbour with another (seen) label.
+    let edge: Vec<bool> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let other = |j: usize| carried.seen[j] && labels[j] != labels[i];
+            carried.seen[i]
+                && ((x > 0 && other(i - 1))
+                    || (x + 1 < w && other(i + 1))
+                    || (y > 0 && other(i - w))
+                    || (y + 1 < h && other(i + w)))
+        })
+        .collect();
+    // Clear a (2·band + 1)² square around each edge pixel (separable
+    // distance-to-edge along rows then columns, Chebyshev).
+    let band = params.band_px;
+    let mut near_row = vec![false; w * h];
+    for y in 0..h {
+        let mut last: Option<usize> = None;
+        for x in 0..w {
+            if edge[y * w + x] {
+                last = Some(x);
+            }
+            if last.is_some_and(|l| x - l <= band) {
+                near_row[y * w + x] = true;
+            }
+        }
+        let mut next: Option<usize> = None;
+        for x in (0..w).rev() {
+            if edge[y * w + x] {
+                next = Some(x);
+            }
+            if next.is_some_and(|n| n - x <= band) {
+                near_row[y * w + x] = true;
+            }
+        }
+    }
+    for x in 0..w {
+        let mut last: Option<usize> = None;
+        for y in 0..h {
+            if near_row[y * w + x] {
+                last = Some(y);
+            }
+            if last.is_some_and(|l| y - l <= band) {
+                certain[y * w + x] = false;
+            }
+        }
+        let mut next: Option<usize> = None;
+        for y in (0..h).rev() {
+            if near_row[y * w + x] {
+                next = Some(y);
+            }
+            if next.is_some_and(|n| n - y <= band) {
+                certain[y * w + x] = false;
+            }
+        }
+    }
+    certain
+}
