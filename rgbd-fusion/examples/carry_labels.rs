@@ -17,7 +17,7 @@ use nalgebra::Isometry3;
 use rgbd_fusion::carry::{CarriedLabels, CarryParams, SnapParams, SourceView, carry_labels, snap_to_edges};
 use rgbd_fusion::datasets::apc::ApcScene;
 use rgbd_fusion::icp::{IcpFrame, IcpParams, align_frames};
-use rgbd_fusion::{CameraIntrinsics, ClassMap, DepthImage, RgbImage, viz};
+use rgbd_fusion::{CameraIntrinsics, ClassMap, DepthImage, ReprojectOptions, RgbImage, reproject_depth, viz};
 
 #[derive(Parser)]
 #[command(about = "Carry labels between the frames of an APC toolbox scene and score them")]
@@ -31,6 +31,10 @@ struct Args {
     /// Frames to carry into (their own labels are only used for scoring).
     #[arg(long, default_value = "5-9")]
     to: String,
+    /// Use the toolbox's registered depth instead of reprojecting the raw
+    /// depth (`raw/`) with crack filling, which leaves fewer holes.
+    #[arg(long)]
+    registered_depth: bool,
     /// Write the carried labels of each target frame as PNG overlays here.
     #[arg(long)]
     save_png: Option<PathBuf>,
@@ -56,11 +60,17 @@ struct Frame {
     world_from_camera: Isometry3<f64>,
 }
 
-fn load(scene: &ApcScene, i: usize) -> anyhow::Result<Frame> {
+fn load(scene: &ApcScene, i: usize, registered: bool) -> anyhow::Result<Frame> {
     let color = scene.color(i)?;
-    let depth = scene.registered_depth(i)?;
     let labels = scene.class_labels(i, 42)?;
     let cam = scene.color_intrinsics(color.width(), color.height())?;
+    let depth = if registered {
+        scene.registered_depth(i)?
+    } else {
+        let raw = scene.raw_depth(i)?;
+        let depth_cam = scene.depth_intrinsics(raw.width(), raw.height())?;
+        reproject_depth(&raw, &depth_cam, &cam, &scene.info().color_from_depth, &ReprojectOptions::default())?
+    };
     let name = &scene.frames()[i];
     let world_from_camera =
         *scene.info().camera_pose(name).with_context(|| format!("cam.info.txt has no camera pose for {name}"))?;
@@ -103,7 +113,8 @@ fn main() -> anyhow::Result<()> {
     if from.is_empty() || to.is_empty() {
         bail!("--from and --to must name frames");
     }
-    let load_all = |ids: &[usize]| ids.iter().map(|&i| load(&scene, i)).collect::<anyhow::Result<Vec<_>>>();
+    let load_all =
+        |ids: &[usize]| ids.iter().map(|&i| load(&scene, i, args.registered_depth)).collect::<anyhow::Result<Vec<_>>>();
     let (sources, targets) = (load_all(&from)?, load_all(&to)?);
     let classes: Vec<u16> = {
         let mut c: Vec<u16> = targets.iter().flat_map(|f| f.labels.as_slice().iter().copied()).collect();
@@ -118,16 +129,18 @@ fn main() -> anyhow::Result<()> {
     let modes = ["recorded poses", "recorded + snap", "ICP", "ICP + snap"];
     let mut tallies = vec![vec![Tally::default(); n_classes]; modes.len()];
     let mut ms = Vec::new();
+    let mut kept_initial = Vec::new();
     for (ti, t) in targets.iter().enumerate() {
         let start = Instant::now();
         let target_frame = IcpFrame::new(&t.depth, &t.cam, icp.normal_radius)?;
         let recorded: Vec<Isometry3<f64>> =
             sources.iter().map(|s| t.world_from_camera.inverse() * s.world_from_camera).collect();
-        let refined: Vec<Isometry3<f64>> = source_frames
-            .iter()
-            .zip(&recorded)
-            .map(|(s, init)| Ok(align_frames(s, &target_frame, init, &icp)?.target_from_source))
-            .collect::<anyhow::Result<_>>()?;
+        let mut refined = Vec::new();
+        for (s, init) in source_frames.iter().zip(&recorded) {
+            let fit = align_frames(s, &target_frame, init, &icp)?;
+            kept_initial.push(fit.kept_initial);
+            refined.push(fit.target_from_source);
+        }
         let views = |poses: &[Isometry3<f64>]| -> Vec<SourceView<'_>> {
             sources
                 .iter()
@@ -157,8 +170,6 @@ fn main() -> anyhow::Result<()> {
             rgbd_fusion::io::write_rgb_png(dir.join(format!("carried-{}.png", to[ti])), &out)?;
         }
     }
-    let names = &scene.info().objects;
-    let _ = names;
     println!("| mode | {} | mean |", classes.iter().map(|k| format!("class {k}")).collect::<Vec<_>>().join(" | "));
     println!("|---|{}---|", "---|".repeat(classes.len()));
     for (m, mode) in modes.iter().enumerate() {
@@ -179,6 +190,8 @@ fn main() -> anyhow::Result<()> {
         })
         .collect();
     println!("| seen share of the object's pixels (ICP) | {} | |", seen.join(" | "));
+    let kept = kept_initial.iter().filter(|&&k| k).count();
+    println!("ICP kept the recorded pose for {kept} of {} frame pairs", kept_initial.len());
     ms.sort_by(f64::total_cmp);
     println!("ms per carried frame (ICP × {} + carry + snap): median {:.0}", sources.len(), ms[ms.len() / 2]);
     Ok(())

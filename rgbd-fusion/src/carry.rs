@@ -3,8 +3,8 @@
 //! labelled view and takes the labels of the views that see that surface
 //! (their depth agrees at the projected pixel, so occluded and out-of-view
 //! points cast no vote); then [`snap_to_edges`] re-decides the uncertain
-//! pixels — near label edges, unseen, or disputed — by flooding from the
-//! certain ones along the weakest colour and depth edges.
+//! pixels — near label edges, unseen, or disputed — by a geodesic flood
+//! from the certain ones that stops at colour and depth edges.
 //!
 //! ```
 //! use nalgebra::Isometry3;
@@ -192,10 +192,12 @@ impl Default for SnapParams {
 
 /// The carried labels with their uncertain pixels — within `band_px` of a
 /// label edge, unseen by every source (including pixels without depth), or
-/// disputed — re-labelled by a seeded watershed: every uncertain pixel
-/// takes the label of the certain region it reaches over the lowest
-/// highest edge (colour step plus weighted depth jump), so label edges
-/// settle on the colour and depth edges nearest them.
+/// disputed — re-labelled by a geodesic flood from the certain pixels:
+/// every uncertain pixel takes the label of the certain region it reaches
+/// along the cheapest path, a path costing the sum of its colour steps,
+/// weighted relative depth jumps and a small cost per step, so label edges
+/// settle on the colour and depth edges nearest them and unseen areas take
+/// the nearest region they are not cut off from.
 ///
 /// # Errors
 /// [`RgbdError::SizeMismatch`] when colour, depth and labels differ in size.
@@ -221,32 +223,34 @@ pub fn snap_to_edges(
     let certain = certain_pixels(carried, w, h, params);
     let (rgb, z) = (color.as_raw(), depth.as_slice());
     let cost = |a: usize, b: usize| -> u32 {
-        let dc: f64 = (0..3).map(|k| (f64::from(rgb[3 * a + k]) - f64::from(rgb[3 * b + k])).powi(2)).sum::<f64>().sqrt();
+        let dc: f64 =
+            (0..3).map(|k| (f64::from(rgb[3 * a + k]) - f64::from(rgb[3 * b + k])).powi(2)).sum::<f64>().sqrt();
         let dz = if z[a] > 0.0 && z[b] > 0.0 { f64::from((z[a] - z[b]).abs() / z[a].min(z[b])) } else { 0.0 };
         (dc + params.depth_weight * dz).round().min(f64::from(u32::MAX >> 1)) as u32
     };
     let mut out: Vec<Option<u16>> = (0..w * h).map(|i| certain[i].then_some(labels[i])).collect();
     let mut heap = BinaryHeap::new();
-    let push_neighbours = |i: usize, level: u32, heap: &mut BinaryHeap<Reverse<(u32, usize, usize)>>, out: &[Option<u16>]| {
-        let (x, y) = (i % w, i / w);
-        let mut visit = |j: usize| {
-            if out[j].is_none() {
-                heap.push(Reverse((level.max(cost(i, j)), j, i)));
+    let push_neighbours =
+        |i: usize, level: u32, heap: &mut BinaryHeap<Reverse<(u32, usize, usize)>>, out: &[Option<u16>]| {
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if out[j].is_none() {
+                    heap.push(Reverse((level.saturating_add(cost(i, j)).saturating_add(STEP_COST), j, i)));
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
             }
         };
-        if x > 0 {
-            visit(i - 1);
-        }
-        if x + 1 < w {
-            visit(i + 1);
-        }
-        if y > 0 {
-            visit(i - w);
-        }
-        if y + 1 < h {
-            visit(i + w);
-        }
-    };
     for i in 0..w * h {
         if out[i].is_some() {
             push_neighbours(i, 0, &mut heap, &out);
@@ -262,6 +266,10 @@ pub fn snap_to_edges(
     // No certain pixel at all: keep the carried labels.
     ClassMap::new(w as u32, h as u32, out.iter().zip(labels).map(|(o, &l)| o.unwrap_or(l)).collect())
 }
+
+/// Cost of every step of the flood, so that of two equally easy ways the
+/// shorter wins.
+const STEP_COST: u32 = 4;
 
 /// Seen, agreed pixels farther than `band_px` from a label edge.
 fn certain_pixels(carried: &CarriedLabels, w: usize, h: usize, params: &SnapParams) -> Vec<bool> {
@@ -325,4 +333,91 @@ fn certain_pixels(carried: &CarriedLabels, w: usize, h: usize, params: &SnapPara
         }
     }
     certain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> CameraIntrinsics {
+        CameraIntrinsics::new(200.0, 200.0, 49.5, 39.5, 100, 80).unwrap()
+    }
+
+    #[test]
+    fn occluded_surfaces_cast_no_vote() {
+        // Source: a wall at 1 m, all labelled 2. Target: the same camera,
+        // with a box at 0.6 m covering columns 40..60 that the source never
+        // saw (so those pixels stay unseen, not labelled 2).
+        let c = cam();
+        let wall = DepthImage::from_fn(100, 80, |_, _| 1.0);
+        let labels = ClassMap::new(100, 80, vec![2; 8000]).unwrap();
+        let target = DepthImage::from_fn(100, 80, |u, _| if (40..60).contains(&u) { 0.6 } else { 1.0 });
+        let s = SourceView { labels: &labels, depth: &wall, cam: &c, target_from_source: Isometry3::identity() };
+        let out = carry_labels(&[s], &target, &c, &CarryParams::default()).unwrap();
+        assert_eq!(out.labels.get(20, 40), Some(2));
+        assert!(out.seen[40 * 100 + 20] && !out.seen[40 * 100 + 50]);
+        assert_eq!(out.labels.get(50, 40), Some(0));
+        assert!((out.seen_share(&target) - 0.8).abs() < 1e-9);
+        // Two sources that disagree: agreement one half.
+        let other = ClassMap::new(100, 80, vec![1; 8000]).unwrap();
+        let s2 = SourceView { labels: &other, ..s };
+        let out = carry_labels(&[s, s2], &wall, &c, &CarryParams::default()).unwrap();
+        assert_eq!(out.agreement[0], 0.5);
+    }
+
+    #[test]
+    fn snapping_moves_a_shifted_edge_onto_the_colour_edge() {
+        // Colour edge at column 50; the carried label edge 3 px off, at 47.
+        let c = cam();
+        let depth = DepthImage::from_fn(100, 80, |_, _| 1.0);
+        let color = RgbImage::from_vec(
+            100,
+            80,
+            (0..8000).flat_map(|i| if i % 100 < 50 { [200, 40, 40] } else { [40, 40, 200] }).collect(),
+        )
+        .unwrap();
+        let labels = ClassMap::new(100, 80, (0..8000).map(|i| u16::from(i % 100 < 47)).collect()).unwrap();
+        let s = SourceView { labels: &labels, depth: &depth, cam: &c, target_from_source: Isometry3::identity() };
+        let carried = carry_labels(&[s], &depth, &c, &CarryParams::default()).unwrap();
+        let snapped = snap_to_edges(&carried, &color, &depth, &SnapParams::default()).unwrap();
+        for y in 0..80 {
+            assert_eq!(snapped.get(49, y), Some(1), "row {y}");
+            assert_eq!(snapped.get(50, y), Some(0), "row {y}");
+        }
+        // Unseen pixels (no depth) are filled from their region.
+        let mut holes = depth.clone();
+        for y in 10..20 {
+            for x in 10..20 {
+                holes.set(x, y, 0.0).unwrap();
+            }
+        }
+        let carried = carry_labels(&[s], &holes, &c, &CarryParams::default()).unwrap();
+        assert_eq!(carried.labels.get(15, 15), Some(0));
+        let snapped = snap_to_edges(&carried, &color, &holes, &SnapParams::default()).unwrap();
+        assert_eq!(snapped.get(15, 15), Some(1));
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let c = cam();
+        let depth = DepthImage::from_fn(100, 80, |_, _| 1.0);
+        let labels = ClassMap::background(100, 80);
+        let p = CarryParams::default();
+        assert!(matches!(carry_labels(&[], &depth, &c, &p), Err(RgbdError::InvalidArgument(_))));
+        let s = SourceView { labels: &labels, depth: &depth, cam: &c, target_from_source: Isometry3::identity() };
+        let small = ClassMap::background(50, 40);
+        let bad = SourceView { labels: &small, ..s };
+        assert!(matches!(carry_labels(&[bad], &depth, &c, &p), Err(RgbdError::SizeMismatch { .. })));
+        let mut nan = s;
+        nan.target_from_source.translation.vector.y = f64::NAN;
+        assert!(matches!(carry_labels(&[nan], &depth, &c, &p), Err(RgbdError::NonFinite { .. })));
+        let neg = CarryParams { visibility_m: -1.0, ..p };
+        assert!(carry_labels(&[s], &depth, &c, &neg).is_err());
+        let carried = carry_labels(&[s], &depth, &c, &p).unwrap();
+        let color = RgbImage::new_black(10, 10);
+        assert!(matches!(
+            snap_to_edges(&carried, &color, &depth, &SnapParams::default()),
+            Err(RgbdError::SizeMismatch { .. })
+        ));
+    }
 }

@@ -10,25 +10,26 @@
 //! carrying labels between views.
 //!
 //! ```
-//! use nalgebra::{Isometry3, Point2, Vector3};
+//! use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
 //! use rgbd_fusion::icp::{IcpParams, align_depth};
 //! use rgbd_fusion::{CameraIntrinsics, DepthImage};
 //!
-//! // A camera looking into the corner of a box (the planes x = 0.4 m,
-//! // y = 0.3 m and z = 1 m of the target camera's frame).
+//! // Looking into the corner of a box: the planes x = y = z = 0.5 m of a
+//! // scene frame, the target camera at its origin looking along (1, 1, 1).
 //! let cam = CameraIntrinsics::new(300.0, 300.0, 79.5, 59.5, 160, 120)?;
-//! let render = |target_from_camera: Isometry3<f64>| {
+//! let look = UnitQuaternion::rotation_between(&Vector3::z(), &Vector3::new(1.0, 1.0, 1.0)).unwrap();
+//! let scene_from_target = Isometry3::from_parts(Translation3::identity(), look);
+//! let render = |scene_from_camera: Isometry3<f64>| {
 //!     DepthImage::from_fn(160, 120, |u, v| {
 //!         let ray = cam.ray(Point2::new(u.into(), v.into())).unwrap(); // z = 1
-//!         let (o, d) = (target_from_camera.translation.vector, target_from_camera.rotation * ray);
-//!         let hits = (0..3).map(|k| ([0.4, 0.3, 1.0][k] - o[k]) / d[k]);
+//!         let (o, d) = (scene_from_camera.translation.vector, scene_from_camera.rotation * ray);
+//!         let hits = (0..3).map(|k| (0.5 - o[k]) / d[k]);
 //!         hits.filter(|t| *t > 0.0).fold(f64::INFINITY, f64::min) as f32
 //!     })
 //! };
-//! let target = render(Isometry3::identity());
 //! // The source camera is 2 cm and 1.5 degrees off from the target's.
 //! let truth = Isometry3::new(Vector3::new(0.02, -0.01, 0.005), Vector3::new(0.0, 0.026, 0.0));
-//! let source = render(truth);
+//! let (target, source) = (render(scene_from_target), render(scene_from_target * truth));
 //! let fit = align_depth(&source, &cam, &target, &cam, &Isometry3::identity(), &IcpParams::default())?;
 //! let error_m = (fit.target_from_source.translation.vector - truth.translation.vector).norm();
 //! assert!(error_m < 1e-3, "{error_m} m");
@@ -127,6 +128,12 @@ pub struct IcpResult {
     pub overlap: f64,
     /// Root-mean-square point-to-plane distance of the last pairs, m.
     pub rms_m: f64,
+    /// True when the refined pose agreed with the target's depth less
+    /// than the initial one did (fewer sampled points within
+    /// `min_distance_m` of the target's surface): `target_from_source` is
+    /// then the initial pose, so refinement never makes a pose worse by
+    /// that measure (wide baselines with little overlap can pull ICP off).
+    pub kept_initial: bool,
 }
 
 /// Aligns `source` to `target`: the rigid `target_from_source` that puts
@@ -235,7 +242,13 @@ pub fn align_frames(
             break;
         }
     }
+    let kept_initial = target.agreement(&pose, &samples, params.min_distance_m)
+        < target.agreement(initial, &samples, params.min_distance_m);
+    if kept_initial {
+        pose = *initial;
+    }
     Ok(IcpResult {
+        kept_initial,
         target_from_source: pose,
         iterations,
         converged,
@@ -267,6 +280,23 @@ fn sample_points(depth: &DepthImage, cam: &CameraIntrinsics, normals: &NormalMap
 }
 
 impl IcpFrame<'_> {
+    /// Share of the samples landing on target depth that lie within `gate`
+    /// of it.
+    fn agreement(&self, pose: &Isometry3<f64>, samples: &[Sample], gate: f64) -> f64 {
+        let (near, landed) = samples
+            .par_iter()
+            .filter_map(|s| {
+                let q = pose * s.p;
+                let (u, v) = self.cam.pixel_index(self.cam.project(&q)?)?;
+                let z = self.depth.get(u, v)?;
+                let t = self.cam.back_project(Point2::new(f64::from(u), f64::from(v)), f64::from(z));
+                Some(usize::from((q - t).norm() <= gate))
+            })
+            .fold(|| (0usize, 0usize), |(a, b), n| (a + n, b + 1))
+            .reduce(|| (0, 0), |x, y| (x.0 + y.0, x.1 + y.1));
+        near as f64 / landed.max(1) as f64
+    }
+
     /// The moved source point, its target point and target normal, when
     /// they pass the gates.
     fn pair(
@@ -279,9 +309,6 @@ impl IcpFrame<'_> {
         let q = pose * s.p;
         let (u, v) = self.cam.pixel_index(self.cam.project(&q)?)?;
         let z = self.depth.get(u, v)?;
-        if z <= 0.0 {
-            return None;
-        }
         let n = self.normals.normals[(v * self.depth.width() + u) as usize]?;
         let t = self.cam.back_project(Point2::new(f64::from(u), f64::from(v)), f64::from(z));
         if (q - t).norm() > gate || n.dot(&(pose.rotation * s.n)) < cos_max {
@@ -321,5 +348,75 @@ impl Accum {
         a.sq += b.sq;
         a.weight += b.weight;
         a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use super::*;
+
+    /// Depth of the box corner x = y = z = 0.5 (scene frame) seen by a
+    /// camera at `scene_from_target · target_from_camera`, the target camera
+    /// looking along (1, 1, 1), with a deterministic ±`noise_m` ripple.
+    fn corner(cam: &CameraIntrinsics, target_from_camera: &Isometry3<f64>, noise_m: f64) -> DepthImage {
+        let look = UnitQuaternion::rotation_between(&Vector3::z(), &Vector3::new(1.0, 1.0, 1.0)).unwrap();
+        let pose = Isometry3::from_parts(Translation3::identity(), look) * target_from_camera;
+        DepthImage::from_fn(cam.width(), cam.height(), |u, v| {
+            let ray = cam.ray(Point2::new(u.into(), v.into())).unwrap();
+            let (o, d) = (pose.translation.vector, pose.rotation * ray);
+            let t = (0..3).map(|k| (0.5 - o[k]) / d[k]).filter(|t| *t > 0.0).fold(f64::INFINITY, f64::min);
+            let ripple = noise_m * ((u * 7 + v * 13) % 5) as f64 / 2.0 - noise_m;
+            (t + ripple) as f32
+        })
+    }
+
+    fn cam() -> CameraIntrinsics {
+        CameraIntrinsics::new(300.0, 300.0, 79.5, 59.5, 160, 120).unwrap()
+    }
+
+    #[test]
+    fn recovers_a_known_motion_under_noise() {
+        let c = cam();
+        let truth = Isometry3::new(Vector3::new(-0.015, 0.02, 0.01), Vector3::new(0.02, -0.015, 0.01));
+        let target = corner(&c, &Isometry3::identity(), 0.002);
+        let source = corner(&c, &truth, 0.002);
+        let fit = align_depth(&source, &c, &target, &c, &Isometry3::identity(), &IcpParams::default()).unwrap();
+        let dt = (fit.target_from_source.translation.vector - truth.translation.vector).norm();
+        let dr = (fit.target_from_source.rotation * truth.rotation.inverse()).angle();
+        assert!(dt < 2e-3 && dr < 0.2f64.to_radians(), "error {dt} m, {} deg, {fit:?}", dr.to_degrees());
+        assert!(fit.rms_m < 0.003 && fit.overlap > 0.5 && !fit.kept_initial, "{fit:?}");
+        // From the true pose it stays there.
+        let again = align_depth(&source, &c, &target, &c, &truth, &IcpParams::default()).unwrap();
+        assert!((again.target_from_source.translation.vector - truth.translation.vector).norm() < 2e-3);
+    }
+
+    #[test]
+    fn a_plane_alone_is_refused_and_bad_inputs_are_errors() {
+        let c = cam();
+        let wall = DepthImage::from_fn(160, 120, |_, _| 1.0);
+        let p = IcpParams::default();
+        let id = Isometry3::identity();
+        assert!(matches!(align_depth(&wall, &c, &wall, &c, &id, &p), Err(RgbdError::InvalidArgument(_))));
+        let target = corner(&c, &id, 0.0);
+        let empty = DepthImage::zeros(160, 120);
+        assert!(matches!(align_depth(&empty, &c, &target, &c, &id, &p), Err(RgbdError::InvalidArgument(_))));
+        let small = DepthImage::zeros(80, 60);
+        assert!(matches!(align_depth(&small, &c, &target, &c, &id, &p), Err(RgbdError::SizeMismatch { .. })));
+        let mut nan = id;
+        nan.translation.vector.x = f64::NAN;
+        assert!(matches!(align_depth(&target, &c, &target, &c, &nan, &p), Err(RgbdError::NonFinite { .. })));
+        for bad in [
+            IcpParams { stride: 0, ..p },
+            IcpParams { min_distance_m: 0.2, ..p },
+            IcpParams { gate_decay: 0.0, ..p },
+            IcpParams { huber_m: f64::NAN, ..p },
+        ] {
+            assert!(matches!(align_depth(&target, &c, &target, &c, &id, &bad), Err(RgbdError::InvalidArgument(_))));
+        }
+        // Views that do not overlap at all.
+        let away = Isometry3::translation(5.0, 0.0, 0.0);
+        assert!(matches!(align_depth(&target, &c, &target, &c, &away, &p), Err(RgbdError::InvalidArgument(_))));
     }
 }

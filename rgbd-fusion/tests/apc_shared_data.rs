@@ -69,3 +69,65 @@ fn labels_hold_the_listed_objects() {
     assert!(ids.iter().all(|id| [8, 19, 22, 24].contains(id)), "{ids:?}");
     assert!(ids.len() >= 2, "{ids:?}");
 }
+
+/// Labels of frames 0–4 carried into frames 5 and 9 (the nearest and the
+/// farthest unlabelled views) with ICP-refined poses and edge snapping:
+/// the mean object IoU against their own labels. `examples/carry_labels.rs`
+/// prints the full table.
+#[test]
+fn labels_carry_across_views_of_the_real_bin() {
+    use rgbd_fusion::carry::{CarryParams, SnapParams, SourceView, carry_labels, snap_to_edges};
+    use rgbd_fusion::icp::{IcpFrame, IcpParams, align_frames};
+    use rgbd_fusion::reproject_depth;
+
+    let Some(dir) = scene_dir() else { return };
+    let scene = ApcScene::open(&dir).unwrap();
+    let load = |i: usize| {
+        let color = scene.color(i).unwrap();
+        let cam = scene.color_intrinsics(color.width(), color.height()).unwrap();
+        let raw = scene.raw_depth(i).unwrap();
+        let depth_cam = scene.depth_intrinsics(raw.width(), raw.height()).unwrap();
+        let depth =
+            reproject_depth(&raw, &depth_cam, &cam, &scene.info().color_from_depth, &ReprojectOptions::default())
+                .unwrap();
+        let pose = *scene.info().camera_pose(&scene.frames()[i]).unwrap();
+        (color, cam, depth, scene.class_labels(i, 42).unwrap(), pose)
+    };
+    let sources: Vec<_> = (0..5).map(load).collect();
+    let icp = IcpParams::default();
+    let (mut inter, mut union) = ([0usize; 43], [0usize; 43]);
+    for t in [5, 9] {
+        let (color, cam, depth, truth, world_from_target) = load(t);
+        let target_frame = IcpFrame::new(&depth, &cam, icp.normal_radius).unwrap();
+        let poses: Vec<_> = sources
+            .iter()
+            .map(|(_, c, d, _, world_from_source)| {
+                let initial = world_from_target.inverse() * world_from_source;
+                let frame = IcpFrame::new(d, c, icp.normal_radius).unwrap();
+                align_frames(&frame, &target_frame, &initial, &icp).unwrap().target_from_source
+            })
+            .collect();
+        let views: Vec<SourceView> = sources
+            .iter()
+            .zip(&poses)
+            .map(|((_, c, d, l, _), p)| SourceView { labels: l, depth: d, cam: c, target_from_source: *p })
+            .collect();
+        let carried = carry_labels(&views, &depth, &cam, &CarryParams::default()).unwrap();
+        let snapped = snap_to_edges(&carried, &color, &depth, &SnapParams::default()).unwrap();
+        for (&p, &g) in snapped.as_slice().iter().zip(truth.as_slice()) {
+            if p == g {
+                inter[p as usize] += 1;
+            }
+            union[p as usize] += 1;
+            if p != g {
+                union[g as usize] += 1;
+            }
+        }
+    }
+    let ious: Vec<f64> = (1..43).filter(|&k| union[k] > 0).map(|k| inter[k] as f64 / union[k] as f64).collect();
+    assert_eq!(ious.len(), 4, "{ious:?}");
+    let mean = ious.iter().sum::<f64>() / 4.0;
+    // Measured 0.77 over frames 5–9 (examples/carry_labels.rs); with the
+    // recorded poses and no snapping it is 0.58.
+    assert!(mean >= 0.70 && ious.iter().all(|&v| v > 0.5), "IoU {ious:?}");
+}
