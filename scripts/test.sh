@@ -19,4 +19,24 @@ if ! bash scripts/fetch-weights.sh; then
     fi
     echo "note: weights not fetched; the golden tests will report SKIPPED" >&2
 fi
+# playwright-core (npm) drives Debian's chromium in the `clutter annotate`
+# browser test; installed into target/npm, idempotent.
+PLAYWRIGHT_VERSION=1.66.0
+if [[ -n "${CI:-}" ]] && { ! command -v chromium >/dev/null || ! command -v npm >/dev/null; }; then
+    SUDO=""
+    [[ "$(id -u)" != 0 ]] && command -v sudo >/dev/null && SUDO=sudo
+    $SUDO apt-get update -qq && $SUDO apt-get install -y -qq chromium nodejs npm ||
+        echo "warning: could not install chromium / node from Debian" >&2
+fi
+if [[ ! -f target/npm/node_modules/playwright-core/package.json ]] ||
+    ! grep -q "\"version\": \"$PLAYWRIGHT_VERSION\"" target/npm/node_modules/playwright-core/package.json; then
+    mkdir -p target/npm
+    if ! npm install --no-audit --no-fund --prefix target/npm "playwright-core@$PLAYWRIGHT_VERSION"; then
+        if [[ -n "${CI:-}" ]]; then
+            echo "error: playwright-core could not be installed under CI" >&2
+            exit 1
+        fi
+        echo "note: playwright-core not installed; the annotate browser test will report SKIPPED" >&2
+    fi
+fi
 cargo test --workspace --locked "$@"

@@ -30,6 +30,7 @@
 
 use std::path::PathBuf;
 
+pub mod annotate;
 pub mod bench;
 pub mod checks;
 pub mod dataset;

@@ -179,6 +179,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Label the frames of a toolbox-layout folder in the browser: a local
+    /// web app (polygon, brush, eraser, RGB-D segments, labels carried from
+    /// labelled views); prints `annotate: URL` first and serves until
+    /// stopped.
+    Annotate {
+        /// The toolbox-layout folder (cam.info.txt, frames, segm/).
+        #[arg(long)]
+        data: PathBuf,
+        /// Port (0 = any free one).
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+        /// Interface to listen on; anything but loopback is warned about.
+        #[arg(long, default_value = "127.0.0.1")]
+        host: std::net::IpAddr,
+        /// Class list, one name per line (default: the 39 APC 2016 classes).
+        #[arg(long)]
+        classes: Option<PathBuf>,
+    },
 }
 
 fn split(data: &std::path::Path, folds: usize, seed: u64, json: bool) -> anyhow::Result<()> {
@@ -535,6 +553,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             pick(PickArgs { setup, scene, frame, object, model, weights, json })?
         }
         Command::Split { data, folds, seed, json } => split(&data, folds, seed, json)?,
+        Command::Annotate { data, port, host, classes } => {
+            clutter_pipeline::annotate::serve(&clutter_pipeline::annotate::AnnotateOptions {
+                data,
+                host,
+                port,
+                classes,
+            })?
+        }
         Command::Run { setup, scene, model, out, weights, json } => {
             run_cmd(&setup, &scene, &model, &out, weights, json)?
         }

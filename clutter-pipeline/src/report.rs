@@ -235,12 +235,7 @@ pub fn write_report(dir: &Path, summary: &DemoSummary) -> anyhow::Result<()> {
     h += "<h2>Stage checks</h2><pre>";
     h += &esc(&serde_json::to_string_pretty(&s.checks)?);
     h += "</pre><p>Raw figures: <a href=\"summary.json\">summary.json</a>.</p></body></html>";
-    let write = |name: &str, text: &str| -> anyhow::Result<()> {
-        let tmp = dir.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, dir.join(name)).with_context(|| format!("writing {name}"))?;
-        Ok(())
-    };
+    let write = |name: &str, text: &str| crate::annotate::store::write_atomic(&dir.join(name), text.as_bytes(), false);
     write("summary.json", &serde_json::to_string_pretty(summary)?)?;
     write("report.html", &h)
 }

@@ -19,6 +19,7 @@ pub use camera_files::{
 pub use pfm::{FloatImage, decode_pfm, read_pfm};
 pub use ply::{PlyFormat, write_ply, write_ply_to};
 pub use png_io::{
-    DepthEncoding, GrayImage, decode_depth_png, decode_rgb_png, encode_depth_png, read_depth_png, read_gray8_png,
-    read_rgb_png, write_depth_png, write_gray8_png, write_rgb_png,
+    DepthEncoding, GrayImage, decode_depth_png, decode_gray8_png, decode_gray16_png, decode_rgb_png, encode_depth_png,
+    encode_gray8_png, encode_gray16_png, encode_rgb_png, read_depth_png, read_gray8_png, read_rgb_png, write_depth_png,
+    write_gray8_png, write_rgb_png,
 };

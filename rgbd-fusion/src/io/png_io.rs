@@ -266,9 +266,7 @@ pub fn read_rgb_png(path: impl AsRef<Path>) -> Result<RgbImage> {
 /// # Errors
 /// [`RgbdError::Io`] or [`RgbdError::PngEncode`].
 pub fn write_rgb_png(path: impl AsRef<Path>, image: &RgbImage) -> Result<()> {
-    let bytes =
-        encode_png(image.width(), image.height(), png::ColorType::Rgb, png::BitDepth::Eight, image.as_raw(), "<rgb>")?;
-    write_file(path.as_ref(), &bytes)
+    write_file(path.as_ref(), &encode_rgb_png(image)?)
 }
 
 /// Reads an 8-bit single-channel PNG (label images, masks).
@@ -284,6 +282,89 @@ pub fn read_gray8_png(path: impl AsRef<Path>) -> Result<GrayImage> {
         return Err(RgbdError::UnsupportedPixelFormat { name, expected: "8-bit grayscale", found: found(&d) });
     }
     Ok(GrayImage { width: d.width, height: d.height, data: d.data })
+}
+
+/// Decodes an 8-bit single-channel PNG held in memory. With
+/// `expected_size`, a stream whose header declares another size is refused
+/// before any pixel buffer is allocated (for untrusted input).
+///
+/// # Errors
+/// [`RgbdError::PngDecode`] for a corrupt stream, [`RgbdError::SizeMismatch`]
+/// for another size than expected, [`RgbdError::UnsupportedPixelFormat`]
+/// unless it is 8-bit grayscale.
+pub fn decode_gray8_png(bytes: &[u8], name: &str, expected_size: Option<(u32, u32)>) -> Result<GrayImage> {
+    if let Some((w, h)) = expected_size {
+        let header = png::Decoder::new(Cursor::new(bytes))
+            .read_info()
+            .map_err(|e| RgbdError::PngDecode { name: name.to_owned(), source: Box::new(e) })?;
+        let info = header.info();
+        if (info.width, info.height) != (w, h) {
+            return Err(RgbdError::SizeMismatch {
+                what: name.to_owned(),
+                expected_width: w,
+                expected_height: h,
+                found_width: info.width,
+                found_height: info.height,
+            });
+        }
+    }
+    let d = decode(bytes, name, false)?;
+    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Eight {
+        return Err(RgbdError::UnsupportedPixelFormat {
+            name: name.to_owned(),
+            expected: "8-bit grayscale",
+            found: found(&d),
+        });
+    }
+    Ok(GrayImage { width: d.width, height: d.height, data: d.data })
+}
+
+/// Encodes an 8-bit single-channel PNG in memory.
+///
+/// # Errors
+/// [`RgbdError::BufferLength`] if `data` does not match the size,
+/// [`RgbdError::PngEncode`].
+pub fn encode_gray8_png(image: &GrayImage) -> Result<Vec<u8>> {
+    crate::image::check_len("gray image", image.width, image.height, image.data.len())?;
+    encode_png(image.width, image.height, png::ColorType::Grayscale, png::BitDepth::Eight, &image.data, "<gray>")
+}
+
+/// Encodes 16-bit single-channel values (e.g. segment ids) as a PNG in
+/// memory.
+///
+/// # Errors
+/// [`RgbdError::BufferLength`] if `data` does not match the size,
+/// [`RgbdError::PngEncode`].
+pub fn encode_gray16_png(width: u32, height: u32, data: &[u16]) -> Result<Vec<u8>> {
+    crate::image::check_len("16-bit image", width, height, data.len())?;
+    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_be_bytes()).collect();
+    encode_png(width, height, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes, "<gray16>")
+}
+
+/// Decodes a 16-bit single-channel PNG (e.g. segment ids) held in memory:
+/// width, height and the row-major values.
+///
+/// # Errors
+/// [`RgbdError::PngDecode`] for a corrupt stream,
+/// [`RgbdError::UnsupportedPixelFormat`] unless it is 16-bit grayscale.
+pub fn decode_gray16_png(bytes: &[u8], name: &str) -> Result<(u32, u32, Vec<u16>)> {
+    let d = decode(bytes, name, false)?;
+    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Sixteen {
+        return Err(RgbdError::UnsupportedPixelFormat {
+            name: name.to_owned(),
+            expected: "16-bit grayscale",
+            found: found(&d),
+        });
+    }
+    Ok((d.width, d.height, d.data.chunks_exact(2).map(|c| u16::from_be_bytes([c[0], c[1]])).collect()))
+}
+
+/// Encodes an RGB image as a PNG in memory.
+///
+/// # Errors
+/// [`RgbdError::PngEncode`].
+pub fn encode_rgb_png(image: &RgbImage) -> Result<Vec<u8>> {
+    encode_png(image.width(), image.height(), png::ColorType::Rgb, png::BitDepth::Eight, image.as_raw(), "<rgb>")
 }
 
 /// Writes an 8-bit single-channel PNG.
