@@ -266,3 +266,27 @@ fn new_token() -> anyhow::Result<String> {
         .map_err(|e| anyhow::anyhow!("no OS randomness for the token: {e}"))?;
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn class_lists_and_secrets() {
+        let dir = std::env::temp_dir().join(format!("annotate-classes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("classes.txt");
+        std::fs::write(&p, "# tools\nhammer\n\n  drill \nsaw\n").unwrap();
+        assert_eq!(read_class_list(&p).unwrap(), ["hammer", "drill", "saw"]);
+        std::fs::write(&p, "hammer\nsaw\nhammer\n").unwrap();
+        assert!(read_class_list(&p).unwrap_err().to_string().contains("listed twice"));
+        std::fs::write(&p, "# nothing\n\n").unwrap();
+        assert!(read_class_list(&p).unwrap_err().to_string().contains("no class names"));
+        assert!(read_class_list(&dir.join("missing.txt")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(same_secret("abc", "abc") && !same_secret("abc", "abd") && !same_secret("abc", "ab"));
+        let (a, b) = (new_token().unwrap(), new_token().unwrap());
+        assert_eq!(a.len(), 32);
+        assert_ne!(a, b);
+    }
+}
