@@ -35,6 +35,15 @@ struct Args {
     /// depth (`raw/`) with crack filling, which leaves fewer holes.
     #[arg(long)]
     registered_depth: bool,
+    /// ICP: distance gate of the first iteration, m.
+    #[arg(long, default_value_t = IcpParams::default().max_distance_m)]
+    icp_max_distance: f64,
+    /// ICP: smallest distance gate, m.
+    #[arg(long, default_value_t = IcpParams::default().min_distance_m)]
+    icp_min_distance: f64,
+    /// ICP: largest angle between paired normals, degrees.
+    #[arg(long, default_value_t = IcpParams::default().max_normal_angle_rad.to_degrees())]
+    icp_normal_angle_deg: f64,
     /// Write the carried labels of each target frame as PNG overlays here.
     #[arg(long)]
     save_png: Option<PathBuf>,
@@ -123,7 +132,12 @@ fn main() -> anyhow::Result<()> {
         c.into_iter().filter(|&k| k > 0).collect()
     };
     let n_classes = 1 + classes.iter().copied().max().unwrap_or(0) as usize;
-    let icp = IcpParams::default();
+    let icp = IcpParams {
+        max_distance_m: args.icp_max_distance,
+        min_distance_m: args.icp_min_distance,
+        max_normal_angle_rad: args.icp_normal_angle_deg.to_radians(),
+        ..IcpParams::default()
+    };
     let source_frames: Vec<IcpFrame> =
         sources.iter().map(|f| IcpFrame::new(&f.depth, &f.cam, icp.normal_radius)).collect::<Result<_, _>>()?;
     let modes = ["recorded poses", "recorded + snap", "ICP", "ICP + snap"];
