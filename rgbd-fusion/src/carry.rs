@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 use crate::camera::CameraIntrinsics;
 use crate::error::{Result, RgbdError};
-use crate::image::{ClassMap, DepthImage, RgbImage};
+use crate::image::{ClassMap, DepthImage, RgbImage, neighbours4};
 use crate::transform::check_isometry;
 
 /// A labelled view and where its camera is relative to the target's.
@@ -232,23 +232,8 @@ pub fn snap_to_edges(
     let mut heap = BinaryHeap::new();
     let push_neighbours =
         |i: usize, level: u32, heap: &mut BinaryHeap<Reverse<(u32, usize, usize)>>, out: &[Option<u16>]| {
-            let (x, y) = (i % w, i / w);
-            let mut visit = |j: usize| {
-                if out[j].is_none() {
-                    heap.push(Reverse((level.saturating_add(cost(i, j)).saturating_add(STEP_COST), j, i)));
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
+            for j in neighbours4(i, w, h).filter(|&j| out[j].is_none()) {
+                heap.push(Reverse((level.saturating_add(cost(i, j)).saturating_add(STEP_COST), j, i)));
             }
         };
     for i in 0..w * h {
@@ -271,6 +256,30 @@ pub fn snap_to_edges(
 /// shorter wins.
 const STEP_COST: u32 = 4;
 
+/// Along the line of `len` pixels starting at `start` with step `stride`:
+/// sets `out` wherever a set pixel of `marks` lies within `band` pixels.
+fn mark_near(marks: &[bool], out: &mut [bool], start: usize, stride: usize, len: usize, band: usize) {
+    let at = |k: usize| start + k * stride;
+    let mut last: Option<usize> = None;
+    for k in 0..len {
+        if marks[at(k)] {
+            last = Some(k);
+        }
+        if last.is_some_and(|l| k - l <= band) {
+            out[at(k)] = true;
+        }
+    }
+    let mut next: Option<usize> = None;
+    for k in (0..len).rev() {
+        if marks[at(k)] {
+            next = Some(k);
+        }
+        if next.is_some_and(|n| n - k <= band) {
+            out[at(k)] = true;
+        }
+    }
+}
+
 /// Seen, agreed pixels farther than `band_px` from a label edge.
 fn certain_pixels(carried: &CarriedLabels, w: usize, h: usize, params: &SnapParams) -> Vec<bool> {
     let labels = carried.labels.as_slice();
@@ -278,59 +287,21 @@ fn certain_pixels(carried: &CarriedLabels, w: usize, h: usize, params: &SnapPara
         (0..w * h).map(|i| carried.seen[i] && carried.agreement[i] >= params.min_agreement).collect();
     // Edge pixels: a 4-neighbour with another (seen) label.
     let edge: Vec<bool> = (0..w * h)
-        .map(|i| {
-            let (x, y) = (i % w, i / w);
-            let other = |j: usize| carried.seen[j] && labels[j] != labels[i];
-            carried.seen[i]
-                && ((x > 0 && other(i - 1))
-                    || (x + 1 < w && other(i + 1))
-                    || (y > 0 && other(i - w))
-                    || (y + 1 < h && other(i + w)))
-        })
+        .map(|i| carried.seen[i] && neighbours4(i, w, h).any(|j| carried.seen[j] && labels[j] != labels[i]))
         .collect();
     // Clear a (2·band + 1)² square around each edge pixel (separable
     // distance-to-edge along rows then columns, Chebyshev).
     let band = params.band_px;
     let mut near_row = vec![false; w * h];
     for y in 0..h {
-        let mut last: Option<usize> = None;
-        for x in 0..w {
-            if edge[y * w + x] {
-                last = Some(x);
-            }
-            if last.is_some_and(|l| x - l <= band) {
-                near_row[y * w + x] = true;
-            }
-        }
-        let mut next: Option<usize> = None;
-        for x in (0..w).rev() {
-            if edge[y * w + x] {
-                next = Some(x);
-            }
-            if next.is_some_and(|n| n - x <= band) {
-                near_row[y * w + x] = true;
-            }
-        }
+        mark_near(&edge, &mut near_row, y * w, 1, w, band);
     }
+    let mut near = vec![false; w * h];
     for x in 0..w {
-        let mut last: Option<usize> = None;
-        for y in 0..h {
-            if near_row[y * w + x] {
-                last = Some(y);
-            }
-            if last.is_some_and(|l| y - l <= band) {
-                certain[y * w + x] = false;
-            }
-        }
-        let mut next: Option<usize> = None;
-        for y in (0..h).rev() {
-            if near_row[y * w + x] {
-                next = Some(y);
-            }
-            if next.is_some_and(|n| n - y <= band) {
-                certain[y * w + x] = false;
-            }
-        }
+        mark_near(&near_row, &mut near, x, w, h, band);
+    }
+    for (c, n) in certain.iter_mut().zip(&near) {
+        *c &= !n;
     }
     certain
 }

@@ -452,6 +452,15 @@ impl Crop {
     }
 }
 
+/// The 4-neighbours (left, right, up, down) of pixel `i` inside a `w × h`
+/// row-major image.
+pub(crate) fn neighbours4(i: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    let (x, y) = (i % w, i / w);
+    [(x > 0).then(|| i - 1), (x + 1 < w).then(|| i + 1), (y > 0).then(|| i - w), (y + 1 < h).then(|| i + w)]
+        .into_iter()
+        .flatten()
+}
+
 pub(crate) fn check_len(what: &str, width: u32, height: u32, len: usize) -> Result<()> {
     let expected = width as usize * height as usize;
     if len != expected {

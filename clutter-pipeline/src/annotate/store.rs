@@ -131,18 +131,25 @@ impl FrameStore {
     /// The label PNG and its version (a content hash; [`EMPTY_VERSION`]
     /// and an all-background image for an unlabelled frame).
     pub fn labels(&self, id: &str) -> Result<(Vec<u8>, String), ApiError> {
-        let i = self.index(id)?;
-        match std::fs::read(self.label_path(i)) {
-            Ok(bytes) => {
+        match self.stored_labels(self.index(id)?)? {
+            Some(bytes) => {
                 let v = version(&bytes);
                 Ok((bytes, v))
             }
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            None => {
                 let (w, h) = self.size;
                 let empty = GrayImage { width: w, height: h, data: vec![0; (w * h) as usize] };
                 Ok((encode_gray8_png(&empty).map_err(internal)?, EMPTY_VERSION.to_owned()))
             }
-            Err(e) => Err(ApiError::new(500, format!("cannot read the labels of frame {id}: {e}"))),
+        }
+    }
+
+    /// The label file of frame `i` as stored, `None` when there is none.
+    fn stored_labels(&self, i: usize) -> Result<Option<Vec<u8>>, ApiError> {
+        match std::fs::read(self.label_path(i)) {
+            Ok(bytes) => Ok(Some(bytes)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(ApiError::new(500, format!("cannot read the labels of frame {}: {e}", self.ids[i]))),
         }
     }
 
@@ -168,7 +175,7 @@ impl FrameStore {
             return Err(ApiError::new(400, format!("label value {v} is not 6 × a class index of the {n} classes")));
         }
         let _guard = self.write_lock.lock().unwrap_or_else(|p| p.into_inner());
-        let (_, current) = self.labels(id)?;
+        let current = self.stored_labels(i)?.map_or_else(|| EMPTY_VERSION.to_owned(), |b| version(&b));
         if if_match.trim_matches('"') != current {
             return Err(ApiError::new(
                 409,

@@ -276,12 +276,7 @@ pub fn write_rgb_png(path: impl AsRef<Path>, image: &RgbImage) -> Result<()> {
 /// [`RgbdError::UnsupportedPixelFormat`] unless it is 8-bit grayscale.
 pub fn read_gray8_png(path: impl AsRef<Path>) -> Result<GrayImage> {
     let path = path.as_ref();
-    let name = path.display().to_string();
-    let d = decode(&read_file(path)?, &name, false)?;
-    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Eight {
-        return Err(RgbdError::UnsupportedPixelFormat { name, expected: "8-bit grayscale", found: found(&d) });
-    }
-    Ok(GrayImage { width: d.width, height: d.height, data: d.data })
+    decode_gray8_png(&read_file(path)?, &path.display().to_string(), None)
 }
 
 /// Decodes an 8-bit single-channel PNG held in memory. With

@@ -52,24 +52,11 @@ pub fn remove_speckles(d: &mut [f32], width: usize, height: usize, similarity: f
         members.clear();
         while let Some(i) = stack.pop() {
             members.push(i);
-            let (u, v) = (i % width, i / width);
-            let mut visit = |j: usize| {
+            for j in crate::image::neighbours4(i, width, height) {
                 if label[j] == 0 && valid(d[j]) && (d[j] - d[i]).abs() <= similarity {
                     label[j] = next;
                     stack.push(j);
                 }
-            };
-            if u > 0 {
-                visit(i - 1);
-            }
-            if u + 1 < width {
-                visit(i + 1);
-            }
-            if v > 0 {
-                visit(i - width);
-            }
-            if v + 1 < height {
-                visit(i + width);
             }
         }
         if members.len() < min_size {
