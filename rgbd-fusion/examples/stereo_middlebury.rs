@@ -52,6 +52,11 @@ struct Args {
     /// truth of the full-size Middlebury 2006 scenes, reproduced).
     #[arg(long)]
     round_gt: bool,
+    /// Resample the scene this many times larger first (images bilinear,
+    /// ground truth and ndisp scaled): large images and wide disparity
+    /// ranges from the shared scenes.
+    #[arg(long, default_value_t = 1)]
+    upscale: u32,
     /// Write a false-colour disparity PNG here.
     #[arg(long)]
     save_png: Option<PathBuf>,
@@ -63,6 +68,9 @@ struct Args {
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let mut scene = load_stereo_scene(&args.scene, args.gt_scale)?;
+    if args.upscale != 1 {
+        scene = scene.upscaled(args.upscale)?;
+    }
     if args.round_gt {
         scene.ground_truth.iter_mut().filter(|g| g.is_finite() && **g >= 0.0).for_each(|g| *g = g.round());
     }
@@ -92,18 +100,18 @@ fn main() -> anyhow::Result<()> {
         });
         io::write_rgb_png(path, &viz::colorize_depth(&as_depth, 1.0, max + 1.0))?;
     }
+    let mae = m.mae_px.map_or("null".to_string(), |e| format!("{e:.3}"));
     if args.json {
         println!(
-            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {:.3}, \"invalid\": {:.2}, \"ms\": {:.1}}}",
-            m.bad1_percent, m.bad2_percent, m.mae_px, m.invalid_percent, median
+            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {mae}, \"invalid\": {:.2}, \"ms\": {:.1}}}",
+            m.bad1_percent, m.bad2_percent, m.invalid_percent, median
         );
     } else {
         println!(
-            "{}: bad1 {:.2} %, bad2 {:.2} %, MAE {:.3} px, invalid {:.2} %, {:.1} ms (median of {}; disp_max {})",
+            "{}: bad1 {:.2} %, bad2 {:.2} %, MAE {mae} px, invalid {:.2} %, {:.1} ms (median of {}; disp_max {})",
             args.scene.display(),
             m.bad1_percent,
             m.bad2_percent,
-            m.mae_px,
             m.invalid_percent,
             median,
             ms.len(),

@@ -65,7 +65,7 @@ fn errors_inside(
 }
 
 #[test]
-fn fronto_parallel_and_slanted_planes_are_recovered_within_half_a_pixel() {
+fn fronto_parallel_and_slanted_planes_are_recovered_to_sub_pixel_accuracy() {
     let (w, h) = (160, 120);
     for (name, a, b, c) in [
         ("fronto-parallel", 0.0, 0.0, 9.0),
@@ -79,11 +79,100 @@ fn fronto_parallel_and_slanted_planes_are_recovered_within_half_a_pixel() {
             // Skip the left strip that is not visible in the right image.
             let (errs, total) = errors_inside(&disp, truth, 4, 24);
             let valid = errs.len() as f64 / total as f64;
-            let p95 = errs[(errs.len() as f64 * 0.95) as usize];
+            let p90 = errs[(errs.len() as f64 * 0.9) as usize];
+            let mean = errs.iter().sum::<f64>() / errs.len() as f64;
             assert!(valid > 0.9, "{name}: only {:.1} % valid", 100.0 * valid);
-            assert!(p95 < 0.5, "{name}: 95th percentile error {p95:.3} px");
+            // Integer disparities alone would leave 0.5 px everywhere on the
+            // half-pixel plane.
+            assert!(p90 < 0.25 && mean < 0.15, "{name}: 90th percentile error {p90:.3} px, mean {mean:.3} px");
         }
     }
+}
+
+/// A textured background at disparity 6 with a textured rectangle at
+/// disparity 14 in front of it (both integer), and its ground truth.
+fn two_layer_pair(w: u32, h: u32) -> (GrayImage, GrayImage, Vec<f32>) {
+    let inside = |x: f64, y: f64| (60.0..130.0).contains(&x) && (30.0..90.0).contains(&y);
+    let front = |x: f64, y: f64| texture(x + 500.0, y + 300.0);
+    let left = image(w, h, |x, y| if inside(x, y) { front(x, y) } else { texture(x, y) });
+    let right = image(w, h, |xr, y| if inside(xr + 14.0, y) { front(xr + 14.0, y) } else { texture(xr + 6.0, y) });
+    let truth = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            if x < 24.0 || y < 4.0 || y >= h as f64 - 4.0 {
+                -1.0 // outside the right image's view or the descriptor border
+            } else if inside(x, y) {
+                14.0
+            } else {
+                6.0
+            }
+        })
+        .collect();
+    (left, right, truth)
+}
+
+#[test]
+fn subpixel_refinement_keeps_integer_disparities_exact() {
+    // One plane at disparity 9: the integer matches are all right, and
+    // refinement keeps every one within a pixel (bad1 = 0).
+    let (left, right) = plane_pair(160, 120, 0.0, 0.0, 9.0);
+    let truth: Vec<f32> =
+        (0..160 * 120).map(|i| if i % 160 < 24 || !(4..116).contains(&(i / 160)) { -1.0 } else { 9.0 }).collect();
+    let m =
+        evaluate_disparity(&match_stereo(&left, &right, &ElasParams::middlebury().with_disp_max(32)).unwrap(), &truth)
+            .unwrap();
+    assert_eq!(m.bad1_percent, 0.0, "{m:?}");
+    let (errs, _) = errors_inside(
+        &match_stereo(&left, &right, &ElasParams::robotics().with_disp_max(32)).unwrap(),
+        |_, _| 9.0,
+        4,
+        24,
+    );
+    assert!(errs.last().is_some_and(|e| *e <= 1.0));
+}
+
+#[test]
+fn subpixel_refinement_does_not_lose_against_integer_ground_truth() {
+    let (left, right, truth) = two_layer_pair(192, 120);
+    for (name, preset, slack_percent) in [
+        ("MIDDLEBURY", ElasParams::middlebury(), 0.0),
+        // The adaptive mean runs after refinement and spreads refined values
+        // across the layer edges: two pixels of 18816 change class.
+        ("ROBOTICS", ElasParams::robotics(), 0.02),
+    ] {
+        let mut p = preset.with_disp_max(32);
+        let refined = evaluate_disparity(&match_stereo(&left, &right, &p).unwrap(), &truth).unwrap();
+        p.subpixel = false;
+        let integer = evaluate_disparity(&match_stereo(&left, &right, &p).unwrap(), &truth).unwrap();
+        assert!(
+            refined.bad1_percent <= integer.bad1_percent + slack_percent
+                && refined.bad2_percent <= integer.bad2_percent + slack_percent,
+            "{name}: refined {refined:?} vs integer {integer:?}"
+        );
+    }
+    // Inside the layers, sub-pixel on: no pixel more than one off.
+    let disp = match_stereo(&left, &right, &ElasParams::middlebury().with_disp_max(32)).unwrap();
+    for (xs, ys, d) in [(30u32..50u32, 10u32..110u32, 6.0f32), (80..120, 40..80, 14.0), (150..185, 10..110, 6.0)] {
+        for y in ys {
+            for x in xs.clone() {
+                let got = disp.get(x, y);
+                assert!(got.is_some_and(|g| (g - d).abs() <= 1.0), "({x}, {y}): {got:?}, truth {d}");
+            }
+        }
+    }
+}
+
+#[test]
+fn subpixel_refinement_gains_on_a_slanted_plane() {
+    let (a, b, c) = (0.045, 0.025, 6.3);
+    let (left, right) = plane_pair(200, 140, a, b, c);
+    let truth = |x: f64, y: f64| a * x + b * y + c;
+    let mut p = ElasParams::middlebury().with_disp_max(40);
+    let mean = |errs: Vec<f64>| errs.iter().sum::<f64>() / errs.len() as f64;
+    let refined = mean(errors_inside(&match_stereo(&left, &right, &p).unwrap(), truth, 4, 24).0);
+    p.subpixel = false;
+    let integer = mean(errors_inside(&match_stereo(&left, &right, &p).unwrap(), truth, 4, 24).0);
+    assert!(refined < 0.8 * integer, "mean error: refined {refined:.3} px, integer {integer:.3} px");
 }
 
 #[test]
@@ -257,8 +346,23 @@ fn middlebury_scenes_beat_libelas_bad2() {
         if let Some(n) = s.ndisp {
             p.disp_max = n as i32;
         }
-        let m = evaluate_disparity(&match_stereo(&s.left, &s.right, &p).unwrap(), &s.ground_truth).unwrap();
+        let refined = match_stereo(&s.left, &s.right, &p).unwrap();
+        let m = evaluate_disparity(&refined, &s.ground_truth).unwrap();
         assert!(m.bad2_percent < libelas_bad2, "{scene}: bad2 {:.2} % vs LIBELAS {libelas_bad2} %", m.bad2_percent);
-        assert!(m.invalid_percent < 1.0 && m.mae_px < 4.0, "{scene}: {m:?}");
+        assert!(m.invalid_percent < 1.0 && m.mae_px.is_some_and(|e| e < 4.0), "{scene}: {m:?}");
+        // Against ground truth rounded to whole pixels any sub-pixel change
+        // can only lose; it must lose (next to) nothing against the integer
+        // result it refines.
+        p.subpixel = false;
+        let integer = match_stereo(&s.left, &s.right, &p).unwrap();
+        let rounded: Vec<f32> = s.ground_truth.iter().map(|g| if *g >= 0.0 { g.round() } else { *g }).collect();
+        let (r, i) = (evaluate_disparity(&refined, &rounded).unwrap(), evaluate_disparity(&integer, &rounded).unwrap());
+        assert!(
+            r.bad1_percent <= i.bad1_percent + 0.05 && r.bad2_percent <= i.bad2_percent + 0.05,
+            "{scene}, rounded ground truth: refined {r:?} vs integer {i:?}"
+        );
+        // On the real-valued truth refinement gains precision.
+        let mi = evaluate_disparity(&integer, &s.ground_truth).unwrap();
+        assert!(m.mae_px < mi.mae_px, "{scene}: refined {m:?} vs integer {mi:?}");
     }
 }

@@ -21,6 +21,60 @@ pub struct StereoScene {
     pub ndisp: Option<u32>,
 }
 
+impl StereoScene {
+    /// The scene `factor` times larger: images resampled bilinearly (pixel
+    /// centres aligned), ground truth by nearest neighbour with disparities
+    /// multiplied by `factor`, `ndisp` too. A way to test a matcher at sizes
+    /// and disparity ranges the shared scenes do not have (the resampled
+    /// images are smoother than a camera's at that size would be).
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a factor of 0 or a result wider or
+    /// taller than 16384 pixels.
+    pub fn upscaled(&self, factor: u32) -> Result<Self> {
+        let (w, h) = (self.left.width, self.left.height);
+        if factor == 0 || w.saturating_mul(factor) > 16384 || h.saturating_mul(factor) > 16384 {
+            return Err(RgbdError::InvalidArgument(format!(
+                "upscale factor {factor} of a {w}×{h} scene: need 1 ≤ factor and a result of at most 16384 px a side"
+            )));
+        }
+        let (nw, nh) = (w * factor, h * factor);
+        let k = factor as f32;
+        let src = |x: u32, n: u32| ((x as f32 + 0.5) / k - 0.5).clamp(0.0, (n - 1) as f32);
+        let resample = |img: &GrayImage| {
+            let mut data = Vec::with_capacity(nw as usize * nh as usize);
+            for y in 0..nh {
+                let sy = src(y, h);
+                let (y0, fy) = (sy.floor() as u32, sy.fract());
+                let y1 = (y0 + 1).min(h - 1);
+                for x in 0..nw {
+                    let sx = src(x, w);
+                    let (x0, fx) = (sx.floor() as u32, sx.fract());
+                    let x1 = (x0 + 1).min(w - 1);
+                    let at = |xx: u32, yy: u32| img.data[(yy * w + xx) as usize] as f32;
+                    let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+                    let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+                    data.push((top * (1.0 - fy) + bottom * fy).round() as u8);
+                }
+            }
+            GrayImage { width: nw, height: nh, data }
+        };
+        let ground_truth = (0..nh)
+            .flat_map(|y| (0..nw).map(move |x| (x / factor, y / factor)))
+            .map(|(x, y)| {
+                let g = self.ground_truth[(y * w + x) as usize];
+                if g >= 0.0 { g * k } else { -1.0 }
+            })
+            .collect();
+        Ok(Self {
+            left: resample(&self.left),
+            right: resample(&self.right),
+            ground_truth,
+            ndisp: self.ndisp.map(|n| n * factor),
+        })
+    }
+}
+
 /// Error measures over the pixels with ground truth.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StereoMetrics {
@@ -28,8 +82,9 @@ pub struct StereoMetrics {
     pub bad1_percent: f64,
     /// Percentage with |d − gt| > 2 px or no estimate.
     pub bad2_percent: f64,
-    /// Mean |d − gt| over pixels with an estimate, pixels.
-    pub mae_px: f64,
+    /// Mean |d − gt| over pixels with an estimate, pixels; `None` when no
+    /// pixel with ground truth has one.
+    pub mae_px: Option<f64>,
     /// Percentage without an estimate.
     pub invalid_percent: f64,
     /// Pixels with ground truth.
@@ -66,8 +121,10 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
         let data = gt.data.iter().map(|&d| if d.is_finite() && d >= 0.0 { d } else { -1.0 }).collect();
         (read_gray_any(&dir.join("im0.png"))?, read_gray_any(&dir.join("im1.png"))?, (gt.width, gt.height, data), ndisp)
     } else if dir.join("im2.png").is_file() {
-        if gt_scale.is_nan() || gt_scale <= 0.0 {
-            return Err(RgbdError::InvalidArgument("gt_scale must be positive".into()));
+        if !(gt_scale.is_finite() && gt_scale > 0.0) {
+            return Err(RgbdError::InvalidArgument(format!(
+                "gt_scale must be a positive finite number, got {gt_scale}"
+            )));
         }
         let gt = read_gray8_png(dir.join("disp2.png"))?;
         let data = gt.data.iter().map(|&d| if d == 0 { -1.0 } else { d as f32 / gt_scale }).collect();
@@ -95,7 +152,8 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
 /// (negative = unknown); missing estimates count as bad.
 ///
 /// # Errors
-/// A size mismatch.
+/// A size mismatch; ground truth without a single known pixel (nothing to
+/// score, not a perfect score).
 pub fn evaluate_disparity(disparity: &DisparityMap, ground_truth: &[f32]) -> Result<StereoMetrics> {
     let est = disparity.as_slice();
     if est.len() != ground_truth.len() {
@@ -123,12 +181,49 @@ pub fn evaluate_disparity(disparity: &DisparityMap, ground_truth: &[f32]) -> Res
         bad1 += (e > 1.0) as usize;
         bad2 += (e > 2.0) as usize;
     }
-    let pct = |k: usize| if n == 0 { 0.0 } else { 100.0 * k as f64 / n as f64 };
+    if n == 0 {
+        return Err(RgbdError::InvalidArgument("ground truth has no known pixel: nothing to evaluate".into()));
+    }
+    let pct = |k: usize| 100.0 * k as f64 / n as f64;
     Ok(StereoMetrics {
         bad1_percent: pct(bad1),
         bad2_percent: pct(bad2),
-        mae_px: if valid == 0 { f64::NAN } else { sum / valid as f64 },
+        mae_px: (valid > 0).then(|| sum / valid as f64),
         invalid_percent: pct(invalid),
         pixels: n,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> StereoScene {
+        let img = |off: u8| GrayImage { width: 3, height: 2, data: (0..6).map(|i| i * 10 + off).collect() };
+        StereoScene { left: img(0), right: img(5), ground_truth: vec![1.0, 2.5, -1.0, 4.0, 0.0, 3.0], ndisp: Some(16) }
+    }
+
+    #[test]
+    fn upscaling_scales_images_ground_truth_and_range() {
+        let s = scene().upscaled(2).unwrap();
+        assert_eq!((s.left.width, s.left.height, s.ndisp), (6, 4, Some(32)));
+        // Nearest neighbour ground truth, disparities doubled, unknown kept.
+        assert_eq!(&s.ground_truth[..6], &[2.0, 2.0, 5.0, 5.0, -1.0, -1.0]);
+        assert_eq!(s.ground_truth[18..], [8.0, 8.0, 0.0, 0.0, 6.0, 6.0]);
+        // Bilinear with pixel centres aligned: the corners keep their values,
+        // (0.75, 0.25)-weighted mixes between.
+        assert_eq!((s.left.data[0], s.left.data[5], s.left.data[23]), (0, 20, 50));
+        assert_eq!(s.left.data[1], 3); // 0.75 · 0 + 0.25 · 10, rounded
+        assert!(matches!(scene().upscaled(0), Err(RgbdError::InvalidArgument(_))));
+        assert!(matches!(scene().upscaled(10_000), Err(RgbdError::InvalidArgument(_))));
+    }
+
+    #[test]
+    fn nothing_to_score_is_an_error_not_a_perfect_score() {
+        let disp = DisparityMap::from_vec(3, 2, vec![1.0; 6]).unwrap();
+        assert!(matches!(evaluate_disparity(&disp, &[-1.0; 6]), Err(RgbdError::InvalidArgument(_))));
+        let none = DisparityMap::from_vec(3, 2, vec![-1.0; 6]).unwrap();
+        let m = evaluate_disparity(&none, &[1.0; 6]).unwrap();
+        assert_eq!((m.bad1_percent, m.invalid_percent, m.mae_px), (100.0, 100.0, None));
+    }
 }

@@ -142,11 +142,47 @@ fn prior_table(p: &ElasParams) -> Vec<i32> {
         .collect()
 }
 
+/// Integer MAP disparities of one image, with what sub-pixel refinement of
+/// them needs.
+pub struct Dense {
+    /// Integer disparities ([`NONE`] where unmatched).
+    pub disp: Vec<f32>,
+    sign: i32,
+    width: usize,
+}
+
+impl Dense {
+    /// The sub-pixel offset of the match at `(u, v)` of image `a` against
+    /// `b` (the descriptors it was matched with): the offset of the
+    /// equiangular fit ([`subpixel_offset`]), `None` unless the matching cost
+    /// has a strict minimum at the integer disparity.
+    pub fn offset(&self, a: &Descriptors, b: &Descriptors, u: usize, v: usize, p: &ElasParams) -> Option<f32> {
+        let i = v * self.width + u;
+        let d = *self.disp.get(i)?;
+        if d < 0.0 {
+            return None;
+        }
+        let (d, ui, w) = (d as i32, u as i32, self.width as i32);
+        // Both neighbours inside the searched range and `b`'s descriptor area.
+        let (lo, hi) = if self.sign < 0 { (ui - (w - 3), ui - 2) } else { (2 - ui, w - 3 - ui) };
+        if d <= lo.max(p.disp_min) || d >= hi.min(p.disp_max) {
+            return None;
+        }
+        let (desc, j) = (a.at(u, v), (ui + self.sign * d) as usize);
+        let b_row = &b.data[v * self.width..(v + 1) * self.width];
+        // Costs at b's pixels j − 1, j, j + 1 (disparities d ± 1 in the order of the sign).
+        let mut c = [0i32; 3];
+        for (k, ck) in c.iter_mut().enumerate() {
+            *ck = sad(desc, &b_row[j + k - 1]) as i32;
+        }
+        let (cm, c0, cp) = if self.sign < 0 { (c[2], c[1], c[0]) } else { (c[0], c[1], c[2]) };
+        subpixel_offset(cm, c0, cp)
+    }
+}
+
 /// Dense disparities of image `a` against `b` (`sign` −1: `a` is the left
-/// image and matches at `u − d`; +1: `a` is the right image). Sub-pixel
-/// refinement by a parabola through the energies at `d − 1, d, d + 1` when
-/// `p.subpixel`.
-pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i32, p: &ElasParams) -> Vec<f32> {
+/// image and matches at `u − d`; +1: `a` is the right image).
+pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i32, p: &ElasParams) -> Dense {
     let (w, h) = (a.width, a.height);
     // Support points in `a`'s coordinates.
     let pts: Vec<(f64, f64, f64)> = support
@@ -156,7 +192,7 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
         .collect();
     let mut out = vec![NONE; w * h];
     if pts.len() < 3 {
-        return out;
+        return Dense { disp: out, sign, width: w };
     }
     let prior = prior(&pts, w, h);
     let grid = grid(&pts, w, h, p);
@@ -189,17 +225,6 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
             let lo = (mu_i - p.sradius).max(dmin_ok);
             let hi = (mu_i + p.sradius).min(dmax_ok);
             let cost = |d: i32| sad(desc, &b_row[(u as i32 + sign * d) as usize]) as i32;
-            let energy = |d: i32| -> Option<i32> {
-                if d < dmin_ok || d > dmax_ok {
-                    return None;
-                }
-                let c = cost(d);
-                Some(if d >= lo && d <= hi {
-                    c + table[((d - mu_i).unsigned_abs() as usize).min(table.len() - 1)]
-                } else {
-                    c
-                })
-            };
             let (mut best, mut best_d) = (i32::MAX, -1);
             let cell = &grid.lists[gy * grid.cells_x + u / grid.size];
             for &d in cell {
@@ -222,17 +247,40 @@ pub fn dense(a: &Descriptors, b: &Descriptors, support: &[SupportPoint], sign: i
             if best_d < 0 {
                 continue;
             }
-            let mut dv = best_d as f32;
-            if p.subpixel
-                && let (Some(em), Some(ep)) = (energy(best_d - 1), energy(best_d + 1))
-            {
-                let denom = (em - 2 * best + ep) as f32;
-                if denom > 0.0 {
-                    dv += (0.5 * (em - ep) as f32 / denom).clamp(-0.5, 0.5);
-                }
-            }
-            row[u] = dv;
+            row[u] = best_d as f32;
         }
     });
-    out
+    Dense { disp: out, sign, width: w }
+}
+
+/// Sub-pixel offset of a matching-cost minimum from its costs at `d − 1`,
+/// `d`, `d + 1`: the vertex of the symmetric V through them (equiangular
+/// fit, the unbiased one for the piecewise-linear cost curves a sum of
+/// absolute differences gives; Shimizu and Okutomi 2005), in `(−0.5, 0.5)`.
+/// `None` unless `d` is a strict minimum of the three.
+#[inline]
+pub fn subpixel_offset(cm: i32, c0: i32, cp: i32) -> Option<f32> {
+    if cm.min(cp) <= c0 {
+        return None;
+    }
+    Some((cm - cp) as f32 / (2 * (cm.max(cp) - c0)) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::subpixel_offset;
+
+    #[test]
+    fn equiangular_fit_recovers_the_vertex_of_a_v() {
+        for t in [-0.45f32, -0.3, -0.1, 0.0, 0.2, 0.4] {
+            for slope in [3.0f32, 40.0] {
+                let c = |x: f32| (slope * (x - t).abs() + 7.0).round() as i32;
+                let o = subpixel_offset(c(-1.0), c(0.0), c(1.0)).unwrap();
+                assert!((o - t).abs() < 0.5 / slope + 1e-6, "t {t}, slope {slope}: {o}");
+            }
+        }
+        // No strict minimum at the integer: no offset.
+        assert_eq!(subpixel_offset(5, 5, 9), None);
+        assert_eq!(subpixel_offset(9, 5, 4), None);
+    }
 }

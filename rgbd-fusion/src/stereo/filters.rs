@@ -4,7 +4,9 @@
 
 use rayon::prelude::*;
 
-use super::dense::NONE;
+use super::ElasParams;
+use super::dense::{Dense, NONE};
+use super::descriptor::Descriptors;
 
 #[inline]
 fn valid(d: f32) -> bool {
@@ -28,6 +30,91 @@ pub fn left_right_check(left: &mut [f32], right: &[f32], width: usize, threshold
             let dr = r[ur as usize];
             if !valid(dr) || (dr - d).abs() > threshold {
                 l[u] = NONE;
+            }
+        }
+    });
+}
+
+/// Largest difference between a refined left disparity and the refined right
+/// disparity it points at for the refinement to be kept, pixels.
+pub const SUBPIXEL_LR_PX: f32 = 0.25;
+
+/// Half size of the window that must be one surface for a pixel to be
+/// refined: 4 covers the 9-pixel windows of [`adaptive_mean`] and of gap
+/// filling's and the medians' reach around a pixel.
+pub const SUBPIXEL_SURFACE_RADIUS: usize = 4;
+
+/// Per pixel: every matched disparity of the `(2r+1)²` window around it
+/// (clipped to the image) is within 1 px of the pixel's own, which is valid
+/// (separable min / max filters; unmatched pixels are no evidence).
+fn one_surface(disp: &[f32], width: usize, r: usize) -> Vec<bool> {
+    let height = disp.len() / width;
+    let lo_hi = |d: f32| if valid(d) { (d, d) } else { (f32::INFINITY, f32::NEG_INFINITY) };
+    let mut row_range = vec![(0f32, 0f32); disp.len()];
+    row_range.par_chunks_mut(width).enumerate().for_each(|(v, out)| {
+        let row = &disp[v * width..(v + 1) * width];
+        for (u, o) in out.iter_mut().enumerate() {
+            let (a, b) = (u.saturating_sub(r), (u + r).min(width - 1));
+            *o = row[a..=b].iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| {
+                let (l, h) = lo_hi(d);
+                (lo.min(l), hi.max(h))
+            });
+        }
+    });
+    let mut out = vec![false; disp.len()];
+    out.par_chunks_mut(width).enumerate().for_each(|(v, o)| {
+        for u in 0..width {
+            let (lo, hi) = (v.saturating_sub(r)..=(v + r).min(height - 1))
+                .map(|vv| row_range[vv * width + u])
+                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (l, h)| (lo.min(l), hi.max(h)));
+            let c = disp[v * width + u];
+            o[u] = valid(c) && hi - c <= 1.0 && c - lo <= 1.0;
+        }
+    });
+    out
+}
+
+/// Replaces values of the post-processed integer map `d` by the pixel's own
+/// match plus its sub-pixel offset ([`Dense::offset`]) where all of these
+/// hold:
+/// - post-processing kept the match or moved it by at most a pixel (the
+///   median choosing between neighbours of one surface);
+/// - the matches around it are one surface ([`SUBPIXEL_SURFACE_RADIUS`]):
+///   near a discontinuity the matching window straddles two surfaces and its
+///   cost curve carries the bias of both;
+/// - the refined left disparity agrees within [`SUBPIXEL_LR_PX`] with the
+///   refined right disparities it points at (linearly interpolated between
+///   the two right pixels around it).
+///
+/// Filled values and matches that fail a test stay as the integer pipeline
+/// made them.
+pub fn apply_subpixel(
+    d: &mut [f32],
+    (left, dl): (&Dense, &Descriptors),
+    (right, dr): (&Dense, &Descriptors),
+    p: &ElasParams,
+) {
+    let width = dl.width;
+    let smooth = one_surface(&left.disp, width, SUBPIXEL_SURFACE_RADIUS);
+    d.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        let raw = &left.disp[v * width..(v + 1) * width];
+        let refined_right = |x: usize| right.offset(dr, dl, x, v, p).map(|o| right.disp[v * width + x] + o);
+        for u in 0..width {
+            if !valid(row[u]) || !smooth[v * width + u] || (row[u] - raw[u]).abs() > 1.0 {
+                continue;
+            }
+            let Some(o) = left.offset(dl, dr, u, v, p) else { continue };
+            let dl = raw[u] + o;
+            let x = u as f32 - dl;
+            let x0 = x.floor();
+            if x0 < 0.0 || x0 as usize + 1 >= width {
+                continue;
+            }
+            let (i0, f) = (x0 as usize, x - x0);
+            if let (Some(r0), Some(r1)) = (refined_right(i0), refined_right(i0 + 1))
+                && (r0 * (1.0 - f) + r1 * f - dl).abs() <= SUBPIXEL_LR_PX
+            {
+                row[u] = dl;
             }
         }
     });

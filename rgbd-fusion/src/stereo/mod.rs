@@ -9,11 +9,11 @@
 //! piecewise-planar prior, dense MAP matching against that prior plus
 //! per-cell candidate disparities, left–right check, speckle removal, gap
 //! interpolation and median / adaptive-mean filtering. Beyond LIBELAS it
-//! refines disparities to sub-pixel precision by a parabola through the
-//! matching energies (`subpixel`, on by default), takes the support points'
-//! second-best match away from the best one's neighbours (so half-pixel
-//! disparities are not rejected as ambiguous), and median-filters the
-//! matched disparities before filling gaps from them. Rows run in parallel
+//! refines disparities to sub-pixel precision (`subpixel`, on by default;
+//! see [`ElasParams::subpixel`]), takes the support points' second-best
+//! match away from the best one's neighbours (so half-pixel disparities are
+//! not rejected as ambiguous), and median-filters the matched disparities
+//! before filling gaps from them. Rows run in parallel
 //! with rayon; descriptor costs compile to `psadbw`-class SIMD.
 //!
 //! Measured on the shared Middlebury scenes (MIDDLEBURY preset, 2 threads;
@@ -103,7 +103,19 @@ pub struct ElasParams {
     pub redun_max_dist: usize,
     /// Redundancy check disparity threshold.
     pub redun_threshold: i32,
-    /// Sub-pixel refinement (not in LIBELAS).
+    /// Sub-pixel refinement (not in LIBELAS): the vertex of the equiangular
+    /// (V-shaped) fit through the matching costs at `d − 1, d, d + 1`, added
+    /// after gap filling and before the smoothing filters, only where it is
+    /// trustworthy: a strict cost minimum, the window around the pixel one
+    /// surface (all matches within 1 px over 9 × 9), and left and right
+    /// refined disparities agreeing within 0.25 px. Elsewhere (discontinuities,
+    /// filled gaps, ambiguous curves) the integer result stays, so the
+    /// refinement does not trade bad-pixel rates for precision: scored against
+    /// the shared scenes' ground truth rounded to whole pixels (where any
+    /// refinement can only lose), bad1 and bad2 move by at most 0.04 points
+    /// from the integer result with the three presets (a parabola through
+    /// the matching energies lost 2.9 / 1.3 points on teddy, 4.2 / 1.1 on
+    /// art), while the mean error on real-valued truth drops.
     pub subpixel: bool,
 }
 
@@ -309,9 +321,10 @@ pub fn match_stereo_full(left: &GrayImage, right: &GrayImage, params: &ElasParam
     }
     let (dl, dr) = rayon::join(|| descriptor::compute(&left.data, w, h), || descriptor::compute(&right.data, w, h));
     let support = support::support_points(&dl, &dr, &p);
-    let (mut d_left, d_right) =
+    let (left_dense, right_dense) =
         rayon::join(|| dense::dense(&dl, &dr, &support, -1, &p), || dense::dense(&dr, &dl, &support, 1, &p));
-    filters::left_right_check(&mut d_left, &d_right, w, p.lr_threshold as f32);
+    let mut d_left = left_dense.disp.clone();
+    filters::left_right_check(&mut d_left, &right_dense.disp, w, p.lr_threshold as f32);
     filters::remove_speckles(&mut d_left, w, h, p.speckle_sim_threshold, p.speckle_size);
     if p.filter_median && p.ipol_gap_width > 0 {
         // Beyond LIBELAS: smooth the matched disparities before they are
@@ -319,12 +332,18 @@ pub fn match_stereo_full(left: &GrayImage, right: &GrayImage, params: &ElasParam
         filters::median3(&mut d_left, w, h);
     }
     filters::interpolate_gaps(&mut d_left, w, h, p.ipol_gap_width, p.ipol_gap_width >= w.max(h));
+    if p.subpixel {
+        // Refined where the pixel's own match survived, before the smoothing
+        // filters (which then act on the refined values).
+        filters::apply_subpixel(&mut d_left, (&left_dense, &dl), (&right_dense, &dr), &p);
+    }
     if p.filter_adaptive_mean {
         filters::adaptive_mean(&mut d_left, &left.data, w, h);
     }
     if p.filter_median {
         filters::median3(&mut d_left, w, h);
     }
+    let d_right = right_dense.disp;
     Ok(StereoOutput {
         left: DisparityMap::from_vec(left.width, left.height, d_left)?,
         right: DisparityMap::from_vec(left.width, left.height, d_right)?,
