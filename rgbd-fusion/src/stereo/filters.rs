@@ -36,8 +36,13 @@ pub fn left_right_check(left: &mut [f32], right: &[f32], width: usize, threshold
 }
 
 /// Largest difference between a refined left disparity and the refined right
-/// disparity it points at for the refinement to be kept, pixels.
-pub const SUBPIXEL_LR_PX: f32 = 0.25;
+/// disparity it points at for the refinement to be kept, pixels. Tight on
+/// purpose: correct matches of a clean half-pixel plane disagree by up to
+/// ≈ 0.2 px, so this gives up some coverage, but a looser one lets more
+/// matches that are a pixel off be refined further off (bad1 against
+/// whole-pixel ground truth on art × 2 / teddy × 3 over the integer result:
+/// +0.06 / +0.10 points at 0.1, +0.15 / +0.21 at 0.15, +0.22 / +0.46 at 0.25).
+pub const SUBPIXEL_LR_PX: f32 = 0.1;
 
 /// Half size of the window that must be one surface for a pixel to be
 /// refined: 4 covers the 9-pixel windows of [`adaptive_mean`] and of gap
@@ -49,29 +54,63 @@ pub const SUBPIXEL_SURFACE_RADIUS: usize = 4;
 /// (separable min / max filters; unmatched pixels are no evidence).
 fn one_surface(disp: &[f32], width: usize, r: usize) -> Vec<bool> {
     let height = disp.len() / width;
-    let lo_hi = |d: f32| if valid(d) { (d, d) } else { (f32::INFINITY, f32::NEG_INFINITY) };
-    let mut row_range = vec![(0f32, 0f32); disp.len()];
-    row_range.par_chunks_mut(width).enumerate().for_each(|(v, out)| {
+    // Row pass: min and max of the valid values in each horizontal window.
+    let (mut lo, mut hi) = (vec![0f32; disp.len()], vec![0f32; disp.len()]);
+    lo.par_chunks_mut(width).zip(hi.par_chunks_mut(width)).enumerate().for_each(|(v, (lo, hi))| {
         let row = &disp[v * width..(v + 1) * width];
-        for (u, o) in out.iter_mut().enumerate() {
-            let (a, b) = (u.saturating_sub(r), (u + r).min(width - 1));
-            *o = row[a..=b].iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &d| {
-                let (l, h) = lo_hi(d);
-                (lo.min(l), hi.max(h))
-            });
-        }
+        window_extreme(row.iter().map(|&d| if valid(d) { d } else { f32::INFINITY }), r, lo, (f32::min, f32::INFINITY));
+        window_extreme(
+            row.iter().map(|&d| if valid(d) { d } else { f32::NEG_INFINITY }),
+            r,
+            hi,
+            (f32::max, f32::NEG_INFINITY),
+        );
     });
+    // Column pass over the row results.
     let mut out = vec![false; disp.len()];
     out.par_chunks_mut(width).enumerate().for_each(|(v, o)| {
+        let (mut l, mut h) = (vec![f32::INFINITY; width], vec![f32::NEG_INFINITY; width]);
+        for y in v.saturating_sub(r)..=(v + r).min(height - 1) {
+            let (lr, hr) = (&lo[y * width..(y + 1) * width], &hi[y * width..(y + 1) * width]);
+            for u in 0..width {
+                l[u] = l[u].min(lr[u]);
+                h[u] = h[u].max(hr[u]);
+            }
+        }
+        let row = &disp[v * width..(v + 1) * width];
         for u in 0..width {
-            let (lo, hi) = (v.saturating_sub(r)..=(v + r).min(height - 1))
-                .map(|vv| row_range[vv * width + u])
-                .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), (l, h)| (lo.min(l), hi.max(h)));
-            let c = disp[v * width + u];
-            o[u] = valid(c) && hi - c <= 1.0 && c - lo <= 1.0;
+            let c = row[u];
+            o[u] = valid(c) && h[u] - c <= 1.0 && c - l[u] <= 1.0;
         }
     });
     out
+}
+
+/// `out[u] = op` over `values[u − r ..= u + r]` (clipped to the row), for
+/// an idempotent `op` (min, max) with its `neutral` element: windows of doubling length, then two
+/// overlapping ones of the largest power of two that fits (a sparse table).
+fn window_extreme(
+    values: impl Iterator<Item = f32>,
+    r: usize,
+    out: &mut [f32],
+    (op, neutral): (impl Fn(f32, f32) -> f32, f32),
+) {
+    let n = out.len();
+    // Padded by r neutral values on both sides.
+    let mut cur: Vec<f32> =
+        std::iter::repeat_n(neutral, r).chain(values).chain(std::iter::repeat_n(neutral, r)).collect();
+    let span = 2 * r + 1;
+    let mut k = 1;
+    while 2 * k <= span {
+        for i in 0..cur.len() - k {
+            cur[i] = op(cur[i], cur[i + k]);
+        }
+        k *= 2;
+    }
+    // cur[i] now covers [i, i + k); the window of u is [u, u + span) padded.
+    for u in 0..n {
+        out[u] = op(cur[u], cur[u + span - k]);
+    }
 }
 
 /// Replaces values of the post-processed integer map `d` by the pixel's own
@@ -98,7 +137,11 @@ pub fn apply_subpixel(
     let smooth = one_surface(&left.disp, width, SUBPIXEL_SURFACE_RADIUS);
     d.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
         let raw = &left.disp[v * width..(v + 1) * width];
-        let refined_right = |x: usize| right.offset(dr, dl, x, v, p).map(|o| right.disp[v * width + x] + o);
+        // Refined right disparities of this row, computed on first use.
+        let mut right_row: Vec<Option<Option<f32>>> = vec![None; width];
+        let mut refined_right = |x: usize| {
+            *right_row[x].get_or_insert_with(|| right.offset(dr, dl, x, v, p).map(|o| right.disp[v * width + x] + o))
+        };
         for u in 0..width {
             if !valid(row[u]) || !smooth[v * width + u] || (row[u] - raw[u]).abs() > 1.0 {
                 continue;
@@ -246,61 +289,44 @@ pub fn adaptive_mean(d: &mut [f32], gray: &[u8], width: usize, height: usize) {
     d.copy_from_slice(&v);
 }
 
-/// Median of nine non-negative values by a 19-comparator exchange network
-/// (on their bit patterns, which order like the values for non-negative floats).
-#[inline]
-#[allow(unused_assignments)]
-fn median9(p: [f32; 9]) -> f32 {
-    let [mut a, mut b, mut c, mut d, mut e, mut f, mut g, mut h, mut i] = p.map(f32::to_bits);
-    macro_rules! s2 {
-        ($x:ident, $y:ident) => {{
-            let t = $x.min($y);
-            $y = $x.max($y);
-            $x = t;
-        }};
-    }
-    s2!(b, c);
-    s2!(e, f);
-    s2!(h, i);
-    s2!(a, b);
-    s2!(d, e);
-    s2!(g, h);
-    s2!(b, c);
-    s2!(e, f);
-    s2!(h, i);
-    s2!(a, d);
-    s2!(f, i);
-    s2!(e, h);
-    s2!(d, g);
-    s2!(b, e);
-    s2!(c, f);
-    s2!(e, h);
-    s2!(e, c);
-    s2!(g, e);
-    s2!(e, c);
-    f32::from_bits(e)
-}
-
-/// 3 × 3 median over the valid disparities of each valid pixel.
+/// 3 × 3 median over the valid disparities of each valid pixel. Windows
+/// without invalid pixels take the exact median of nine from sorted columns
+/// (the median of the lows' maximum, the middles' median and the highs'
+/// minimum), computed for whole rows at once; the others sort their valid
+/// values.
 pub fn median3(d: &mut [f32], width: usize, height: usize) {
     let src = d.to_vec();
+    let (min3, max3) = (|a: f32, b: f32, c: f32| a.min(b).min(c), |a: f32, b: f32, c: f32| a.max(b).max(c));
+    let med3 = |a: f32, b: f32, c: f32| a.max(b).min(a.min(b).max(c));
     d.par_chunks_mut(width).enumerate().for_each(|(v, row)| {
+        let interior_row = v > 0 && v + 1 < height && width >= 3;
+        let (mut lo, mut mid, mut hi, mut bad) =
+            (vec![0f32; width], vec![0f32; width], vec![0f32; width], vec![false; width]);
+        if interior_row {
+            let (a, b, c) = (
+                &src[(v - 1) * width..v * width],
+                &src[v * width..(v + 1) * width],
+                &src[(v + 1) * width..(v + 2) * width],
+            );
+            for u in 0..width {
+                lo[u] = min3(a[u], b[u], c[u]);
+                mid[u] = med3(a[u], b[u], c[u]);
+                hi[u] = max3(a[u], b[u], c[u]);
+                bad[u] = !(valid(a[u]) && valid(b[u]) && valid(c[u]));
+            }
+        }
         let mut buf = [0f32; 9];
-        let interior_row = v > 0 && v + 1 < height;
         for u in 0..width {
             if !valid(src[v * width + u]) {
                 continue;
             }
-            if interior_row && u > 0 && u + 1 < width {
-                let mut k = 0;
-                for vv in v - 1..=v + 1 {
-                    buf[k..k + 3].copy_from_slice(&src[vv * width + u - 1..vv * width + u + 2]);
-                    k += 3;
-                }
-                if buf.iter().all(|x| valid(*x)) {
-                    row[u] = median9(buf);
-                    continue;
-                }
+            if interior_row && u > 0 && u + 1 < width && !(bad[u - 1] || bad[u] || bad[u + 1]) {
+                row[u] = med3(
+                    max3(lo[u - 1], lo[u], lo[u + 1]),
+                    med3(mid[u - 1], mid[u], mid[u + 1]),
+                    min3(hi[u - 1], hi[u], hi[u + 1]),
+                );
+                continue;
             }
             let mut n = 0;
             for vv in v.saturating_sub(1)..=(v + 1).min(height - 1) {
@@ -324,17 +350,32 @@ mod tests {
     use super::*;
 
     #[test]
-    fn median_network_equals_sorting() {
+    fn median_equals_sorting_with_and_without_invalid_pixels() {
+        let (w, h) = (23, 17);
         let mut seed = 12345u32;
-        for _ in 0..2000 {
-            let mut p = [0f32; 9];
-            for x in &mut p {
+        let mut d: Vec<f32> = (0..w * h)
+            .map(|_| {
                 seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-                *x = (seed >> 20) as f32 / 16.0;
+                if seed >> 28 == 0 { NONE } else { (seed >> 20) as f32 / 16.0 }
+            })
+            .collect();
+        let src = d.clone();
+        median3(&mut d, w, h);
+        for v in 0..h {
+            for u in 0..w {
+                let i = v * w + u;
+                if src[i] == NONE {
+                    assert_eq!(d[i], NONE);
+                    continue;
+                }
+                let mut s: Vec<f32> = (v.saturating_sub(1)..=(v + 1).min(h - 1))
+                    .flat_map(|y| (u.saturating_sub(1)..=(u + 1).min(w - 1)).map(move |x| (x, y)))
+                    .map(|(x, y)| src[y * w + x])
+                    .filter(|x| *x != NONE)
+                    .collect();
+                s.sort_by(f32::total_cmp);
+                assert_eq!(d[i], s[s.len() / 2], "({u}, {v})");
             }
-            let mut s = p;
-            s.sort_by(f32::total_cmp);
-            assert_eq!(median9(p), s[4], "{p:?}");
         }
     }
 

@@ -107,15 +107,16 @@ pub struct ElasParams {
     /// (V-shaped) fit through the matching costs at `d − 1, d, d + 1`, added
     /// after gap filling and before the smoothing filters, only where it is
     /// trustworthy: a strict cost minimum, the window around the pixel one
-    /// surface (all matches within 1 px over 9 × 9), and left and right
-    /// refined disparities agreeing within 0.25 px. Elsewhere (discontinuities,
-    /// filled gaps, ambiguous curves) the integer result stays, so the
-    /// refinement does not trade bad-pixel rates for precision: scored against
-    /// the shared scenes' ground truth rounded to whole pixels (where any
-    /// refinement can only lose), bad1 and bad2 move by at most 0.04 points
-    /// from the integer result with the three presets (a parabola through
-    /// the matching energies lost 2.9 / 1.3 points on teddy, 4.2 / 1.1 on
-    /// art), while the mean error on real-valued truth drops.
+    /// surface (all matches within 1 px over 9 × 9), and the left and right
+    /// refined disparities agreeing within 0.1 px. Elsewhere (discontinuities,
+    /// filled gaps, ambiguous curves) the integer result stays. Against ground
+    /// truth in whole pixels any change can only lose bad pixels (an integer
+    /// error of exactly 1 is not bad, 1.1 is); there the refinement leaves
+    /// bad1 / bad2 of the shared scenes as the integer result has them
+    /// (MIDDLEBURY preset; ±0.03 points with the other presets) and loses
+    /// 0.06–0.10 points of bad1 on them upscaled 2–3 × (a parabola through
+    /// the matching energies lost 2.9 on teddy, 4.2 on art, 8.2 on art × 2),
+    /// while the mean error on real-valued truth drops.
     pub subpixel: bool,
 }
 
