@@ -10,7 +10,12 @@
 //! `--gt-scale S` for its encoding, default 4 = quarter size). Prints
 //! `{"bad1": %, "bad2": %, "mae_px": x, "invalid": %, "ms": t}` over all
 //! pixels with ground truth, missing output counted as bad; `ms` is the
-//! median matching time over `--runs` (images already decoded).
+//! median matching time over `--runs` (images already decoded); `mae_px`
+//! is `null` when nothing was estimated. `--round-gt` scores against the
+//! ground truth rounded to whole pixels (as full-size Middlebury 2006 scenes
+//! have it), `--upscale K` resamples the scene K times larger first (large
+//! images, wide disparity ranges), `--no-subpixel` gives LIBELAS's integer
+//! output.
 
 use std::path::PathBuf;
 use std::time::Instant;
