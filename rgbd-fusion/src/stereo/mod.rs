@@ -18,8 +18,8 @@
 //!
 //! Measured on the shared Middlebury scenes (MIDDLEBURY preset, 2 threads;
 //! LIBELAS on the same machine, single-threaded): teddy bad2 12.3 % vs
-//! 13.99 %, art 19.7 % vs 20.23 % (bad1 24.9 % vs 25.4 %), in 0.4–0.65 × LIBELAS's time (example
-//! `stereo_middlebury`).
+//! 13.99 %, art 19.7 % vs 20.23 % (bad1 24.9 % vs 25.4 %), in 0.4–0.65 ×
+//! LIBELAS's time (example `stereo_middlebury`).
 //!
 //! Invalid pixels are marked ([`DisparityMap::get`] gives `None`), never
 //! guessed: a textureless pair yields no support points and an all-invalid
