@@ -62,6 +62,15 @@ struct Args {
     /// ranges from the shared scenes.
     #[arg(long, default_value_t = 1)]
     upscale: u32,
+    /// Write the (resampled) grey images as raw 8-bit files `left.u8` and
+    /// `right.u8` into this folder, print `WIDTH HEIGHT` and stop: the input
+    /// for another matcher (scripts/libelas-compare.sh).
+    #[arg(long)]
+    export_raw: Option<PathBuf>,
+    /// Score this disparity map (raw little-endian f32, the scene's size,
+    /// negative = invalid) instead of matching.
+    #[arg(long)]
+    score_raw: Option<PathBuf>,
     /// Write a false-colour disparity PNG here.
     #[arg(long)]
     save_png: Option<PathBuf>,
@@ -78,6 +87,25 @@ fn main() -> anyhow::Result<()> {
     }
     if args.round_gt {
         scene.ground_truth.iter_mut().filter(|g| g.is_finite() && **g >= 0.0).for_each(|g| *g = g.round());
+    }
+    if let Some(dir) = &args.export_raw {
+        std::fs::create_dir_all(dir)?;
+        std::fs::write(dir.join("left.u8"), &scene.left.data)?;
+        std::fs::write(dir.join("right.u8"), &scene.right.data)?;
+        println!("{} {}", scene.left.width, scene.left.height);
+        return Ok(());
+    }
+    if let Some(path) = &args.score_raw {
+        let bytes = std::fs::read(path)?;
+        let values = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let disp = rgbd_fusion::stereo::DisparityMap::from_vec(scene.left.width, scene.left.height, values)?;
+        let m = evaluate_disparity(&disp, &scene.ground_truth)?;
+        let mae = m.mae_px.map_or("null".to_string(), |e| format!("{e:.3}"));
+        println!(
+            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {mae}, \"invalid\": {:.2}}}",
+            m.bad1_percent, m.bad2_percent, m.invalid_percent
+        );
+        return Ok(());
     }
     let mut params = match args.preset {
         Preset::Middlebury => ElasParams::middlebury(),

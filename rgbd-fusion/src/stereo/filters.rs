@@ -40,8 +40,9 @@ pub fn left_right_check(left: &mut [f32], right: &[f32], width: usize, threshold
 /// purpose: correct matches of a clean half-pixel plane disagree by up to
 /// ≈ 0.2 px, so this gives up some coverage, but a looser one lets more
 /// matches that are a pixel off be refined further off (bad1 against
-/// whole-pixel ground truth on art × 2 / teddy × 3 over the integer result:
-/// +0.06 / +0.10 points at 0.1, +0.15 / +0.21 at 0.15, +0.22 / +0.46 at 0.25).
+/// whole-pixel ground truth on art × 2 / teddy × 3 over the integer result,
+/// measured with the centre-only support cost: +0.06 / +0.10 points at 0.1,
+/// +0.15 / +0.21 at 0.15, +0.22 / +0.46 at 0.25).
 pub const SUBPIXEL_LR_PX: f32 = 0.1;
 
 /// Half size of the window that must be one surface for a pixel to be

@@ -17,9 +17,11 @@
 //! with rayon; descriptor costs compile to `psadbw`-class SIMD.
 //!
 //! Measured on the shared Middlebury scenes (MIDDLEBURY preset, 2 threads;
-//! LIBELAS on the same machine, single-threaded): teddy bad2 12.3 % vs
-//! 13.99 %, art 19.7 % vs 20.23 % (bad1 24.9 % vs 25.4 %), in 0.4–0.65 ×
-//! LIBELAS's time (example `stereo_middlebury`).
+//! LIBELAS on the same machine and images, single-threaded): teddy bad2
+//! 11.6 % vs 14.7 %, art 19.7 % vs 20.5 %, and on them upscaled to
+//! 1388 × 1108 / 1350 × 1125 (disparities to 256 / 192) 22.0 % vs 22.2 % and
+//! 21.0 % vs 21.5 %, in 0.45–0.7 × LIBELAS's time (example
+//! `stereo_middlebury`; table in the crate README).
 //!
 //! Invalid pixels are marked ([`DisparityMap::get`] gives `None`), never
 //! guessed: a textureless pair yields no support points and an all-invalid
@@ -111,12 +113,11 @@ pub struct ElasParams {
     /// refined disparities agreeing within 0.1 px. Elsewhere (discontinuities,
     /// filled gaps, ambiguous curves) the integer result stays. Against ground
     /// truth in whole pixels any change can only lose bad pixels (an integer
-    /// error of exactly 1 is not bad, 1.1 is); there the refinement leaves
-    /// bad1 / bad2 of the shared scenes as the integer result has them
-    /// (MIDDLEBURY preset; ±0.03 points with the other presets) and loses
-    /// 0.06–0.10 points of bad1 on them upscaled 2–3 × (a parabola through
-    /// the matching energies lost 2.9 on teddy, 4.2 on art, 8.2 on art × 2),
-    /// while the mean error on real-valued truth drops.
+    /// error of exactly 1 is not bad, 1.1 is); there the refinement keeps
+    /// bad1 / bad2 of the shared scenes within 0.01 points of the integer
+    /// result, and within 0.12 / 0.01 on them upscaled 2–3 × (a parabola
+    /// through the matching energies lost 2.9 on teddy, 4.2 on art, 8.2 on
+    /// art × 2), while the mean error on real-valued truth drops.
     pub subpixel: bool,
 }
 

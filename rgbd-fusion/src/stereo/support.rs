@@ -24,16 +24,20 @@ pub(crate) const SUPPORT_MARGIN: i32 = 5;
 /// Best disparity at `(u, v)` of image `a` against `b`, searching `b` at
 /// `u − d` (`sign` = −1, left → right) or `u + d` (`sign` = +1, right → left).
 ///
-/// The cost is the centre descriptor's SAD. LIBELAS sums the four corner
-/// descriptors `(±2, ±2)` of a 5 × 5 window; the centre alone measured better
-/// here (Middlebury teddy bad2 12.34 % vs 12.58 %, art 19.85 % vs 20.13 %)
-/// and is 4× cheaper.
+/// The cost sums the SADs of five descriptors: the centre and the corners
+/// `(±2, ±2)` of a 5 × 5 window (LIBELAS sums the four corners only). The
+/// centre alone matched the shared quarter- and half-size scenes a little
+/// better but trailed LIBELAS on large images (bad2 of teddy upscaled 3 ×
+/// 22.93 % vs 21.53 %, art 2 × 24.02 % vs 22.15 %); the five give 21.14 %
+/// and 22.13 % there and 12.00 % / 20.00 % on teddy / art themselves.
 fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, p: &ElasParams) -> Option<i32> {
     let (w, h) = (a.width as i32, a.height as i32);
     let (ui, vi) = (u as i32, v as i32);
     if ui < SUPPORT_MARGIN || ui >= w - SUPPORT_MARGIN || vi < SUPPORT_MARGIN || vi >= h - SUPPORT_MARGIN {
         return None;
     }
+    // The window's corners lie inside the 2-pixel descriptor border.
+    debug_assert!(SUPPORT_MARGIN >= 4);
     let desc = a.at(u, v);
     if texture(desc) < p.support_texture {
         return None;
@@ -48,7 +52,15 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
     if hi < lo {
         return None;
     }
-    let row = &b.data[v * b.width..(v + 1) * b.width];
+    let row = |y: usize| &b.data[y * b.width..(y + 1) * b.width];
+    // (descriptor of `a`, row of `b`, column offset) for the centre and the corners.
+    let taps: [(&[u8; 16], &[[u8; 16]], i32); 5] = [
+        (desc, row(v), 0),
+        (a.at(u - 2, v - 2), row(v - 2), -2),
+        (a.at(u + 2, v - 2), row(v - 2), 2),
+        (a.at(u - 2, v + 2), row(v + 2), -2),
+        (a.at(u + 2, v + 2), row(v + 2), 2),
+    ];
     // A stack buffer for the usual ranges, the heap for wider ones.
     let n = (hi - lo + 1) as usize;
     let mut stack = [0u32; 512];
@@ -60,8 +72,8 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
         &mut heap
     };
     for (k, c) in costs.iter_mut().enumerate() {
-        let ub = (ui + sign * (lo + k as i32)) as usize;
-        *c = sad(desc, &row[ub]);
+        let ub = ui + sign * (lo + k as i32);
+        *c = taps.iter().map(|&(da, rb, du)| sad(da, &rb[(ub + du) as usize])).sum();
     }
     let costs = &*costs;
     let (best_k, &best) = costs.iter().enumerate().min_by_key(|(_, c)| **c)?;
