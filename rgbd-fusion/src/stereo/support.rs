@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use super::ElasParams;
-use super::descriptor::{Descriptors, sad, texture};
+use super::descriptor::{DESC_LEN, Descriptors, sad, texture};
 
 /// A support point in left-image coordinates with its integer disparity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,8 +18,14 @@ pub struct SupportPoint {
     pub d: i32,
 }
 
-/// Margin a support candidate keeps from the border.
+/// Margin a support candidate keeps from the border (its window's corners,
+/// 2 px away, stay clear of the 2-pixel descriptor border).
 pub(crate) const SUPPORT_MARGIN: i32 = 5;
+const _: () = assert!(SUPPORT_MARGIN >= 4);
+
+/// One term of a support point's cost: a descriptor of `a`, the row of `b`
+/// it is compared along, and its column offset.
+type Tap<'a> = (&'a [u8; DESC_LEN], &'a [[u8; DESC_LEN]], i32);
 
 /// Best disparity at `(u, v)` of image `a` against `b`, searching `b` at
 /// `u − d` (`sign` = −1, left → right) or `u + d` (`sign` = +1, right → left).
@@ -36,8 +42,6 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
     if ui < SUPPORT_MARGIN || ui >= w - SUPPORT_MARGIN || vi < SUPPORT_MARGIN || vi >= h - SUPPORT_MARGIN {
         return None;
     }
-    // The window's corners lie inside the 2-pixel descriptor border.
-    debug_assert!(SUPPORT_MARGIN >= 4);
     let desc = a.at(u, v);
     if texture(desc) < p.support_texture {
         return None;
@@ -54,7 +58,7 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
     }
     let row = |y: usize| &b.data[y * b.width..(y + 1) * b.width];
     // (descriptor of `a`, row of `b`, column offset) for the centre and the corners.
-    let taps: [(&[u8; 16], &[[u8; 16]], i32); 5] = [
+    let taps: [Tap; 5] = [
         (desc, row(v), 0),
         (a.at(u - 2, v - 2), row(v - 2), -2),
         (a.at(u + 2, v - 2), row(v - 2), 2),
