@@ -19,10 +19,10 @@ use scene_sim::sensor::SensorParams;
 #[derive(Parser)]
 struct Args {
     /// Scenes (alternating shelf and tote).
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     scenes: u64,
     /// Repetitions per target (median taken).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     repeats: usize,
     /// Print one JSON object.
     #[arg(long)]
@@ -89,9 +89,10 @@ fn main() -> anyhow::Result<()> {
             found += ok as usize;
         }
     }
-    times.sort_by(f64::total_cmp);
-    prepare.sort_by(f64::total_cmp);
-    let pct = |v: &[f64], q: f64| v[((v.len() - 1) as f64 * q) as usize];
+    if times.is_empty() {
+        anyhow::bail!("no target at least 30 % visible in {} scenes: nothing to time", args.scenes);
+    }
+    let pct = |v: &[f64], q: f64| rgbd_fusion::metrics::percentile(&mut v.to_vec(), q);
     if args.json {
         println!(
             "{{\"targets\": {}, \"with_grasp\": {found}, \"median_ms\": {:.2}, \"p90_ms\": {:.2}, \"prepare_median_ms\": {:.2}}}",

@@ -24,10 +24,10 @@ use ur10_kinematics::ur::{UR10, wrap_angle};
 #[derive(Parser)]
 struct Args {
     /// Random joint vectors for the analytic IK/FK statistics.
-    #[arg(long, default_value_t = 200_000)]
+    #[arg(long, default_value_t = 200_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     samples: usize,
     /// Shelf targets for the redundant IK.
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     targets: usize,
     /// Print one JSON object.
     #[arg(long)]

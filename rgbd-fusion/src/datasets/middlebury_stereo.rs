@@ -104,8 +104,22 @@ fn read_gray_any(path: &Path) -> Result<GrayImage> {
     }
 }
 
-fn parse_ndisp(text: &str) -> Option<u32> {
-    text.lines().find_map(|l| l.trim().strip_prefix("ndisp=").and_then(|v| v.trim().parse().ok()))
+/// `ndisp` of a Middlebury `calib.txt`: `None` without such a line, an error
+/// for a value that is not a positive whole number.
+fn parse_ndisp(text: &str, name: &str) -> Result<Option<u32>> {
+    for (i, line) in text.lines().enumerate() {
+        if let Some(v) = line.trim().strip_prefix("ndisp=") {
+            return match v.trim().parse::<u32>() {
+                Ok(n) if n > 0 => Ok(Some(n)),
+                _ => Err(RgbdError::Parse {
+                    name: name.to_owned(),
+                    line: i + 1,
+                    message: format!("ndisp must be a positive whole number, got {:?}", v.trim()),
+                }),
+            };
+        }
+    }
+    Ok(None)
 }
 
 /// Loads a scene folder in either layout. `gt_scale` divides the 2003-style
@@ -117,7 +131,11 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
     let dir = dir.as_ref();
     let (left, right, ground_truth, ndisp) = if dir.join("im0.png").is_file() {
         let gt = read_pfm(dir.join("disp0GT.pfm"))?;
-        let ndisp = std::fs::read_to_string(dir.join("calib.txt")).ok().as_deref().and_then(parse_ndisp);
+        let calib = dir.join("calib.txt");
+        let ndisp = match std::fs::read_to_string(&calib) {
+            Ok(text) => parse_ndisp(&text, &calib.display().to_string())?,
+            Err(_) => None,
+        };
         let data = gt.data.iter().map(|&d| if d.is_finite() && d >= 0.0 { d } else { -1.0 }).collect();
         (read_gray_any(&dir.join("im0.png"))?, read_gray_any(&dir.join("im1.png"))?, (gt.width, gt.height, data), ndisp)
     } else if dir.join("im2.png").is_file() {
@@ -216,6 +234,16 @@ mod tests {
         assert_eq!(s.left.data[1], 3); // 0.75 · 0 + 0.25 · 10, rounded
         assert!(matches!(scene().upscaled(0), Err(RgbdError::InvalidArgument(_))));
         assert!(matches!(scene().upscaled(10_000), Err(RgbdError::InvalidArgument(_))));
+    }
+
+    #[test]
+    fn ndisp_is_read_or_refused() {
+        assert_eq!(parse_ndisp("cam0=[1 0 0]\nndisp=128\n", "c").unwrap(), Some(128));
+        assert_eq!(parse_ndisp("width=3\n", "c").unwrap(), None);
+        for bad in ["ndisp=-5", "ndisp=12x8", "ndisp=0", "ndisp="] {
+            let e = parse_ndisp(&format!("width=3\n{bad}\n"), "calib.txt").unwrap_err().to_string();
+            assert!(e.contains("calib.txt") && e.contains("ndisp"), "{bad}: {e}");
+        }
     }
 
     #[test]

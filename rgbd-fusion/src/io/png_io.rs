@@ -119,14 +119,32 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| RgbdError::io(path, e))
 }
 
+/// Largest decoded PNG accepted, bytes (a 7680 × 4320 RGB frame is 100 MB).
+pub const MAX_DECODED_PNG_BYTES: usize = 1 << 30;
+
+/// Deflate expands data at most about 1032-fold: a header that promises more
+/// pixels than its file can hold is refused before anything is allocated.
+const MAX_DEFLATE_RATIO: usize = 1100;
+
 fn decode(bytes: &[u8], name: &str, expand: bool) -> Result<Decoded> {
     let err = |e: png::DecodingError| RgbdError::PngDecode { name: name.to_owned(), source: Box::new(e) };
     let mut decoder = png::Decoder::new(Cursor::new(bytes));
     decoder.set_transformations(if expand { png::Transformations::EXPAND } else { png::Transformations::IDENTITY });
     let mut reader = decoder.read_info().map_err(err)?;
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| RgbdError::PngDecode { name: name.to_owned(), source: "image too large".into() })?;
+    let too_large = |what: String| RgbdError::PngDecode { name: name.to_owned(), source: what.into() };
+    let (w, h) = (reader.info().width, reader.info().height);
+    let size = reader.output_buffer_size().ok_or_else(|| too_large(format!("a {w} × {h} image is too large")))?;
+    if size > MAX_DECODED_PNG_BYTES {
+        return Err(too_large(format!(
+            "header declares {w} × {h} ({size} bytes decoded), over the {MAX_DECODED_PNG_BYTES}-byte limit"
+        )));
+    }
+    if size > bytes.len().saturating_mul(MAX_DEFLATE_RATIO) {
+        return Err(too_large(format!(
+            "header declares {w} × {h} ({size} bytes decoded), more than a {}-byte file can hold",
+            bytes.len()
+        )));
+    }
     let mut data = vec![0; size];
     let info = reader.next_frame(&mut data).map_err(err)?;
     data.truncate(info.buffer_size());
@@ -377,6 +395,37 @@ pub fn write_gray8_png(path: impl AsRef<Path>, image: &GrayImage) -> Result<()> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A valid 1 × 1 grey PNG whose header then claims `w × h` (IHDR CRC
+    /// recomputed, so only the size is wrong).
+    fn png_claiming(w: u32, h: u32) -> Vec<u8> {
+        let mut png = encode_gray8_png(&GrayImage { width: 1, height: 1, data: vec![0] }).unwrap();
+        png[16..20].copy_from_slice(&w.to_be_bytes());
+        png[20..24].copy_from_slice(&h.to_be_bytes());
+        let crc = png[12..29].iter().fold(!0u32, |mut c, &b| {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 == 1 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+            }
+            c
+        });
+        png[29..33].copy_from_slice(&(!crc).to_be_bytes());
+        png
+    }
+
+    #[test]
+    fn a_header_promising_more_than_the_file_holds_is_refused_before_allocating() {
+        // The untouched file decodes.
+        assert!(decode_gray8_png(&png_claiming(1, 1), "t", None).is_ok());
+        for (w, h) in [(100_000, 100_000), (3000, 3000)] {
+            let png = png_claiming(w, h);
+            let e = decode_gray8_png(&png, "huge.png", None).unwrap_err().to_string();
+            assert!(e.contains("huge.png") && e.contains(&format!("{w} × {h}")), "{e}");
+            assert!(decode_rgb_png(&png, "huge.png").is_err());
+            assert!(decode_gray16_png(&png, "huge.png").is_err());
+            assert!(decode_depth_png(&png, DepthEncoding::MILLIMETRES, "huge.png").is_err());
+        }
+    }
 
     fn sample() -> DepthImage {
         DepthImage::from_fn(7, 5, |x, y| if (x + y) % 3 == 0 { 0.0 } else { 0.3 + 0.1234 * x as f32 + 0.01 * y as f32 })
