@@ -82,18 +82,21 @@ struct Args {
 
 fn save_png(path: &Path, p: &Plane) -> anyhow::Result<()> {
     std::fs::create_dir_all(path.parent().unwrap_or(Path::new(".")))?;
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    let mut enc = png::Encoder::new(file, p.width() as u32, p.height() as u32);
-    enc.set_color(png::ColorType::Grayscale);
-    enc.set_depth(png::BitDepth::Eight);
-    let bytes: Vec<u8> = p.as_slice().iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
-    enc.write_header()?.write_image_data(&bytes)?;
-    Ok(())
+    let data = p.as_slice().iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+    let image = rgbd_fusion::io::GrayImage { width: p.width() as u32, height: p.height() as u32, data };
+    Ok(rgbd_fusion::io::write_gray8_png(path, &image)?)
 }
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let methods: Vec<&str> = args.methods.split(',').collect();
+    const METHODS: [&str; 3] = ["tgv", "bicubic", "colorization"];
+    let methods: Vec<&str> = args.methods.split(',').map(str::trim).filter(|m| !m.is_empty()).collect();
+    if methods.is_empty() {
+        bail!("--methods names no method (choose from {})", METHODS.join(", "));
+    }
+    if let Some(bad) = methods.iter().find(|m| !METHODS.contains(m)) {
+        bail!("unknown method {bad:?} in --methods (choose from {})", METHODS.join(", "));
+    }
     let scenes = middlebury::scene_dirs(&args.data).map_err(anyhow::Error::msg)?;
     if scenes.is_empty() {
         bail!("no scene folders with gt.png under {}", args.data.display());

@@ -112,13 +112,9 @@ fn scene_sim_frame(w: usize, h: usize) -> (Plane, Plane) {
 /// A depth plane (m) as a 16-bit PNG in millimetres.
 fn save_mm_png(path: &std::path::Path, p: &Plane) {
     std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new("."))).expect("create folder");
-    let file = std::io::BufWriter::new(std::fs::File::create(path).expect("create file"));
-    let mut enc = png::Encoder::new(file, p.width() as u32, p.height() as u32);
-    enc.set_color(png::ColorType::Grayscale);
-    enc.set_depth(png::BitDepth::Sixteen);
-    let bytes: Vec<u8> =
-        p.as_slice().iter().flat_map(|v| ((v * 1000.0).round().clamp(0.0, 65535.0) as u16).to_be_bytes()).collect();
-    enc.write_header().and_then(|mut w| w.write_image_data(&bytes)).expect("write png");
+    let mm: Vec<u16> = p.as_slice().iter().map(|v| (v * 1000.0).round().clamp(0.0, 65535.0) as u16).collect();
+    let png = rgbd_fusion::io::encode_gray16_png(p.width() as u32, p.height() as u32, &mm).expect("encode png");
+    std::fs::write(path, png).expect("write png");
 }
 
 fn blob_mask(w: usize, h: usize, missing: f64) -> Plane {

@@ -23,32 +23,34 @@ pub struct Scene {
     pub inputs: Vec<(usize, Plane)>,
 }
 
-fn read_png(path: &Path) -> Result<(usize, usize, usize, Vec<u8>), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut dec = png::Decoder::new(std::io::Cursor::new(bytes));
-    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut r = dec.read_info().map_err(|e| e.to_string())?;
-    let mut buf = vec![0; r.output_buffer_size().ok_or("png too large")?];
-    let info = r.next_frame(&mut buf).map_err(|e| e.to_string())?;
-    buf.truncate(info.buffer_size());
-    Ok((info.width as usize, info.height as usize, info.color_type.samples(), buf))
+/// An 8-bit single-channel PNG in its own units (0–255).
+pub fn read_gray(path: &Path) -> Result<Plane, String> {
+    let img = rgbd_fusion::io::read_gray8_png(path).map_err(|e| e.to_string())?;
+    Plane::new(img.width as usize, img.height as usize, img.data.iter().map(|&v| v as f32).collect())
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `(width, height, channels, interleaved bytes)` of an 8-bit RGB or grey PNG.
+fn read_guide(path: &Path) -> Result<(usize, usize, usize, Vec<u8>), String> {
+    match rgbd_fusion::io::read_rgb_png(path) {
+        Ok(rgb) => Ok((rgb.width() as usize, rgb.height() as usize, 3, rgb.into_raw())),
+        Err(rgbd_fusion::RgbdError::UnsupportedPixelFormat { .. }) => {
+            let g = rgbd_fusion::io::read_gray8_png(path).map_err(|e| e.to_string())?;
+            Ok((g.width as usize, g.height as usize, 1, g.data))
+        }
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 fn grey(ch: usize, p: &[u8]) -> f32 {
     if ch >= 3 { rgbd_fusion::luma_bt601([p[0], p[1], p[2]]) / 255.0 } else { p[0] as f32 / 255.0 }
 }
 
-/// An 8-bit single-channel PNG in its own units (0–255).
-pub fn read_gray(path: &Path) -> Result<Plane, String> {
-    let (w, h, ch, buf) = read_png(path)?;
-    Plane::new(w, h, buf.chunks_exact(ch).map(|p| p[0] as f32).collect()).map_err(|e| e.to_string())
-}
-
 /// Loads a scene folder (`gt.png`, `view1.png`, `depth_K_n.png`).
 pub fn load_scene(dir: &Path, guide_scale: f32) -> Result<Scene, String> {
     let gt = read_gray(&dir.join("gt.png"))?;
     let (w, h) = gt.size();
-    let (gw, gh, ch, rgb) = read_png(&dir.join("view1.png"))?;
+    let (gw, gh, ch, rgb) = read_guide(&dir.join("view1.png"))?;
     if gw < w || gh < h {
         return Err(format!("{}: guide smaller than gt", dir.display()));
     }
@@ -64,7 +66,19 @@ pub fn load_scene(dir: &Path, guide_scale: f32) -> Result<Scene, String> {
     for k in 1..=4 {
         let p = dir.join(format!("depth_{k}_n.png"));
         if p.is_file() {
-            inputs.push((1usize << k, read_gray(&p)?));
+            let (factor, low) = (1usize << k, read_gray(&p)?);
+            // The input must be the ground truth's size divided by its factor
+            // (rounded either way): a file of another factor is refused.
+            let fits = |n: usize, full: usize| n == full / factor || n == full.div_ceil(factor);
+            if !(fits(low.width(), w) && fits(low.height(), h)) {
+                return Err(format!(
+                    "{}: {} × {} is not the {w} × {h} ground truth divided by {factor}",
+                    p.display(),
+                    low.width(),
+                    low.height()
+                ));
+            }
+            inputs.push((factor, low));
         }
     }
     let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_owned();
