@@ -55,6 +55,22 @@ const EXTRINSIC: &str = "depth-to-color camera extrinsic matrix";
 const BIN: &str = "bin-to-world transformation matrix";
 const POSE: &str = "camera-to-world extrinsic matrix (camera pose) for ";
 
+/// `k` with an image size, refused when its principal point is outside the
+/// middle half of that image.
+fn sized(k: &Matrix3<f64>, width: u32, height: u32, which: &str) -> Result<CameraIntrinsics> {
+    let cam = CameraIntrinsics::from_matrix(k, width, height)?;
+    let inside = |c: f64, n: u32| (0.25 * n as f64..=0.75 * n as f64).contains(&c);
+    if !(inside(k[(0, 2)], width) && inside(k[(1, 2)], height)) {
+        return Err(RgbdError::InvalidArgument(format!(
+            "a {width} × {height} {which} image does not fit cam.info.txt's {which} intrinsics \
+             (principal point ({:.1}, {:.1}) is not near its centre): an image of another size than the calibration's",
+            k[(0, 2)],
+            k[(1, 2)]
+        )));
+    }
+    Ok(cam)
+}
+
 impl ApcCamInfo {
     /// Reads and parses a `cam.info.txt`.
     ///
@@ -137,17 +153,23 @@ impl ApcCamInfo {
     /// the toolbox's images are 640 × 480).
     ///
     /// # Errors
-    /// [`RgbdError::InvalidIntrinsics`] for a zero size.
+    /// [`RgbdError::InvalidIntrinsics`] for a zero size;
+    /// [`RgbdError::InvalidArgument`] for a size the matrix cannot belong to
+    /// (see [`depth_intrinsics`](Self::depth_intrinsics)).
     pub fn color_intrinsics(&self, width: u32, height: u32) -> Result<CameraIntrinsics> {
-        CameraIntrinsics::from_matrix(&self.color_k, width, height)
+        sized(&self.color_k, width, height, "colour")
     }
 
     /// Depth intrinsics for images of `width × height`.
     ///
     /// # Errors
-    /// [`RgbdError::InvalidIntrinsics`] for a zero size.
+    /// [`RgbdError::InvalidIntrinsics`] for a zero size;
+    /// [`RgbdError::InvalidArgument`] when the principal point falls outside
+    /// the middle half of such an image (a real camera's lies near the
+    /// centre), i.e. an image of another size than the calibration's, such as
+    /// a 320 × 240 or 1 × 1 frame for a 640 × 480 camera.
     pub fn depth_intrinsics(&self, width: u32, height: u32) -> Result<CameraIntrinsics> {
-        CameraIntrinsics::from_matrix(&self.depth_k, width, height)
+        sized(&self.depth_k, width, height, "depth")
     }
 
     /// Colour-camera pose of a frame (e.g. `frame-000003`), if listed.
@@ -261,6 +283,17 @@ mod tests {
 # Depth camera intrinsic matrix\n4.7e+02 0 3.1e+02\n0 4.7e+02 2.4e+02\n0 0 1\n\n\
 # Depth-to-color camera extrinsic matrix\n1 0 0 0.0257\n0 1 0 -0.0007\n0 0 1 0.004\n0 0 0 1\n\n\
 # Camera-to-world extrinsic matrix (camera pose) for frame-000000\n0 0 1 1.1\n-1 0 0 -0.1\n0 -1 0 1.15\n0 0 0 1\n";
+
+    #[test]
+    fn an_image_of_another_size_than_the_calibration_is_refused() {
+        let info = ApcCamInfo::parse(SAMPLE, "sample").unwrap();
+        assert!(info.depth_intrinsics(640, 480).is_ok() && info.color_intrinsics(640, 480).is_ok());
+        for (w, h) in [(1, 1), (320, 240), (1920, 1080)] {
+            let e = info.depth_intrinsics(w, h).unwrap_err().to_string();
+            assert!(e.contains(&format!("{w} × {h} depth image")), "{e}");
+            assert!(info.color_intrinsics(w, h).is_err());
+        }
+    }
 
     #[test]
     fn parses_and_round_trips() {
