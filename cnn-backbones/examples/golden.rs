@@ -56,6 +56,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut all_match, mut max_err, mut first_input) = (true, 0f32, None::<Tensor<4>>);
     let mut names: Vec<&String> = reference.keys().collect();
     names.sort();
+    if names.is_empty() {
+        return Err(format!("{}: lists no image, nothing to compare", data.join("logits.json").display()).into());
+    }
     for name in &names {
         let (rgb, w, h) = read_rgb(&data.join(format!("{name}_224.png")))?;
         let x = net.normalization().image_to_tensor(&rgb, w, h, &device)?;
@@ -69,6 +72,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         if want.len() != logits.len() {
             return Err(format!("{name}: {} reference logits, network gives {}", want.len(), logits.len()).into());
+        }
+        // A NaN would vanish from the maximum below and make the comparison vacuous.
+        if let Some(i) = want.iter().position(|v| !v.is_finite()) {
+            return Err(format!("{name}: reference logit {i} is not a finite number").into());
+        }
+        if let Some(i) = logits.iter().position(|v| !v.is_finite()) {
+            return Err(format!("{name}: the network's logit {i} is {}", logits[i]).into());
         }
         let err = logits.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
         let same = top5(&logits) == top5(&want);

@@ -59,6 +59,14 @@ pub enum WeightsError {
     /// Keys missing, unexpected or with the wrong shape for the network.
     #[error("state dict does not fit the network: {0}")]
     Mismatch(KeyMismatch),
+    /// Reading a file failed: the file and the cause.
+    #[error("{path}: {source}")]
+    InFile {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong in it.
+        source: Box<WeightsError>,
+    },
     /// Error from a third-party reader (zip `.pth`, safetensors, burnpack).
     #[error("{format} reader: {message}")]
     Reader {
@@ -67,6 +75,16 @@ pub enum WeightsError {
         /// The reader's message.
         message: String,
     },
+}
+
+impl WeightsError {
+    /// The underlying error, without the [`WeightsError::InFile`] wrappers.
+    pub fn cause(&self) -> &WeightsError {
+        match self {
+            WeightsError::InFile { source, .. } => source.cause(),
+            other => other,
+        }
+    }
 }
 
 /// Every way a state dict failed to match the network's parameter list.

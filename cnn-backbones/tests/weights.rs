@@ -196,11 +196,32 @@ fn unknown_and_truncated_files_are_typed_errors() {
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("bad.pth");
     std::fs::write(&p, b"not a weight file at all").unwrap();
-    assert!(matches!(load_state_dict(&p), Err(WeightsError::UnknownFormat(_))));
+    let e = load_state_dict(&p).unwrap_err();
+    assert!(
+        matches!(e.cause(), WeightsError::UnknownFormat(_)) && e.to_string().contains(&*p.to_string_lossy()),
+        "{e}"
+    );
     assert!(matches!(load_state_dict(dir.join("missing.pth")), Err(WeightsError::Io { .. })));
     let bytes = strided_fixture();
     std::fs::write(&p, &bytes[..bytes.len() - 3]).unwrap();
-    assert!(matches!(load_state_dict(&p), Err(WeightsError::Truncated { .. })));
+    let e = load_state_dict(&p).unwrap_err();
+    assert!(
+        matches!(e.cause(), WeightsError::Truncated { .. }) && e.to_string().contains(&*p.to_string_lossy()),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn nan_weights_are_refused_at_load() {
+    let dir = std::env::temp_dir().join(format!("cnn-backbones-nan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("nan.safetensors");
+    let b: Vec<u8> = [1.0f32, f32::NAN].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let view = safetensors::tensor::TensorView::new(safetensors::Dtype::F32, vec![2], &b).unwrap();
+    std::fs::write(&p, safetensors::serialize([("layer.weight".to_string(), view)], None).unwrap()).unwrap();
+    let e = load_state_dict(&p).unwrap_err().to_string();
+    assert!(e.contains("layer.weight") && e.contains("NaN") && e.contains("nan.safetensors"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

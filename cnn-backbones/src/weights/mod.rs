@@ -148,15 +148,29 @@ pub fn detect_format(head: &[u8]) -> Result<WeightFormat, WeightsError> {
 /// Reads a weight file in any supported format.
 ///
 /// # Errors
-/// I/O errors, an unknown format, corrupt or truncated content.
+/// [`WeightsError::Io`] when the file cannot be read; an unknown format,
+/// corrupt or truncated content, or a NaN or infinite value as
+/// [`WeightsError::InFile`] naming the file ([`WeightsError::cause`] gives
+/// the error inside).
 pub fn load_state_dict(path: impl AsRef<Path>) -> Result<StateDict, WeightsError> {
     let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|source| WeightsError::Io { path: path.to_owned(), source })?;
-    match detect_format(&bytes)? {
+    let in_file = |e: WeightsError| WeightsError::InFile { path: path.to_owned(), source: Box::new(e) };
+    let dict = match detect_format(&bytes).map_err(in_file)? {
         WeightFormat::PytorchLegacy => legacy::read_legacy(&bytes),
         WeightFormat::Safetensors => read_safetensors(&bytes),
         WeightFormat::PytorchZip => read_pytorch_zip(path),
     }
+    .map_err(in_file)?;
+    // A NaN or infinite weight would make every output NaN (and a comparison
+    // with reference logits vacuous): refused here, naming the tensor.
+    if let Some(name) = dict.tensors.iter().find(|(_, t)| t.data.iter().any(|v| !v.is_finite())).map(|(n, _)| n) {
+        return Err(in_file(WeightsError::Corrupt {
+            offset: 0,
+            message: format!("tensor {name} holds NaN or infinite values"),
+        }));
+    }
+    Ok(dict)
 }
 
 fn reader_error(format: &'static str, e: impl std::fmt::Display) -> WeightsError {
