@@ -253,6 +253,12 @@ fn main() {
     if let Some(b) = args.max_plane_rms {
         seal.max_plane_rms_m = b;
     }
+    // Refused up front: a bad value would otherwise fail every grasp and be
+    // counted as a failed target.
+    if let Err(e) = seal.validate() {
+        eprintln!("scene_sim_eval: {e}");
+        std::process::exit(2);
+    }
     let plain = GraspParams { use_seal_score: false, ..Default::default() };
     let mut n = 0usize;
     let (mut n_sealable, mut n_sealable_lenient) = (0usize, 0usize);
