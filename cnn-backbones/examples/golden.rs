@@ -18,6 +18,12 @@ fn read_rgb(path: &Path) -> Result<(Vec<u8>, usize, usize), String> {
     let mut dec = png::Decoder::new(std::io::BufReader::new(file));
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut reader = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?;
+    // The golden images are 224 × 224: any other header size is refused
+    // before its buffer is allocated.
+    let (hw, hh) = (reader.info().width, reader.info().height);
+    if (hw, hh) != (224, 224) {
+        return Err(format!("{}: {hw} × {hh} image, the golden set is 224 × 224", path.display()));
+    }
     let mut buf = vec![0; reader.output_buffer_size().ok_or("image too large")?];
     let info = reader.next_frame(&mut buf).map_err(|e| format!("{}: {e}", path.display()))?;
     let (w, h) = (info.width as usize, info.height as usize);

@@ -36,6 +36,7 @@ fn read_rgb(path: &std::path::Path) -> (Vec<u8>, usize, usize) {
     let mut dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let mut r = dec.read_info().unwrap();
+    assert_eq!((r.info().width, r.info().height), (224, 224), "{}", path.display());
     let mut buf = vec![0; r.output_buffer_size().unwrap()];
     let info = r.next_frame(&mut buf).unwrap();
     assert_eq!(info.color_type, png::ColorType::Rgb);
