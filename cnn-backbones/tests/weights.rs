@@ -213,6 +213,26 @@ fn unknown_and_truncated_files_are_typed_errors() {
 }
 
 #[test]
+fn legacy_files_with_a_foreign_storage_are_refused_for_the_right_reason() {
+    // An unknown storage type: its element size (and every later storage's
+    // position) is unknown.
+    let mut bytes = strided_fixture();
+    let at = |b: &[u8], pat: &[u8]| b.windows(pat.len()).position(|w| w == pat).unwrap();
+    while let Some(i) = bytes.windows(12).position(|w| w == b"FloatStorage") {
+        bytes[i..i + 12].copy_from_slice(b"QuuxyStorage");
+    }
+    let e = legacy::read_legacy(&bytes).unwrap_err();
+    assert!(matches!(&e, WeightsError::UnsupportedDType { dtype, .. } if dtype.contains("QuuxyStorage")), "{e}");
+    // A storage key the list lacks (the list's first key renamed).
+    let mut bytes = strided_fixture();
+    let list = at(&bytes, &[0x80, 0x02, b']', b'(']);
+    let key = list + at(&bytes[list..], b"0");
+    bytes[key] = b'7';
+    let e = legacy::read_legacy(&bytes).unwrap_err().to_string();
+    assert!(e.contains("storage \"0\"") && e.contains("lacks"), "{e}");
+}
+
+#[test]
 fn nan_weights_are_refused_at_load() {
     let dir = std::env::temp_dir().join(format!("cnn-backbones-nan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

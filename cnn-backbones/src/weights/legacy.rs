@@ -74,7 +74,17 @@ pub fn read_legacy(bytes: &[u8]) -> Result<StateDict, WeightsError> {
         other => return Err(corrupt(pos, format!("storage key list expected, got {other:?}"))),
     };
     // Storages follow in key-list order: i64 element count, then the data.
-    let element_sizes = element_sizes(&root);
+    // Every element size must be known before the first is read: an unknown
+    // type or a key the list lacks would misalign every storage after it.
+    let element_sizes = element_sizes(&root)?;
+    if let Some(missing) =
+        element_sizes.keys().find(|k| !keys.iter().any(|key| matches!(key, Value::Str(s) if s == *k)))
+    {
+        return Err(corrupt(
+            pos,
+            format!("a tensor refers to storage {missing:?}, which the file's storage list lacks"),
+        ));
+    }
     let mut storages: HashMap<String, (usize, &[u8])> = HashMap::new();
     for key in keys {
         let Value::Str(key) = key else { return Err(corrupt(pos, "storage key is not a string")) };
@@ -112,22 +122,30 @@ fn short(v: &Value) -> String {
 }
 
 /// Element size of every storage a tensor of `root` uses, by storage key.
-fn element_sizes(root: &Value) -> HashMap<String, usize> {
-    fn walk(v: &Value, out: &mut HashMap<String, usize>) {
+///
+/// # Errors
+/// [`WeightsError::UnsupportedDType`] for a storage type this reader does
+/// not know (its element size, and so every later storage's position, would
+/// be unknown).
+fn element_sizes(root: &Value) -> Result<HashMap<String, usize>, WeightsError> {
+    fn walk(v: &Value, out: &mut HashMap<String, usize>) -> Result<(), WeightsError> {
         match v {
             Value::Tensor(t) => {
-                if let Some((_, size)) = storage_dtype(&t.storage_type) {
-                    out.entry(t.storage_key.clone()).or_insert(size);
-                }
+                let (_, size) = storage_dtype(&t.storage_type).ok_or_else(|| WeightsError::UnsupportedDType {
+                    name: format!("storage {}", t.storage_key),
+                    dtype: t.storage_type.clone(),
+                })?;
+                out.entry(t.storage_key.clone()).or_insert(size);
+                Ok(())
             }
-            Value::Dict(items) => items.iter().for_each(|(_, v)| walk(v, out)),
-            Value::List(items) | Value::Tuple(items) => items.iter().for_each(|v| walk(v, out)),
-            _ => {}
+            Value::Dict(items) => items.iter().try_for_each(|(_, v)| walk(v, out)),
+            Value::List(items) | Value::Tuple(items) => items.iter().try_for_each(|v| walk(v, out)),
+            _ => Ok(()),
         }
     }
     let mut out = HashMap::new();
-    walk(root, &mut out);
-    out
+    walk(root, &mut out)?;
+    Ok(out)
 }
 
 fn unwrap_root(root: Value) -> Value {
