@@ -135,8 +135,10 @@ impl ApcCamInfo {
         let color_k = color_k.ok_or_else(|| missing(COLOR_K))?;
         let depth_k = depth_k.ok_or_else(|| missing(DEPTH_K))?;
         // Validate the camera matrices' form now (size is not in the file).
-        CameraIntrinsics::from_matrix(&color_k, 1, 1)?;
-        CameraIntrinsics::from_matrix(&depth_k, 1, 1)?;
+        for (k, title) in [(&color_k, COLOR_K), (&depth_k, DEPTH_K)] {
+            CameraIntrinsics::from_matrix(k, 1, 1)
+                .map_err(|e| RgbdError::InvalidIntrinsics(format!("{name}: {title}: {e}")))?;
+        }
         Ok(ApcCamInfo {
             environment,
             bin_id,
@@ -271,7 +273,7 @@ fn read_matrix(lines: &[&str], i: &mut usize, name: &str, title: &str) -> Result
 
 fn read_rigid(lines: &[&str], i: &mut usize, name: &str, title: &str) -> Result<Isometry3<f64>> {
     let m = read_rows::<4>(lines, i, name, title)?;
-    isometry_from_matrix(&Matrix4::from_fn(|r, c| m[r][c]), title)
+    isometry_from_matrix(&Matrix4::from_fn(|r, c| m[r][c]), &format!("{name}: {title}"))
 }
 
 #[cfg(test)]
@@ -333,7 +335,11 @@ mod tests {
         let short_row = SAMPLE.replace("0 1 0 -0.0007", "0 1 0");
         assert!(matches!(ApcCamInfo::parse(&short_row, "s"), Err(RgbdError::Parse { .. })));
         let not_rigid = SAMPLE.replace("1 0 0 0.0257", "2 0 0 0.0257");
-        assert!(matches!(ApcCamInfo::parse(&not_rigid, "r"), Err(RgbdError::NotRigid { .. })));
+        let e = ApcCamInfo::parse(&not_rigid, "r/cam.info.txt").unwrap_err();
+        assert!(matches!(e, RgbdError::NotRigid { .. }) && e.to_string().contains("r/cam.info.txt"), "{e}");
+        let singular = SAMPLE.replace("4.7e+02 0 3.1e+02\n0 4.7e+02", "0 0 3.1e+02\n0 4.7e+02");
+        let e = ApcCamInfo::parse(&singular, "k/cam.info.txt").unwrap_err();
+        assert!(matches!(e, RgbdError::InvalidIntrinsics(_)) && e.to_string().contains("k/cam.info.txt"), "{e}");
         let no_depth =
             SAMPLE.replace("# Depth camera intrinsic matrix\n4.7e+02 0 3.1e+02\n0 4.7e+02 2.4e+02\n0 0 1\n", "");
         assert!(matches!(ApcCamInfo::parse(&no_depth, "m"), Err(RgbdError::Missing { .. })));
