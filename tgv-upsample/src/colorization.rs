@@ -6,21 +6,29 @@
 //! `w_rs ∝ exp(−(ΔI²)^1.2 / σ_r²)` (normalised per pixel; `σ_r²` the
 //! guide's variance in the window, floored at 2e-7); pixels with data are
 //! fixed. The resulting sparse linear system in the unknown pixels is solved
-//! with faer's sparse LU.
+//! with faer's BiCGSTAB (memory linear in the pixels; the sparse LU used
+//! before needed 8.6 GB for one 1376 × 1088 image), started from each row's
+//! nearest known value.
 
-use faer::Col;
-use faer::linalg::solvers::Solve;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::matrix_free::IdentityPrecond;
+use faer::matrix_free::bicgstab::{BicgParams, bicgstab, bicgstab_scratch};
 use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Par};
 
 use crate::error::{Result, UpsampleError};
 use crate::plane::Plane;
+
+/// Iteration limit of the linear solver.
+pub const MAX_ITERATIONS: usize = 20_000;
 
 /// Fills the pixels with zero weight from the pixels with positive weight
 /// (which are kept exactly), guided by `guide` (grey values, e.g. in [0, 1]).
 ///
 /// # Errors
 /// Size mismatch, NaN input, [`UpsampleError::NoData`] when no pixel has
-/// data, [`UpsampleError::Solver`] if the factorisation fails.
+/// data, [`UpsampleError::Solver`] if the iteration does not converge (to a
+/// relative residual of 1e-8 within [`MAX_ITERATIONS`]).
 pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<Plane> {
     let size = data.size();
     weight.check_size("weight vs data", size)?;
@@ -96,12 +104,36 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
         .map_err(|e| UpsampleError::Solver(format!("{e:?}")))?;
-    let lu = a.sp_lu().map_err(|e| UpsampleError::Solver(format!("{e:?}")))?;
-    let b = Col::<f64>::from_fn(n, |i| rhs[i]);
-    let x = lu.solve(&b);
+    let b = Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
+    // Start: each unknown pixel takes the nearest known value of its row
+    // (the mean of all known values in a row without any).
+    let mean = {
+        let k: Vec<f64> = (0..w * h).filter(|&i| known[i]).map(|i| data.as_slice()[i] as f64).collect();
+        k.iter().sum::<f64>() / k.len() as f64
+    };
+    let mut x = Mat::<f64>::zeros(n, 1);
+    for y in 0..h {
+        let row: Vec<usize> = (0..w).filter(|&x| known[y * w + x]).collect();
+        for xx in 0..w {
+            let i = y * w + xx;
+            if known[i] {
+                continue;
+            }
+            let nearest = row.iter().min_by_key(|&&k| k.abs_diff(xx));
+            x[(index[i], 0)] = nearest.map_or(mean, |&k| data.as_slice()[y * w + k] as f64);
+        }
+    }
+    let precond = IdentityPrecond { dim: n };
+    let par = Par::rayon(0);
+    let mut params = BicgParams::default();
+    params.rel_tolerance = 1e-8;
+    params.max_iters = MAX_ITERATIONS;
+    let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &a, 1, par));
+    bicgstab(x.as_mut(), precond, precond, &a, b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
+        .map_err(|e| UpsampleError::Solver(format!("BiCGSTAB: {e:?}")))?;
     for (i, &k) in known.iter().enumerate() {
         if !k {
-            out[i] = x[index[i]] as f32;
+            out[i] = x[(index[i], 0)] as f32;
         }
     }
     Plane::new(w, h, out)
