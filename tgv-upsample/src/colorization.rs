@@ -125,9 +125,7 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
     }
     let precond = IdentityPrecond { dim: n };
     let par = Par::rayon(0);
-    let mut params = BicgParams::default();
-    params.rel_tolerance = 1e-8;
-    params.max_iters = MAX_ITERATIONS;
+    let params = BicgParams { rel_tolerance: 1e-8, max_iters: MAX_ITERATIONS, ..Default::default() };
     let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &a, 1, par));
     bicgstab(x.as_mut(), precond, precond, &a, b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
         .map_err(|e| UpsampleError::Solver(format!("BiCGSTAB: {e:?}")))?;
