@@ -65,6 +65,15 @@ pub struct ElasParams {
     pub support_threshold: f32,
     /// Minimal descriptor texture (Σ |byte − 128|) of a support point.
     pub support_texture: u32,
+    /// Support points are matched on the centre and the four corner
+    /// descriptors of a 5 × 5 window (not in LIBELAS, which takes the
+    /// corners only); off, on the centre alone. On (MIDDLEBURY) it beats
+    /// LIBELAS on large images, where the centre alone trailed it (bad2 of
+    /// teddy upscaled 3 × 21.0 % vs 22.9 %, art 2 × 22.0 % vs 24.0 %; LIBELAS
+    /// 21.5 % / 22.2 %). Off (ROBOTICS, the robot's settings): the corners
+    /// carry texture's disparity onto flat surfaces beside it — on a
+    /// scene-sim shelf the stereo depth error grew from under 5 cm to 13 cm.
+    pub support_corners: bool,
     /// Spacing of the support-point candidate grid, pixels.
     pub candidate_stepsize: usize,
     /// Half window (grid cells) of the inconsistency check.
@@ -129,6 +138,7 @@ impl ElasParams {
             disp_max: 255,
             support_threshold: 0.95,
             support_texture: 10,
+            support_corners: true,
             candidate_stepsize: 5,
             incon_window_size: 5,
             incon_threshold: 5,
@@ -156,6 +166,7 @@ impl ElasParams {
     pub fn robotics() -> Self {
         Self {
             support_threshold: 0.85,
+            support_corners: false,
             add_corners: false,
             gamma: 3.0,
             sradius: 2,

@@ -30,12 +30,9 @@ type Tap<'a> = (&'a [u8; DESC_LEN], &'a [[u8; DESC_LEN]], i32);
 /// Best disparity at `(u, v)` of image `a` against `b`, searching `b` at
 /// `u − d` (`sign` = −1, left → right) or `u + d` (`sign` = +1, right → left).
 ///
-/// The cost sums the SADs of five descriptors: the centre and the corners
-/// `(±2, ±2)` of a 5 × 5 window (LIBELAS sums the four corners only). The
-/// centre alone matched the shared quarter- and half-size scenes a little
-/// better but trailed LIBELAS on large images (bad2 of teddy upscaled 3 ×
-/// 22.93 % vs 21.53 %, art 2 × 24.02 % vs 22.15 %); the five give 21.14 %
-/// and 22.13 % there and 12.00 % / 20.00 % on teddy / art themselves.
+/// The cost is the SAD of the centre descriptor, plus those of the corners
+/// `(±2, ±2)` of a 5 × 5 window with [`ElasParams::support_corners`]
+/// (LIBELAS sums the four corners only).
 fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, p: &ElasParams) -> Option<i32> {
     let (w, h) = (a.width as i32, a.height as i32);
     let (ui, vi) = (u as i32, v as i32);
@@ -75,6 +72,7 @@ fn match_point(a: &Descriptors, b: &Descriptors, u: usize, v: usize, sign: i32, 
         heap.resize(n, 0);
         &mut heap
     };
+    let taps = if p.support_corners { &taps[..] } else { &taps[..1] };
     for (k, c) in costs.iter_mut().enumerate() {
         let ub = ui + sign * (lo + k as i32);
         *c = taps.iter().map(|&(da, rb, du)| sad(da, &rb[(ub + du) as usize])).sum();
