@@ -107,20 +107,30 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
     let b = Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
     // Start: each unknown pixel takes the nearest known value of its row
     // (the mean of all known values in a row without any).
-    let mean = {
-        let k: Vec<f64> = (0..w * h).filter(|&i| known[i]).map(|i| data.as_slice()[i] as f64).collect();
-        k.iter().sum::<f64>() / k.len() as f64
-    };
+    let (sum, count) =
+        (0..w * h).filter(|&i| known[i]).fold((0.0f64, 0usize), |(s, c), i| (s + data.as_slice()[i] as f64, c + 1));
+    let mean = sum / count as f64;
     let mut x = Mat::<f64>::zeros(n, 1);
     for y in 0..h {
+        // Known columns of the row, ascending; `next` indexes the first one
+        // at or right of the current pixel (ties go to the left one).
         let row: Vec<usize> = (0..w).filter(|&x| known[y * w + x]).collect();
+        let mut next = 0;
         for xx in 0..w {
             let i = y * w + xx;
+            while next < row.len() && row[next] < xx {
+                next += 1;
+            }
             if known[i] {
                 continue;
             }
-            let nearest = row.iter().min_by_key(|&&k| k.abs_diff(xx));
-            x[(index[i], 0)] = nearest.map_or(mean, |&k| data.as_slice()[y * w + k] as f64);
+            let left = next.checked_sub(1).map(|j| row[j]);
+            let right = row.get(next).copied();
+            let nearest = match (left, right) {
+                (Some(l), Some(r)) => Some(if xx - l <= r - xx { l } else { r }),
+                (l, r) => l.or(r),
+            };
+            x[(index[i], 0)] = nearest.map_or(mean, |k| data.as_slice()[y * w + k] as f64);
         }
     }
     let precond = IdentityPrecond { dim: n };
