@@ -148,17 +148,17 @@ pub fn apply_subpixel(
                 continue;
             }
             let Some(o) = left.offset(dl, dr, u, v, p) else { continue };
-            let dl = raw[u] + o;
-            let x = u as f32 - dl;
+            let refined = raw[u] + o;
+            let x = u as f32 - refined;
             let x0 = x.floor();
             if x0 < 0.0 || x0 as usize + 1 >= width {
                 continue;
             }
             let (i0, f) = (x0 as usize, x - x0);
             if let (Some(r0), Some(r1)) = (refined_right(i0), refined_right(i0 + 1))
-                && (r0 * (1.0 - f) + r1 * f - dl).abs() <= SUBPIXEL_LR_PX
+                && (r0 * (1.0 - f) + r1 * f - refined).abs() <= SUBPIXEL_LR_PX
             {
-                row[u] = dl;
+                row[u] = refined;
             }
         }
     });
