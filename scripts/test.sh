@@ -40,3 +40,5 @@ if [[ ! -f target/npm/node_modules/playwright-core/package.json ]] ||
     fi
 fi
 cargo test --workspace --locked "$@"
+# The optional `ndarray` views (no workspace crate enables the feature).
+cargo test -p rgbd-fusion --locked --features ndarray --lib "$@" interop

@@ -14,26 +14,16 @@ use burn::tensor::{Device, Tensor};
 use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, default_weights_path};
 
 fn read_rgb(path: &Path) -> Result<(Vec<u8>, usize, usize), String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut reader = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?;
+    let at = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let open = || image::ImageReader::open(path).and_then(|r| r.with_guessed_format()).map_err(|e| at(&e));
     // The golden images are 224 × 224: any other header size is refused
     // before its buffer is allocated.
-    let (hw, hh) = (reader.info().width, reader.info().height);
+    let (hw, hh) = open()?.into_dimensions().map_err(|e| at(&e))?;
     if (hw, hh) != (224, 224) {
         return Err(format!("{}: {hw} × {hh} image, the golden set is 224 × 224", path.display()));
     }
-    let mut buf = vec![0; reader.output_buffer_size().ok_or("image too large")?];
-    let info = reader.next_frame(&mut buf).map_err(|e| format!("{}: {e}", path.display()))?;
-    let (w, h) = (info.width as usize, info.height as usize);
-    let rgb = match info.color_type {
-        png::ColorType::Rgb => buf[..w * h * 3].to_vec(),
-        png::ColorType::Rgba => buf[..w * h * 4].chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
-        png::ColorType::Grayscale => buf[..w * h].iter().flat_map(|&g| [g, g, g]).collect(),
-        other => return Err(format!("{}: unsupported colour type {other:?}", path.display())),
-    };
-    Ok((rgb, w, h))
+    let rgb = open()?.decode().map_err(|e| at(&e))?.to_rgb8();
+    Ok((rgb.into_raw(), 224, 224))
 }
 
 fn top5(v: &[f32]) -> Vec<usize> {

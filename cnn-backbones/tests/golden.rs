@@ -33,14 +33,11 @@ fn weights() -> Option<PathBuf> {
 }
 
 fn read_rgb(path: &std::path::Path) -> (Vec<u8>, usize, usize) {
-    let mut dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let mut r = dec.read_info().unwrap();
-    assert_eq!((r.info().width, r.info().height), (224, 224), "{}", path.display());
-    let mut buf = vec![0; r.output_buffer_size().unwrap()];
-    let info = r.next_frame(&mut buf).unwrap();
-    assert_eq!(info.color_type, png::ColorType::Rgb);
-    (buf[..info.width as usize * info.height as usize * 3].to_vec(), info.width as usize, info.height as usize)
+    let image = image::open(path).unwrap();
+    assert_eq!(image.color(), image::ColorType::Rgb8, "{}", path.display());
+    let rgb = image.into_rgb8();
+    assert_eq!(rgb.dimensions(), (224, 224), "{}", path.display());
+    (rgb.into_raw(), 224, 224)
 }
 
 fn top5(v: &[f32]) -> Vec<usize> {

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Parser;
-use rgbd_fusion::io::{DepthEncoding, read_depth_png, read_rgb_png};
+use rgbd_fusion::io::{DepthEncoding, read_depth_png, read_rgb};
 use rgbd_fusion::{CameraIntrinsics, hha::hha_gupta};
 
 #[derive(Parser)]
@@ -59,7 +59,7 @@ fn main() -> anyhow::Result<()> {
     let raw = a.raw.as_ref().map(|p| read_depth_png(p, enc)).transpose()?;
     let shift = if a.one_based { 1.0 } else { 0.0 };
     let cam = CameraIntrinsics::new(a.fx, a.fy, a.cx - shift, a.cy - shift, depth.width(), depth.height())?;
-    let reference = read_rgb_png(&a.reference)?;
+    let reference = read_rgb(&a.reference)?;
     let mut times = Vec::new();
     let mut hha = None;
     for _ in 0..5 {

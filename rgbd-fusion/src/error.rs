@@ -24,18 +24,19 @@ pub enum RgbdError {
         #[source]
         source: std::io::Error,
     },
-    /// A PNG stream could not be decoded (truncated, corrupt, not a PNG).
-    #[error("cannot decode PNG {name}: {source}")]
-    PngDecode {
+    /// An image stream could not be decoded (truncated, corrupt, unknown
+    /// format, or a header declaring more pixels than allowed).
+    #[error("cannot decode image {name}: {source}")]
+    ImageDecode {
         /// File name or `<memory>`.
         name: String,
         /// The decoder's error.
         #[source]
         source: BoxedSource,
     },
-    /// A PNG stream could not be encoded.
-    #[error("cannot encode PNG {name}: {source}")]
-    PngEncode {
+    /// An image could not be encoded.
+    #[error("cannot encode image {name}: {source}")]
+    ImageEncode {
         /// File name or `<memory>`.
         name: String,
         /// The encoder's error.

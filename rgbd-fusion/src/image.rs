@@ -231,6 +231,11 @@ impl ClassMap {
         &self.data
     }
 
+    /// The row-major values, without copying.
+    pub fn into_vec(self) -> Vec<u16> {
+        self.data
+    }
+
     /// The value at `(x, y)`, `None` outside the image.
     pub fn get(&self, x: u32, y: u32) -> Option<u16> {
         (x < self.width && y < self.height).then(|| self.data[(y * self.width + x) as usize])

@@ -70,6 +70,7 @@ pub mod fusion;
 pub mod hha;
 pub mod icp;
 mod image;
+pub mod interop;
 pub mod io;
 pub mod metrics;
 pub mod normals;
@@ -80,10 +81,10 @@ pub mod stereo;
 pub mod transform;
 pub mod viz;
 
+pub use self::image::{ClassMap, Crop, DepthImage, RgbImage, RgbdFrame, luma_bt601};
 pub use camera::{BrownConrady, CameraIntrinsics};
 pub use container::{Container, OpenSide};
 pub use error::{BoxedSource, Result, RgbdError};
-pub use image::{ClassMap, Crop, DepthImage, RgbImage, RgbdFrame, luma_bt601};
 pub use pointcloud::PointCloud;
 pub use reproject::{ReprojectOptions, reproject_depth};
 

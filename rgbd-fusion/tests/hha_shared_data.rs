@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use rgbd_fusion::CameraIntrinsics;
 use rgbd_fusion::hha::hha_gupta;
-use rgbd_fusion::io::{DepthEncoding, read_depth_png, read_rgb_png};
+use rgbd_fusion::io::{DepthEncoding, read_depth_png, read_rgb};
 
 fn data_dir() -> Option<PathBuf> {
     support::shared_data("hha-nyu", "matlab_hha.png")
@@ -22,7 +22,7 @@ fn hha_matches_the_matlab_reference() {
     let cam = CameraIntrinsics::new(518.8579, 519.4696, 325.5824 - 1.0, 253.7362 - 1.0, depth.width(), depth.height())
         .unwrap();
     let hha = hha_gupta(&depth, Some(&depth), &cam).unwrap();
-    let reference = read_rgb_png(dir.join("matlab_hha.png")).unwrap();
+    let reference = read_rgb(dir.join("matlab_hha.png")).unwrap();
     let n = (hha.width() * hha.height()) as f64;
     for c in 0..3 {
         let within = hha

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use crate::camera::CameraIntrinsics;
 use crate::error::{Result, RgbdError};
 use crate::image::{ClassMap, DepthImage, RgbImage};
-use crate::io::{ApcCamInfo, DepthEncoding, GrayImage, read_depth_png, read_gray8_png, read_rgb_png};
+use crate::io::{ApcCamInfo, DepthEncoding, GrayImage, read_depth_png, read_gray8_png, read_rgb};
 
 /// Image size of the toolbox's RealSense F200/SR300 streams, used when a
 /// scene has no image to read the size from.
@@ -78,7 +78,7 @@ impl ApcScene {
     /// # Errors
     /// Reader errors, or [`RgbdError::InvalidArgument`] for a bad index.
     pub fn color(&self, index: usize) -> Result<RgbImage> {
-        read_rgb_png(self.dir.join(format!("{}.color.png", self.frame(index)?)))
+        read_rgb(self.dir.join(format!("{}.color.png", self.frame(index)?)))
     }
 
     /// Depth registered to the colour camera.

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use crate::error::{Result, RgbdError};
-use crate::io::{GrayImage, read_gray8_png, read_pfm, read_rgb_png};
+use crate::io::{GrayImage, read_gray8_png, read_luma, read_pfm};
 use crate::stereo::DisparityMap;
 
 /// A rectified pair with ground truth.
@@ -96,14 +96,6 @@ pub fn rgb_to_gray(rgb: &[u8]) -> Vec<u8> {
     rgb.chunks_exact(3).map(|p| crate::image::luma_bt601([p[0], p[1], p[2]]).round() as u8).collect()
 }
 
-fn read_gray_any(path: &Path) -> Result<GrayImage> {
-    match read_rgb_png(path) {
-        Ok(rgb) => Ok(GrayImage::from_rgb(&rgb)),
-        Err(RgbdError::UnsupportedPixelFormat { .. }) => read_gray8_png(path),
-        Err(e) => Err(e),
-    }
-}
-
 /// `ndisp` of a Middlebury `calib.txt`: `None` without such a line, an error
 /// for a value that is not a positive whole number.
 fn parse_ndisp(text: &str, name: &str) -> Result<Option<u32>> {
@@ -137,7 +129,7 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
             Err(_) => None,
         };
         let data = gt.data.iter().map(|&d| if d.is_finite() && d >= 0.0 { d } else { -1.0 }).collect();
-        (read_gray_any(&dir.join("im0.png"))?, read_gray_any(&dir.join("im1.png"))?, (gt.width, gt.height, data), ndisp)
+        (read_luma(dir.join("im0.png"))?, read_luma(dir.join("im1.png"))?, (gt.width, gt.height, data), ndisp)
     } else if dir.join("im2.png").is_file() {
         if !(gt_scale.is_finite() && gt_scale > 0.0) {
             return Err(RgbdError::InvalidArgument(format!(
@@ -146,7 +138,7 @@ pub fn load_stereo_scene(dir: impl AsRef<Path>, gt_scale: f32) -> Result<StereoS
         }
         let gt = read_gray8_png(dir.join("disp2.png"))?;
         let data = gt.data.iter().map(|&d| if d == 0 { -1.0 } else { d as f32 / gt_scale }).collect();
-        (read_gray_any(&dir.join("im2.png"))?, read_gray_any(&dir.join("im6.png"))?, (gt.width, gt.height, data), None)
+        (read_luma(dir.join("im2.png"))?, read_luma(dir.join("im6.png"))?, (gt.width, gt.height, data), None)
     } else {
         return Err(RgbdError::Missing {
             name: dir.display().to_string(),

@@ -30,16 +30,11 @@ pub fn read_gray(path: &Path) -> Result<Plane, String> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// `(width, height, channels, interleaved bytes)` of an 8-bit RGB or grey PNG.
+/// `(width, height, channels, interleaved bytes)` of a colour or grey image
+/// (grey replicated to three channels).
 fn read_guide(path: &Path) -> Result<(usize, usize, usize, Vec<u8>), String> {
-    match rgbd_fusion::io::read_rgb_png(path) {
-        Ok(rgb) => Ok((rgb.width() as usize, rgb.height() as usize, 3, rgb.into_raw())),
-        Err(rgbd_fusion::RgbdError::UnsupportedPixelFormat { .. }) => {
-            let g = rgbd_fusion::io::read_gray8_png(path).map_err(|e| e.to_string())?;
-            Ok((g.width as usize, g.height as usize, 1, g.data))
-        }
-        Err(e) => Err(e.to_string()),
-    }
+    let rgb = rgbd_fusion::io::read_rgb(path).map_err(|e| e.to_string())?;
+    Ok((rgb.width() as usize, rgb.height() as usize, 3, rgb.into_raw()))
 }
 
 fn grey(ch: usize, p: &[u8]) -> f32 {

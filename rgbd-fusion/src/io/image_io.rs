@@ -1,7 +1,11 @@
-//! 16-bit depth PNGs, 8-bit colour and label PNGs.
+//! Image files through the `image` crate: 16-bit depth PNGs, colour
+//! images (PNG, JPEG, …), 8-bit label PNGs.
 
 use std::io::Cursor;
 use std::path::Path;
+
+use image::codecs::png::PngEncoder;
+use image::{DynamicImage, ImageBuffer, ImageDecoder, ImageFormat, ImageReader, Luma};
 
 use crate::error::{Result, RgbdError};
 use crate::image::{DepthImage, RgbImage};
@@ -35,7 +39,7 @@ impl DepthEncoding {
     /// TUM RGB-D benchmark: 1/5000 m.
     pub const TUM: DepthEncoding = DepthEncoding::Scaled { metres_per_unit: 2e-4 };
 
-    fn check(&self) -> Result<()> {
+    pub(crate) fn check(&self) -> Result<()> {
         match *self {
             DepthEncoding::Scaled { metres_per_unit } if !(metres_per_unit.is_finite() && metres_per_unit > 0.0) => {
                 Err(RgbdError::InvalidArgument(format!(
@@ -79,7 +83,7 @@ impl DepthEncoding {
         })
     }
 
-    fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         match self {
             DepthEncoding::Scaled { metres_per_unit } => format!("16-bit PNG at {metres_per_unit} m per unit"),
             DepthEncoding::Apc2016BitRotated => "APC 2016 bit-rotated 16-bit PNG (0.1 mm units)".into(),
@@ -107,74 +111,95 @@ impl GrayImage {
     }
 }
 
-struct Decoded {
-    width: u32,
-    height: u32,
-    color: png::ColorType,
-    depth: png::BitDepth,
-    data: Vec<u8>,
-}
-
 fn read_file(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| RgbdError::io(path, e))
 }
 
-/// Largest decoded PNG accepted, bytes (a 7680 × 4320 RGB frame is 100 MB).
-pub const MAX_DECODED_PNG_BYTES: usize = 1 << 30;
-
-/// Deflate expands data at most about 1032-fold: a header that promises more
-/// pixels than its file can hold is refused before anything is allocated.
-const MAX_DEFLATE_RATIO: usize = 1100;
-
-fn decode(bytes: &[u8], name: &str, expand: bool) -> Result<Decoded> {
-    let err = |e: png::DecodingError| RgbdError::PngDecode { name: name.to_owned(), source: Box::new(e) };
-    let mut decoder = png::Decoder::new(Cursor::new(bytes));
-    decoder.set_transformations(if expand { png::Transformations::EXPAND } else { png::Transformations::IDENTITY });
-    let mut reader = decoder.read_info().map_err(err)?;
-    let too_large = |what: String| RgbdError::PngDecode { name: name.to_owned(), source: what.into() };
-    let (w, h) = (reader.info().width, reader.info().height);
-    let size = reader.output_buffer_size().ok_or_else(|| too_large(format!("a {w} × {h} image is too large")))?;
-    if size > MAX_DECODED_PNG_BYTES {
-        return Err(too_large(format!(
-            "header declares {w} × {h} ({size} bytes decoded), over the {MAX_DECODED_PNG_BYTES}-byte limit"
-        )));
-    }
-    if size > bytes.len().saturating_mul(MAX_DEFLATE_RATIO) {
-        return Err(too_large(format!(
-            "header declares {w} × {h} ({size} bytes decoded), more than a {}-byte file can hold",
-            bytes.len()
-        )));
-    }
-    let mut data = vec![0; size];
-    let info = reader.next_frame(&mut data).map_err(err)?;
-    data.truncate(info.buffer_size());
-    Ok(Decoded { width: info.width, height: info.height, color: info.color_type, depth: info.bit_depth, data })
+fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    std::fs::write(path, bytes).map_err(|e| RgbdError::io(path, e))
 }
 
-fn found(d: &Decoded) -> String {
-    format!("{:?}-bit {:?}", d.depth, d.color).replace("Sixteen", "16").replace("Eight", "8")
+/// Largest decoded image accepted, bytes (a 7680 × 4320 RGB frame is 100 MB).
+pub const MAX_DECODED_IMAGE_BYTES: u64 = 1 << 30;
+
+/// Deflate expands data at most about 1032-fold: a PNG header that promises
+/// more pixels than its file can hold is refused before anything is
+/// allocated. (Other formats have no such bound — progressive JPEG codes
+/// runs of empty blocks in a few bits — and are held to
+/// [`MAX_DECODED_IMAGE_BYTES`] alone.)
+const MAX_DEFLATE_RATIO: u64 = 1100;
+
+fn decode_error(name: &str, e: impl std::error::Error + Send + Sync + 'static) -> RgbdError {
+    RgbdError::ImageDecode { name: name.to_owned(), source: Box::new(e) }
 }
 
-/// Decodes a 16-bit grayscale depth PNG held in memory.
+fn too_large(name: &str, what: String) -> RgbdError {
+    RgbdError::ImageDecode { name: name.to_owned(), source: what.into() }
+}
+
+/// Decodes any format the `image` crate was built with (PNG and, with the
+/// default `jpeg` feature, JPEG; the others when a crate in the build enables
+/// them on `image`), after refusing a header that declares more than
+/// [`MAX_DECODED_IMAGE_BYTES`] (or, for PNG, more than the file can hold).
+fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
+    let mut reader = ImageReader::new(Cursor::new(bytes)).with_guessed_format().map_err(|e| decode_error(name, e))?;
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_DECODED_IMAGE_BYTES);
+    reader.limits(limits);
+    let is_png = reader.format() == Some(ImageFormat::Png);
+    let decoder = reader.into_decoder().map_err(|e| decode_error(name, e))?;
+    let (w, h) = decoder.dimensions();
+    let size = decoder.total_bytes();
+    if size > MAX_DECODED_IMAGE_BYTES {
+        return Err(too_large(
+            name,
+            format!("header declares {w} × {h} ({size} bytes decoded), over the {MAX_DECODED_IMAGE_BYTES}-byte limit"),
+        ));
+    }
+    if is_png && size > (bytes.len() as u64).saturating_mul(MAX_DEFLATE_RATIO) {
+        return Err(too_large(
+            name,
+            format!("header declares {w} × {h} ({size} bytes decoded), more than a {}-byte file can hold", bytes.len()),
+        ));
+    }
+    DynamicImage::from_decoder(decoder).map_err(|e| decode_error(name, e))
+}
+
+fn found(image: &DynamicImage) -> String {
+    format!("{:?}", image.color())
+}
+
+fn unsupported(name: &str, expected: &'static str, image: &DynamicImage) -> RgbdError {
+    RgbdError::UnsupportedPixelFormat { name: name.to_owned(), expected, found: found(image) }
+}
+
+fn encode_png<P>(image: &ImageBuffer<P, Vec<P::Subpixel>>, name: &str) -> Result<Vec<u8>>
+where
+    P: image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let mut out = Cursor::new(Vec::new());
+    // `PngEncoder::new` compresses fast (depth and label files are written
+    // per frame).
+    image
+        .write_with_encoder(PngEncoder::new(&mut out))
+        .map_err(|e| RgbdError::ImageEncode { name: name.to_owned(), source: Box::new(e) })?;
+    Ok(out.into_inner())
+}
+
+/// Decodes a 16-bit grayscale depth image held in memory (PNG, or any
+/// 16-bit grayscale format `image` reads).
 ///
 /// # Errors
-/// [`RgbdError::PngDecode`] for a corrupt or truncated stream,
+/// [`RgbdError::ImageDecode`] for a corrupt or truncated stream,
 /// [`RgbdError::UnsupportedPixelFormat`] unless it is 16-bit grayscale,
 /// [`RgbdError::InvalidArgument`] for a bad scale.
 pub fn decode_depth_png(bytes: &[u8], encoding: DepthEncoding, name: &str) -> Result<DepthImage> {
     encoding.check()?;
-    let d = decode(bytes, name, false)?;
-    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Sixteen {
-        return Err(RgbdError::UnsupportedPixelFormat {
-            name: name.to_owned(),
-            expected: "16-bit grayscale depth",
-            found: found(&d),
-        });
+    match decode(bytes, name)? {
+        DynamicImage::ImageLuma16(raw) => DepthImage::from_luma16(&raw, encoding),
+        other => Err(unsupported(name, "16-bit grayscale depth", &other)),
     }
-    // Decode through a 65536-entry table: one lookup per pixel.
-    let lut: Vec<f32> = (0..=u16::MAX).map(|v| encoding.decode(v)).collect();
-    let data = d.data.chunks_exact(2).map(|b| lut[u16::from_be_bytes([b[0], b[1]]) as usize]).collect();
-    Ok(DepthImage::from_valid_vec(d.width, d.height, data))
 }
 
 /// Reads a 16-bit grayscale depth PNG.
@@ -186,50 +211,13 @@ pub fn read_depth_png(path: impl AsRef<Path>, encoding: DepthEncoding) -> Result
     decode_depth_png(&read_file(path)?, encoding, &path.display().to_string())
 }
 
-fn encode_png(
-    width: u32,
-    height: u32,
-    color: png::ColorType,
-    depth: png::BitDepth,
-    data: &[u8],
-    name: &str,
-) -> Result<Vec<u8>> {
-    let err = |e: png::EncodingError| RgbdError::PngEncode { name: name.to_owned(), source: Box::new(e) };
-    let mut out = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut out, width, height);
-        enc.set_color(color);
-        enc.set_depth(depth);
-        enc.set_compression(png::Compression::Fast);
-        let mut w = enc.write_header().map_err(err)?;
-        w.write_image_data(data).map_err(err)?;
-        w.finish().map_err(err)?;
-    }
-    Ok(out)
-}
-
-fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
-    std::fs::write(path, bytes).map_err(|e| RgbdError::io(path, e))
-}
-
 /// Encodes a depth image as a 16-bit grayscale PNG.
 ///
 /// # Errors
 /// [`RgbdError::DepthOutOfRange`] for the first depth that does not fit in
 /// the encoding (e.g. above 65.535 m in millimetres) — never a silent clamp.
 pub fn encode_depth_png(depth: &DepthImage, encoding: DepthEncoding) -> Result<Vec<u8>> {
-    encoding.check()?;
-    let mut raw = Vec::with_capacity(2 * depth.as_slice().len());
-    for (i, &z) in depth.as_slice().iter().enumerate() {
-        let v = encoding.encode(z).ok_or_else(|| RgbdError::DepthOutOfRange {
-            x: (i % depth.width() as usize) as u32,
-            y: (i / depth.width() as usize) as u32,
-            value_m: z,
-            encoding: encoding.describe(),
-        })?;
-        raw.extend_from_slice(&v.to_be_bytes());
-    }
-    encode_png(depth.width(), depth.height(), png::ColorType::Grayscale, png::BitDepth::Sixteen, &raw, "<depth>")
+    encode_png(&depth.to_luma16(encoding)?, "<depth>")
 }
 
 /// Writes a depth image as a 16-bit grayscale PNG.
@@ -240,106 +228,115 @@ pub fn write_depth_png(path: impl AsRef<Path>, depth: &DepthImage, encoding: Dep
     write_file(path.as_ref(), &encode_depth_png(depth, encoding)?)
 }
 
-/// Decodes an 8-bit colour PNG (RGB, RGBA, gray, gray+alpha or palette;
-/// alpha is dropped, gray replicated).
+/// Decodes a colour image held in memory: PNG or JPEG (and whatever else
+/// `image` was built with), 8- or 16-bit RGB or RGBA, palette, or 8-bit grey.
+/// Alpha is dropped, grey replicated, 16-bit values rounded to 8 bits.
 ///
 /// # Errors
-/// [`RgbdError::PngDecode`] for a corrupt stream,
-/// [`RgbdError::UnsupportedPixelFormat`] for 16-bit images.
-pub fn decode_rgb_png(bytes: &[u8], name: &str) -> Result<RgbImage> {
-    let d = decode(bytes, name, true)?;
-    if d.depth != png::BitDepth::Eight {
-        return Err(RgbdError::UnsupportedPixelFormat {
-            name: name.to_owned(),
-            expected: "8-bit colour",
-            found: found(&d),
-        });
+/// [`RgbdError::ImageDecode`] for a corrupt stream,
+/// [`RgbdError::UnsupportedPixelFormat`] for 16-bit or float single-channel
+/// images (depth or ids, not colour).
+pub fn decode_rgb(bytes: &[u8], name: &str) -> Result<RgbImage> {
+    let image = decode(bytes, name)?;
+    match image {
+        DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_) => {
+            Err(unsupported(name, "colour, or 8-bit grey", &image))
+        }
+        DynamicImage::ImageRgb8(rgb) => Ok(RgbImage::from(rgb)),
+        other => Ok(RgbImage::from(other.to_rgb8())),
     }
-    let channels = match d.color {
-        png::ColorType::Rgb => 3,
-        png::ColorType::Rgba => 4,
-        png::ColorType::Grayscale => 1,
-        png::ColorType::GrayscaleAlpha => 2,
-        png::ColorType::Indexed => unreachable!("EXPAND turns palettes into RGB"),
-    };
-    let data = if channels == 3 {
-        d.data
-    } else {
-        d.data.chunks_exact(channels).flat_map(|p| if channels >= 3 { [p[0], p[1], p[2]] } else { [p[0]; 3] }).collect()
-    };
-    RgbImage::from_vec(d.width, d.height, data)
 }
 
-/// Reads an 8-bit colour PNG, see [`decode_rgb_png`].
+/// Reads a colour image, see [`decode_rgb`].
 ///
 /// # Errors
-/// As [`decode_rgb_png`], plus [`RgbdError::Io`].
-pub fn read_rgb_png(path: impl AsRef<Path>) -> Result<RgbImage> {
+/// As [`decode_rgb`], plus [`RgbdError::Io`].
+pub fn read_rgb(path: impl AsRef<Path>) -> Result<RgbImage> {
     let path = path.as_ref();
-    decode_rgb_png(&read_file(path)?, &path.display().to_string())
+    decode_rgb(&read_file(path)?, &path.display().to_string())
+}
+
+/// Reads an image as 8-bit grey (stereo input): grey images as they are,
+/// colour through the BT.601 luma ([`GrayImage::from_rgb`]).
+///
+/// # Errors
+/// As [`decode_rgb`], plus [`RgbdError::Io`].
+pub fn read_luma(path: impl AsRef<Path>) -> Result<GrayImage> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    match decode(&read_file(path)?, &name)? {
+        DynamicImage::ImageLuma8(g) => Ok(GrayImage::from(g)),
+        image @ (DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_)) => {
+            Err(unsupported(&name, "colour, or 8-bit grey", &image))
+        }
+        other => Ok(GrayImage::from_rgb(&RgbImage::from(other.to_rgb8()))),
+    }
 }
 
 /// Writes an RGB image as an 8-bit PNG.
 ///
 /// # Errors
-/// [`RgbdError::Io`] or [`RgbdError::PngEncode`].
+/// [`RgbdError::Io`] or [`RgbdError::ImageEncode`].
 pub fn write_rgb_png(path: impl AsRef<Path>, image: &RgbImage) -> Result<()> {
     write_file(path.as_ref(), &encode_rgb_png(image)?)
+}
+
+/// Encodes an RGB image as a PNG in memory.
+///
+/// # Errors
+/// [`RgbdError::ImageEncode`].
+pub fn encode_rgb_png(image: &RgbImage) -> Result<Vec<u8>> {
+    encode_png(&image::RgbImage::from(image.clone()), "<rgb>")
 }
 
 /// Reads an 8-bit single-channel PNG (label images, masks).
 ///
 /// # Errors
-/// [`RgbdError::Io`], [`RgbdError::PngDecode`], or
+/// [`RgbdError::Io`], [`RgbdError::ImageDecode`], or
 /// [`RgbdError::UnsupportedPixelFormat`] unless it is 8-bit grayscale.
 pub fn read_gray8_png(path: impl AsRef<Path>) -> Result<GrayImage> {
     let path = path.as_ref();
     decode_gray8_png(&read_file(path)?, &path.display().to_string(), None)
 }
 
-/// Decodes an 8-bit single-channel PNG held in memory. With
-/// `expected_size`, a stream whose header declares another size is refused
-/// before any pixel buffer is allocated (for untrusted input).
+/// Decodes an 8-bit single-channel image (PNG for labels: lossless) held in
+/// memory. With `expected_size`, a stream whose header declares another size
+/// is refused before any pixel buffer is allocated (for untrusted input).
 ///
 /// # Errors
-/// [`RgbdError::PngDecode`] for a corrupt stream, [`RgbdError::SizeMismatch`]
+/// [`RgbdError::ImageDecode`] for a corrupt stream, [`RgbdError::SizeMismatch`]
 /// for another size than expected, [`RgbdError::UnsupportedPixelFormat`]
 /// unless it is 8-bit grayscale.
 pub fn decode_gray8_png(bytes: &[u8], name: &str, expected_size: Option<(u32, u32)>) -> Result<GrayImage> {
     if let Some((w, h)) = expected_size {
-        let header = png::Decoder::new(Cursor::new(bytes))
-            .read_info()
-            .map_err(|e| RgbdError::PngDecode { name: name.to_owned(), source: Box::new(e) })?;
-        let info = header.info();
-        if (info.width, info.height) != (w, h) {
+        let (fw, fh) = ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| decode_error(name, e))?
+            .into_dimensions()
+            .map_err(|e| decode_error(name, e))?;
+        if (fw, fh) != (w, h) {
             return Err(RgbdError::SizeMismatch {
                 what: name.to_owned(),
                 expected_width: w,
                 expected_height: h,
-                found_width: info.width,
-                found_height: info.height,
+                found_width: fw,
+                found_height: fh,
             });
         }
     }
-    let d = decode(bytes, name, false)?;
-    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Eight {
-        return Err(RgbdError::UnsupportedPixelFormat {
-            name: name.to_owned(),
-            expected: "8-bit grayscale",
-            found: found(&d),
-        });
+    match decode(bytes, name)? {
+        DynamicImage::ImageLuma8(g) => Ok(GrayImage::from(g)),
+        other => Err(unsupported(name, "8-bit grayscale", &other)),
     }
-    Ok(GrayImage { width: d.width, height: d.height, data: d.data })
 }
 
 /// Encodes an 8-bit single-channel PNG in memory.
 ///
 /// # Errors
 /// [`RgbdError::BufferLength`] if `data` does not match the size,
-/// [`RgbdError::PngEncode`].
+/// [`RgbdError::ImageEncode`].
 pub fn encode_gray8_png(image: &GrayImage) -> Result<Vec<u8>> {
-    crate::image::check_len("gray image", image.width, image.height, image.data.len())?;
-    encode_png(image.width, image.height, png::ColorType::Grayscale, png::BitDepth::Eight, &image.data, "<gray>")
+    encode_png(&image::GrayImage::try_from(image.clone())?, "<gray>")
 }
 
 /// Encodes 16-bit single-channel values (e.g. segment ids) as a PNG in
@@ -347,49 +344,34 @@ pub fn encode_gray8_png(image: &GrayImage) -> Result<Vec<u8>> {
 ///
 /// # Errors
 /// [`RgbdError::BufferLength`] if `data` does not match the size,
-/// [`RgbdError::PngEncode`].
+/// [`RgbdError::ImageEncode`].
 pub fn encode_gray16_png(width: u32, height: u32, data: &[u16]) -> Result<Vec<u8>> {
     crate::image::check_len("16-bit image", width, height, data.len())?;
-    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_be_bytes()).collect();
-    encode_png(width, height, png::ColorType::Grayscale, png::BitDepth::Sixteen, &bytes, "<gray16>")
+    let buffer = ImageBuffer::<Luma<u16>, _>::from_raw(width, height, data.to_vec())
+        .expect("length checked against the size above");
+    encode_png(&buffer, "<gray16>")
 }
 
 /// Decodes a 16-bit single-channel PNG (e.g. segment ids) held in memory:
 /// width, height and the row-major values.
 ///
 /// # Errors
-/// [`RgbdError::PngDecode`] for a corrupt stream,
+/// [`RgbdError::ImageDecode`] for a corrupt stream,
 /// [`RgbdError::UnsupportedPixelFormat`] unless it is 16-bit grayscale.
 pub fn decode_gray16_png(bytes: &[u8], name: &str) -> Result<(u32, u32, Vec<u16>)> {
-    let d = decode(bytes, name, false)?;
-    if d.color != png::ColorType::Grayscale || d.depth != png::BitDepth::Sixteen {
-        return Err(RgbdError::UnsupportedPixelFormat {
-            name: name.to_owned(),
-            expected: "16-bit grayscale",
-            found: found(&d),
-        });
+    match decode(bytes, name)? {
+        DynamicImage::ImageLuma16(g) => Ok((g.width(), g.height(), g.into_raw())),
+        other => Err(unsupported(name, "16-bit grayscale", &other)),
     }
-    Ok((d.width, d.height, d.data.chunks_exact(2).map(|c| u16::from_be_bytes([c[0], c[1]])).collect()))
-}
-
-/// Encodes an RGB image as a PNG in memory.
-///
-/// # Errors
-/// [`RgbdError::PngEncode`].
-pub fn encode_rgb_png(image: &RgbImage) -> Result<Vec<u8>> {
-    encode_png(image.width(), image.height(), png::ColorType::Rgb, png::BitDepth::Eight, image.as_raw(), "<rgb>")
 }
 
 /// Writes an 8-bit single-channel PNG.
 ///
 /// # Errors
 /// [`RgbdError::BufferLength`] if `data` does not match the size,
-/// [`RgbdError::Io`] or [`RgbdError::PngEncode`].
+/// [`RgbdError::Io`] or [`RgbdError::ImageEncode`].
 pub fn write_gray8_png(path: impl AsRef<Path>, image: &GrayImage) -> Result<()> {
-    crate::image::check_len("gray image", image.width, image.height, image.data.len())?;
-    let bytes =
-        encode_png(image.width, image.height, png::ColorType::Grayscale, png::BitDepth::Eight, &image.data, "<gray>")?;
-    write_file(path.as_ref(), &bytes)
+    write_file(path.as_ref(), &encode_gray8_png(image)?)
 }
 
 #[cfg(test)]
@@ -421,7 +403,7 @@ mod tests {
             let png = png_claiming(w, h);
             let e = decode_gray8_png(&png, "huge.png", None).unwrap_err().to_string();
             assert!(e.contains("huge.png") && e.contains(&format!("{w} × {h}")), "{e}");
-            assert!(decode_rgb_png(&png, "huge.png").is_err());
+            assert!(decode_rgb(&png, "huge.png").is_err());
             assert!(decode_gray16_png(&png, "huge.png").is_err());
             assert!(decode_depth_png(&png, DepthEncoding::MILLIMETRES, "huge.png").is_err());
         }
@@ -473,13 +455,21 @@ mod tests {
         assert!(encode_depth_png(&d, DepthEncoding::Scaled { metres_per_unit: 0.0 }).is_err());
     }
 
+    fn png_of<P>(image: ImageBuffer<P, Vec<P::Subpixel>>) -> Vec<u8>
+    where
+        P: image::PixelWithColorType,
+        [P::Subpixel]: image::EncodableLayout,
+    {
+        encode_png(&image, "x").unwrap()
+    }
+
     #[test]
     fn malformed_pngs_are_typed_errors() {
         let bytes = encode_depth_png(&sample(), DepthEncoding::MILLIMETRES).unwrap();
         // Truncated at several points, including inside the header.
         for cut in [0, 5, 20, 40, bytes.len() / 2, bytes.len() - 13] {
             let r = decode_depth_png(&bytes[..cut], DepthEncoding::MILLIMETRES, "cut");
-            assert!(matches!(r, Err(RgbdError::PngDecode { .. })), "cut {cut}: {r:?}");
+            assert!(matches!(r, Err(RgbdError::ImageDecode { .. })), "cut {cut}: {r:?}");
         }
         // Corrupted payload (flip bytes in the middle of the IDAT).
         let mut bad = bytes.clone();
@@ -490,26 +480,50 @@ mod tests {
         assert!(decode_depth_png(&bad, DepthEncoding::MILLIMETRES, "bad").is_err());
         assert!(decode_depth_png(b"not a png at all", DepthEncoding::MILLIMETRES, "txt").is_err());
         // Wrong bit depth: an 8-bit image is not depth.
-        let rgb = encode_png(2, 2, png::ColorType::Rgb, png::BitDepth::Eight, &[0; 12], "x").unwrap();
+        let rgb = png_of(image::RgbImage::new(2, 2));
         match decode_depth_png(&rgb, DepthEncoding::MILLIMETRES, "rgb") {
-            Err(RgbdError::UnsupportedPixelFormat { found, .. }) => assert!(found.contains("8-bit"), "{found}"),
+            Err(RgbdError::UnsupportedPixelFormat { found, .. }) => assert!(found.contains("Rgb8"), "{found}"),
             other => panic!("{other:?}"),
         }
-        let gray8 = encode_png(2, 2, png::ColorType::Grayscale, png::BitDepth::Eight, &[0; 4], "x").unwrap();
+        let gray8 = png_of(image::GrayImage::new(2, 2));
         assert!(matches!(
             decode_depth_png(&gray8, DepthEncoding::MILLIMETRES, "g8"),
             Err(RgbdError::UnsupportedPixelFormat { .. })
         ));
-        // And 16-bit is not colour.
-        assert!(matches!(decode_rgb_png(&bytes, "d16"), Err(RgbdError::UnsupportedPixelFormat { .. })));
+        // And 16-bit grey (depth, ids) is not colour, nor labels.
+        assert!(matches!(decode_rgb(&bytes, "d16"), Err(RgbdError::UnsupportedPixelFormat { .. })));
+        assert!(matches!(decode_gray8_png(&bytes, "d16", None), Err(RgbdError::UnsupportedPixelFormat { .. })));
     }
 
     #[test]
-    fn colour_png_conversions() {
-        let rgba =
-            encode_png(1, 2, png::ColorType::Rgba, png::BitDepth::Eight, &[1, 2, 3, 4, 5, 6, 7, 8], "x").unwrap();
-        assert_eq!(decode_rgb_png(&rgba, "rgba").unwrap().as_raw(), &[1, 2, 3, 5, 6, 7]);
-        let gray = encode_png(2, 1, png::ColorType::Grayscale, png::BitDepth::Eight, &[9, 200], "x").unwrap();
-        assert_eq!(decode_rgb_png(&gray, "g").unwrap().as_raw(), &[9, 9, 9, 200, 200, 200]);
+    fn colour_conversions() {
+        let rgba = png_of(image::RgbaImage::from_raw(1, 2, vec![1, 2, 3, 4, 5, 6, 7, 8]).unwrap());
+        assert_eq!(decode_rgb(&rgba, "rgba").unwrap().as_raw(), &[1, 2, 3, 5, 6, 7]);
+        let gray = png_of(image::GrayImage::from_raw(2, 1, vec![9, 200]).unwrap());
+        assert_eq!(decode_rgb(&gray, "g").unwrap().as_raw(), &[9, 9, 9, 200, 200, 200]);
+        // 16-bit colour rounds to 8 bits (65535 → 255, 257 · 100 → 100).
+        let rgb16 = png_of(ImageBuffer::<image::Rgb<u16>, _>::from_raw(1, 1, vec![65535, 25700, 0]).unwrap());
+        assert_eq!(decode_rgb(&rgb16, "rgb16").unwrap().as_raw(), &[255, 100, 0]);
+    }
+
+    #[cfg(feature = "jpeg")]
+    #[test]
+    fn jpeg_colour_decodes() {
+        // A flat colour survives JPEG's quantisation to within a few levels.
+        let flat = image::RgbImage::from_pixel(16, 16, image::Rgb([200, 40, 90]));
+        let mut jpeg = Cursor::new(Vec::new());
+        flat.write_with_encoder(image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 95)).unwrap();
+        let rgb = decode_rgb(jpeg.get_ref(), "flat.jpg").unwrap();
+        assert_eq!((rgb.width(), rgb.height()), (16, 16));
+        for (a, b) in rgb.as_raw().iter().zip(flat.as_raw()) {
+            assert!(a.abs_diff(*b) <= 4, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn gray16_round_trips() {
+        let png = encode_gray16_png(3, 1, &[0, 513, 65535]).unwrap();
+        assert_eq!(decode_gray16_png(&png, "ids").unwrap(), (3, 1, vec![0, 513, 65535]));
+        assert!(matches!(encode_gray16_png(2, 2, &[0; 3]), Err(RgbdError::BufferLength { .. })));
     }
 }
