@@ -124,10 +124,14 @@ pub const MAX_DECODED_IMAGE_BYTES: u64 = 1 << 30;
 
 /// Deflate expands data at most about 1032-fold: a PNG header that promises
 /// more pixels than its file can hold is refused before anything is
-/// allocated. (Other formats have no such bound — progressive JPEG codes
-/// runs of empty blocks in a few bits — and are held to
-/// [`MAX_DECODED_IMAGE_BYTES`] alone.)
+/// allocated.
 const MAX_DEFLATE_RATIO: u64 = 1100;
+
+/// Other formats have no hard bound (progressive JPEG codes a run of up to
+/// 32767 empty blocks in a few bits), but no camera image comes near 32768
+/// decoded bytes per file byte (a flat baseline JPEG reaches a few hundred):
+/// a 100-byte file cannot make the decoder allocate more than 3.2 MB.
+const MAX_OTHER_RATIO: u64 = 1 << 15;
 
 fn decode_error(name: &str, e: impl std::error::Error + Send + Sync + 'static) -> RgbdError {
     RgbdError::ImageDecode { name: name.to_owned(), source: Box::new(e) }
@@ -140,7 +144,7 @@ fn too_large(name: &str, what: String) -> RgbdError {
 /// Decodes any format the `image` crate was built with (PNG and, with the
 /// default `jpeg` feature, JPEG; the others when a crate in the build enables
 /// them on `image`), after refusing a header that declares more than
-/// [`MAX_DECODED_IMAGE_BYTES`] (or, for PNG, more than the file can hold).
+/// [`MAX_DECODED_IMAGE_BYTES`] or more than the file can hold.
 fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
     let mut reader = ImageReader::new(Cursor::new(bytes)).with_guessed_format().map_err(|e| decode_error(name, e))?;
     let mut limits = image::Limits::default();
@@ -156,7 +160,8 @@ fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
             format!("header declares {w} × {h} ({size} bytes decoded), over the {MAX_DECODED_IMAGE_BYTES}-byte limit"),
         ));
     }
-    if is_png && size > (bytes.len() as u64).saturating_mul(MAX_DEFLATE_RATIO) {
+    let ratio = if is_png { MAX_DEFLATE_RATIO } else { MAX_OTHER_RATIO };
+    if size > (bytes.len() as u64).saturating_mul(ratio) {
         return Err(too_large(
             name,
             format!("header declares {w} × {h} ({size} bytes decoded), more than a {}-byte file can hold", bytes.len()),
@@ -517,6 +522,17 @@ mod tests {
         assert_eq!((rgb.width(), rgb.height()), (16, 16));
         for (a, b) in rgb.as_raw().iter().zip(flat.as_raw()) {
             assert!(a.abs_diff(*b) <= 4, "{a} vs {b}");
+        }
+        // The same file with its frame header (SOF0) claiming a larger image
+        // is refused before the decoder allocates it.
+        let bytes = jpeg.into_inner();
+        let sof = bytes.windows(2).position(|w| w == [0xFF, 0xC0]).expect("baseline JPEG");
+        for side in [60_000u16, 4000] {
+            let mut big = bytes.clone();
+            big[sof + 5..sof + 7].copy_from_slice(&side.to_be_bytes());
+            big[sof + 7..sof + 9].copy_from_slice(&side.to_be_bytes());
+            let e = decode_rgb(&big, "big.jpg").unwrap_err().to_string();
+            assert!(e.contains(&format!("{side} × {side}")), "{e}");
         }
     }
 
