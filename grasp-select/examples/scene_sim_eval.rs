@@ -215,43 +215,43 @@ fn main() {
     let unit = &rig.units[0];
     let mut seal = GraspParams::default();
     if let Some(m) = args.max_blocking {
-        seal.max_blocking_points = m;
+        seal.clearance.max_blocking_points = m;
     }
     if let Some(r) = args.sweep_radius {
-        seal.sweep_radius_m = r;
+        seal.tool.sweep_radius_m = r;
     }
     if let Some(n) = args.seal_samples {
-        seal.seal_search_samples = n;
+        seal.search.seal_search_samples = n;
     }
     if let Some(t) = args.max_tilt {
-        seal.max_axis_tilt_rad = t;
+        seal.search.max_axis_tilt_rad = t;
     }
     if let Some(b) = args.support_band {
-        seal.support_band_m = b;
+        seal.seal.support_band_m = b;
     }
     if let Some(m) = args.max_unmeasured {
-        seal.max_unmeasured_support = m;
+        seal.seal.max_unmeasured_support = m;
     }
     if let Some(r) = args.recentre_steps {
-        seal.recentre_steps = r;
+        seal.seal.recentre_steps = r;
     }
     if let Some(k) = args.interior_samples {
-        seal.interior_samples = k;
+        seal.search.interior_samples = k;
     }
     if let Some(t) = args.depth_tolerance {
-        seal.depth_tolerance_m = t;
+        seal.seal.depth_tolerance_m = t;
     }
     if let Some(f) = args.fallback {
-        seal.fallback_samples = f;
+        seal.search.fallback_samples = f;
     }
     if let Some(m) = args.floor_margin {
-        seal.floor_margin_m = m;
+        seal.seal.floor_margin_m = m;
     }
     if let Some(m) = args.min_support {
-        seal.min_support = m;
+        seal.seal.min_support = m;
     }
     if let Some(b) = args.max_plane_rms {
-        seal.max_plane_rms_m = b;
+        seal.seal.max_plane_rms_m = b;
     }
     // Refused up front: a bad value would otherwise fail every grasp and be
     // counted as a failed target.
@@ -304,7 +304,7 @@ fn main() {
             let run = |depth: &rgbd_fusion::DepthImage, params: &GraspParams| {
                 select_grasps(&GraspInput { depth, ..exact_view }, &settings, params)
             };
-            let can_seal = |strict| sealable(&truth, &exact_view, seal.cup_radius_m, strict);
+            let can_seal = |strict| sealable(&truth, &exact_view, seal.tool.cup_radius_m, strict);
             let feasible = can_seal(true);
             n_sealable += feasible as usize;
             n_sealable_lenient += can_seal(false) as usize;
@@ -313,7 +313,7 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &ideal {
                 Ok(c) => {
-                    let good = ideal_ok.count(&truth, &c[0], seal.cup_radius_m);
+                    let good = ideal_ok.count(&truth, &c[0], seal.tool.cup_radius_m);
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "ideal wrong #{n} {kind:?} {} (sealable {feasible}): contact dist {:.4} parts {:?} h {:?} approach {:.2?}",
@@ -358,7 +358,7 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             match &real {
                 Ok(c) => {
-                    let good = real_ok.count(&truth, &c[0], seal.cup_radius_m);
+                    let good = real_ok.count(&truth, &c[0], seal.tool.cup_radius_m);
                     if !good && std::env::var_os("EVAL_DEBUG").is_some() {
                         eprintln!(
                             "real wrong #{n} {kind:?} {}: contact dist {:.4} parts {:?} h {:?}",
@@ -373,7 +373,7 @@ fn main() {
             }
             for (depth, tally) in [(&u.depth_exact_color, &mut plain_ok), (&registered, &mut plain_real_ok)] {
                 if let Some(first) = run(depth, &plain).ok().and_then(|c| c.first().copied()) {
-                    tally.count(&truth, &first, plain.cup_radius_m);
+                    tally.count(&truth, &first, plain.tool.cup_radius_m);
                 }
             }
         }

@@ -42,9 +42,10 @@ fn main() -> anyhow::Result<()> {
     for u in &mut rig.units {
         u.color = CameraIntrinsics::new(fx, fx, 319.5, 239.5, 640, 480)?;
     }
-    let mut params = GraspParams { refine_on_plane: !args.no_refine, ..GraspParams::default() };
+    let mut params = GraspParams::default();
+    params.search.refine_on_plane = !args.no_refine;
     if args.no_fallback {
-        params.fallback_samples = 0;
+        params.search.fallback_samples = 0;
     }
     let (mut times, mut prepare, mut found) = (Vec::new(), Vec::new(), 0usize);
     for k in 0..args.scenes {

@@ -31,7 +31,7 @@
 //!   linear + rotary suction finger: straight along the approach, or bent
 //!   (the cup along the approach, the finger entering through the shelf
 //!   bin's opening or from above into the tote, the rotary joint at most
-//!   [`GraspParams::max_bend_rad`] off); see
+//!   [`crate::ToolGeometry::max_bend_rad`] off); see
 //!   [`GraspCandidate::finger_axis_world`]. Every threshold is in
 //!   [`GraspParams`]; `use_seal_score: false` gives the plain heuristics.
 //! - Optional (feature `ur10`): `reach::filter_reachable` keeps the
@@ -64,6 +64,7 @@
 mod error;
 pub mod fit;
 mod interior;
+pub mod params;
 mod pixels;
 mod rank;
 #[cfg(feature = "ur10")]
@@ -74,8 +75,9 @@ pub mod settings;
 mod sweep;
 
 pub use error::{GraspError, Result};
+pub use params::{ClearanceParams, GraspParams, HeuristicParams, SealModel, SearchBudget, ToolGeometry};
 pub use select::{Container, GraspCandidate, GraspInput, OpenSide, ScoreParts, evaluate_grasps, select_grasps};
-pub use settings::{GraspParams, Heuristic, ObjectSettings};
+pub use settings::{Heuristic, ObjectSettings};
 
 /// The README's examples, compiled and run as doc tests.
 #[doc = include_str!("../README.md")]

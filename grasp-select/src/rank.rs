@@ -9,7 +9,17 @@ use crate::settings::Heuristic;
 
 /// A proposed grasp before scoring: (heuristic, its rank in the object's
 /// order, contact, approach), container frame.
-pub(crate) type RawCandidate = (Heuristic, usize, Point3<f64>, Unit<Vector3<f64>>);
+/// A proposed grasp before scoring.
+pub(crate) struct RawCandidate {
+    /// What proposed it.
+    pub(crate) heuristic: Heuristic,
+    /// Its heuristic's place in the object's order (seal search: after them).
+    pub(crate) rank: usize,
+    /// Contact point, container frame.
+    pub(crate) contact: Point3<f64>,
+    /// Approach direction, container frame.
+    pub(crate) approach: Unit<Vector3<f64>>,
+}
 
 /// The outcome of scoring one set of candidates.
 pub(crate) struct Round {
@@ -33,18 +43,26 @@ impl Ctx<'_> {
         if self.input.container.open_side == OpenSide::Front {
             axes.push(Vector3::x_axis());
         }
-        let max_tilt = params.max_axis_tilt_rad.cos();
+        let max_tilt = params.search.max_axis_tilt_rad.cos();
         for &k in ks {
             let t = &self.cloud.target[k];
-            if let Some(a) = self.normal_cont(t.0).and_then(|nn| self.approach_from_normal(nn)) {
-                let (c, a) =
-                    if params.refine_on_plane { self.refine_on_plane(&t.2, &a).unwrap_or((t.2, a)) } else { (t.2, a) };
-                out.push((Heuristic::SealSearch, rank, c, a));
+            if let Some(a) = self.normal_cont(t.pixel).and_then(|nn| self.approach_from_normal(nn)) {
+                let (c, a) = if params.search.refine_on_plane {
+                    self.refine_on_plane(&t.container, &a).unwrap_or((t.container, a))
+                } else {
+                    (t.container, a)
+                };
+                out.push(RawCandidate { heuristic: Heuristic::SealSearch, rank, contact: c, approach: a });
                 // A suction cup complies with a tilted surface: also try the
                 // preferred axes when the surface faces one of them.
                 for ax in &axes {
                     if a.dot(ax) >= max_tilt && a.dot(ax) < 1.0 - 1e-9 {
-                        out.push((Heuristic::SealSearch, rank, t.2, *ax));
+                        out.push(RawCandidate {
+                            heuristic: Heuristic::SealSearch,
+                            rank,
+                            contact: t.container,
+                            approach: *ax,
+                        });
                     }
                 }
             }
@@ -52,14 +70,15 @@ impl Ctx<'_> {
     }
 
     /// The candidate with its seal estimate and score (clearance unchecked).
-    pub(crate) fn scored(&self, (heuristic, rank, mut p, a): RawCandidate) -> GraspCandidate {
+    pub(crate) fn scored(&self, raw: RawCandidate) -> GraspCandidate {
+        let RawCandidate { heuristic, rank, contact: mut p, approach: a } = raw;
         let params = self.params;
         let cwr = self.input.container.world_from_container.rotation;
         let mut est = self.seal(&p, &a);
         // Seal search may slide the cup towards the middle of the area that
         // supports it (a narrow face, a disc half over an edge).
         if heuristic == Heuristic::SealSearch {
-            for _ in 0..params.recentre_steps {
+            for _ in 0..params.seal.recentre_steps {
                 let Some(centroid) = est.centroid.filter(|_| est.support < 1.0 && est.support >= 0.3) else { break };
                 let moved = self.seal(&centroid, &a);
                 if moved.support <= est.support {
@@ -69,7 +88,7 @@ impl Ctx<'_> {
             }
         }
         let (support, rms) = (est.support, est.plane_rms_m);
-        let seals = support >= params.min_support && rms <= params.max_plane_rms_m;
+        let seals = support >= params.seal.min_support && rms <= params.seal.max_plane_rms_m;
         let score = support - 10.0 * rms - 0.02 * rank as f64;
         let approach_world = Unit::new_normalize(cwr * a.into_inner());
         GraspCandidate {
@@ -117,7 +136,7 @@ impl Ctx<'_> {
             self.check_clearance(&mut c);
             if c.clear {
                 kept.push(c);
-                if kept.len() >= self.params.max_candidates {
+                if kept.len() >= self.params.search.max_candidates {
                     break;
                 }
             }

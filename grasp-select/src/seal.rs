@@ -32,8 +32,8 @@ impl Ctx<'_> {
     pub(crate) fn seal(&self, c: &Point3<f64>, a: &Unit<Vector3<f64>>) -> SealEstimate {
         let p = self.params;
         let n = -a.into_inner();
-        let r = p.cup_radius_m;
-        let band = p.support_band_m;
+        let r = p.tool.cup_radius_m;
+        let band = p.seal.support_band_m;
         let cam = self.input.intrinsics;
         let (w, h) = (cam.width() as i64, cam.height() as i64);
         let camera_from_container = self.camera_from_container;
@@ -50,11 +50,11 @@ impl Ctx<'_> {
             (x >= 0 && y >= 0 && x < w && y < h).then(|| (x, y, (y * w + x) as usize))
         };
         // In front of the observed surface (or where nothing was measured).
-        let tau = p.depth_tolerance_m;
+        let tau = p.seal.depth_tolerance_m;
         let in_front =
             |q: &Point3<f64>| pixel(q).is_none_or(|(_, _, i)| depth[i] <= 0.0 || q.z < depth[i] as f64 + tau);
         // A masked pixel without depth that may stand for the surface.
-        let masked_hole = |i: usize| p.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0;
+        let masked_hole = |i: usize| p.seal.missing_depth_supports && self.surface_mask[i] && depth[i] <= 0.0;
         let behind = |q: &Point3<f64>| {
             pixel(q).is_some_and(|(_, _, i)| if depth[i] > 0.0 { q.z > depth[i] as f64 - tau } else { masked_hole(i) })
         };
@@ -86,7 +86,7 @@ impl Ctx<'_> {
         let centroid = mean(&disc).map(Point3::from);
         // Unmeasured samples count up to `max_unmeasured_support` of the disc.
         let total = total.max(1) as f64;
-        let unmeasured = (unmeasured as f64 / total).min(p.max_unmeasured_support);
+        let unmeasured = (unmeasured as f64 / total).min(p.seal.max_unmeasured_support);
         SealEstimate { support: covered as f64 / total + unmeasured, plane_rms_m: plane_rms(&disc), centroid }
     }
 
@@ -103,7 +103,7 @@ impl Ctx<'_> {
         c: &Point3<f64>,
         a: &Unit<Vector3<f64>>,
     ) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
-        let r = self.params.cup_radius_m;
+        let r = self.params.tool.cup_radius_m;
         let cam = self.input.intrinsics;
         let c_cam = self.camera_from_container * c;
         let uv = cam.project(&c_cam)?;

@@ -10,9 +10,10 @@ use rgbd_fusion::transform::to_parry_pose;
 use rgbd_fusion::{CameraIntrinsics, DepthImage};
 
 use crate::error::{GraspError, Result};
+use crate::params::GraspParams;
 use crate::pixels::PixelIndex;
 use crate::rank::{RawCandidate, Round};
-use crate::settings::{GraspParams, Heuristic, ObjectSettings};
+use crate::settings::{Heuristic, ObjectSettings};
 use crate::sweep::container_walls;
 
 pub use rgbd_fusion::container::{Container, OpenSide};
@@ -77,9 +78,20 @@ pub struct GraspCandidate {
     pub clear: bool,
 }
 
+/// A masked pixel with depth.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TargetPoint {
+    /// Row-major pixel index.
+    pub(crate) pixel: usize,
+    /// The point in the camera frame.
+    pub(crate) camera: Point3<f64>,
+    /// The point in the container frame.
+    pub(crate) container: Point3<f64>,
+}
+
 pub(crate) struct Cloud {
-    /// Masked pixels with depth: (pixel index, camera point, container point).
-    pub(crate) target: Vec<(usize, Point3<f64>, Point3<f64>)>,
+    /// The target's masked pixels with depth.
+    pub(crate) target: Vec<TargetPoint>,
     /// Pixel → index into `target`.
     pub(crate) index: PixelIndex,
     /// Other objects' valid points (container frame), subsampled; points on the
@@ -87,7 +99,7 @@ pub(crate) struct Cloud {
     /// boxes).
     pub(crate) others: Vec<Point3<f64>>,
     /// The surface the seal estimate sees (container frame): the points of
-    /// the whole mask ([`GraspParams::seal_on_full_mask`]) or of the eroded
+    /// the whole mask ([`crate::SealModel::seal_on_full_mask`]) or of the eroded
     /// one.
     pub(crate) surface: Vec<Point3<f64>>,
     /// Pixel → index into `surface`.
@@ -181,9 +193,10 @@ impl Ctx<'_> {
     }
 
     fn top(&self, high: bool, object_height: f64) -> Option<(Point3<f64>, Unit<Vector3<f64>>)> {
-        let pts: Vec<Point3<f64>> = self.cloud.target.iter().map(|t| t.2).collect();
+        let pts: Vec<Point3<f64>> = self.cloud.target.iter().map(|t| t.container).collect();
         let (cx, cy) = if high {
-            let sel: Vec<&Point3<f64>> = pts.iter().filter(|p| p.z >= 0.7 * object_height).collect();
+            let fraction = self.params.heuristics.top_height_fraction;
+            let sel: Vec<&Point3<f64>> = pts.iter().filter(|p| p.z >= fraction * object_height).collect();
             let wsum: f64 = sel.iter().map(|p| p.z.max(1e-6)).sum();
             if sel.is_empty() || wsum <= 0.0 {
                 return None;
@@ -200,10 +213,12 @@ impl Ctx<'_> {
         let snap = pts.iter().min_by(|a, b| {
             ((a.x - cx).powi(2) + (a.y - cy).powi(2)).total_cmp(&((b.x - cx).powi(2) + (b.y - cy).powi(2)))
         })?;
-        let near: Vec<&Point3<f64>> = pts.iter().filter(|p| (p.x - snap.x).hypot(p.y - snap.y) <= 0.03).collect();
+        let h = &self.params.heuristics;
+        let near: Vec<&Point3<f64>> =
+            pts.iter().filter(|p| (p.x - snap.x).hypot(p.y - snap.y) <= h.top_snap_radius_m).collect();
         let mut hs: Vec<f64> = near.iter().map(|p| p.z).collect();
         let h90 = percentile(&mut hs, 0.9);
-        let top: Vec<&&Point3<f64>> = near.iter().filter(|p| (p.z - h90).abs() <= 0.002).collect();
+        let top: Vec<&&Point3<f64>> = near.iter().filter(|p| (p.z - h90).abs() <= h.top_band_m).collect();
         let n = top.len() as f64;
         let c = Point3::new(
             top.iter().map(|p| p.x).sum::<f64>() / n,
@@ -217,16 +232,17 @@ impl Ctx<'_> {
         let w = self.input.depth.width() as usize;
         let n = self.cloud.target.len() as f64;
         let (mx, my) =
-            self.cloud.target.iter().fold((0.0, 0.0), |(a, b), t| (a + (t.0 % w) as f64, b + (t.0 / w) as f64));
+            self.cloud.target.iter().fold((0.0, 0.0), |(a, b), t| (a + (t.pixel % w) as f64, b + (t.pixel / w) as f64));
         let (cx, cy) = ((mx / n).round() as i64, (my / n).round() as i64);
         let mut sum = Vector3::zeros();
         let mut nsum = Vector3::zeros();
         let mut k = 0.0;
         for t in &self.cloud.target {
-            let (x, y) = ((t.0 % w) as i64, (t.0 / w) as i64);
-            let inside = x >= cx - 5 && x < cx + 5 && y >= cy - 5 && y < cy + 5;
-            if let Some(nn) = inside.then(|| self.normal_cont(t.0)).flatten() {
-                sum += t.2.coords;
+            let (x, y) = ((t.pixel % w) as i64, (t.pixel / w) as i64);
+            let r = self.params.heuristics.center_window_px as i64;
+            let inside = x >= cx - r && x < cx + r && y >= cy - r && y < cy + r;
+            if let Some(nn) = inside.then(|| self.normal_cont(t.pixel)).flatten() {
+                sum += t.container.coords;
                 nsum += nn;
                 k += 1.0;
             }
@@ -277,7 +293,7 @@ fn prepare<'a>(
     }
     let container_from_world = input.container.world_from_container.inverse();
     let container_from_camera = container_from_world * input.world_from_camera;
-    let full_surface = params.seal_on_full_mask && object.erode_px > 0;
+    let full_surface = params.seal.seal_on_full_mask && object.erode_px > 0;
     let mut cloud = Cloud {
         target: Vec::new(),
         index: PixelIndex::new(bx0, by0, bx1, by1),
@@ -316,7 +332,7 @@ fn prepare<'a>(
             }
             let pc = camera_point(x, y, z);
             let q = Point3::from(r_cc * pc.coords + t_cc);
-            if q.z < params.floor_margin_m {
+            if q.z < params.seal.floor_margin_m {
                 // The container's floor seen through or past the target
                 // (a transparent object, a mask bleeding onto the floor).
                 continue;
@@ -327,7 +343,7 @@ fn prepare<'a>(
             }
             if mask[i] {
                 cloud.index.set(x, y, cloud.target.len() as u32);
-                cloud.target.push((i, pc, q));
+                cloud.target.push(TargetPoint { pixel: i, camera: pc, container: q });
             }
         }
     }
@@ -336,7 +352,8 @@ fn prepare<'a>(
     // covers); points on or beyond the walls, floor, shelf ceiling, or in
     // front of a shelf bin's opening are the container or its surroundings.
     let shelf = input.container.open_side == OpenSide::Front;
-    let front = if shelf { -half.x } else { -half.x + 0.01 };
+    let margin = params.clearance.wall_margin_m;
+    let front = if shelf { -half.x } else { -half.x + margin };
     for y in (0..h).step_by(2) {
         for x in (0..w).step_by(2) {
             let i = y * w + x;
@@ -346,11 +363,11 @@ fn prepare<'a>(
             }
             let pc = camera_point(x, y, z);
             let q = Point3::from(r_cc * pc.coords + t_cc);
-            let inside = q.z > 0.01
-                && q.y.abs() < half.y - 0.01
-                && q.x < half.x - 0.01
+            let inside = q.z > margin
+                && q.y.abs() < half.y - margin
+                && q.x < half.x - margin
                 && q.x > front
-                && (!shelf || q.z < input.container.size_m.z - 0.01);
+                && (!shelf || q.z < input.container.size_m.z - margin);
             if inside {
                 cloud.others.push(q);
             }
@@ -359,10 +376,10 @@ fn prepare<'a>(
     if cloud.target.is_empty() {
         return Err(GraspError::NoValidDepth);
     }
-    let mut hs: Vec<f64> = cloud.target.iter().map(|t| t.2.z).collect();
+    let mut hs: Vec<f64> = cloud.target.iter().map(|t| t.container.z).collect();
     let object_height = percentile(&mut hs, 0.9);
     let order = object.heuristics.clone().unwrap_or_else(|| match input.container.open_side {
-        OpenSide::Front if object_height < params.low_object_m => vec![Heuristic::Top, Heuristic::Center],
+        OpenSide::Front if object_height < params.heuristics.low_object_m => vec![Heuristic::Top, Heuristic::Center],
         OpenSide::Front | OpenSide::Top => vec![Heuristic::Center, Heuristic::Top],
     });
     let walls = container_walls(input.container)
@@ -407,7 +424,7 @@ pub fn select_grasps(
             Heuristic::SealSearch | Heuristic::Given => None,
         };
         if let Some((p, a)) = c {
-            raw_candidates.push((*hh, rank, p, a));
+            raw_candidates.push(RawCandidate { heuristic: *hh, rank, contact: p, approach: a });
         }
     }
     if !params.use_seal_score {
@@ -417,30 +434,31 @@ pub fn select_grasps(
     }
     let n = ctx.cloud.target.len();
     // Uniform samples of the surface, then its most interior points
-    // (where a cup disc fits best), 1 cm apart at the median depth.
-    let step = (n / params.seal_search_samples.max(1)).max(1);
+    // (where a cup disc fits best), `interior_spacing_m` apart at the
+    // median depth.
+    let step = (n / params.search.seal_search_samples.max(1)).max(1);
     let mut ks: Vec<usize> = (step / 2..n).step_by(step).collect();
-    if params.interior_samples > 0 {
-        let mut zs: Vec<f64> = ctx.cloud.target.iter().map(|t| t.1.z).collect();
+    if params.search.interior_samples > 0 {
+        let mut zs: Vec<f64> = ctx.cloud.target.iter().map(|t| t.camera.z).collect();
         let z_med = percentile(&mut zs, 0.5).max(0.05);
-        let spacing_px = (0.01 * cam.fx() / z_med).round().max(1.0) as usize;
+        let spacing_px = (params.search.interior_spacing_m * cam.fx() / z_med).round().max(1.0) as usize;
         let interior = crate::interior::interior_pixels(
             &ctx.cloud.index,
             depth,
             w,
             h,
-            params.depth_step_m as f32,
-            params.interior_samples,
+            params.search.depth_step_m as f32,
+            params.search.interior_samples,
             spacing_px,
         );
         ks.extend(interior.into_iter().map(|i| ctx.cloud.index.get((i % w) as i64, (i / w) as i64) as usize));
     }
     ctx.seal_search(&ks, order.len(), &mut raw_candidates);
     let mut round = ctx.rank(raw_candidates);
-    if round.kept.is_empty() && params.fallback_samples > 0 {
+    if round.kept.is_empty() && params.search.fallback_samples > 0 {
         // Nothing clear and sealing: search the surface densely (narrow
         // faces and crowded objects have few good spots).
-        let step = (n / params.fallback_samples).max(1);
+        let step = (n / params.search.fallback_samples).max(1);
         let ks: Vec<usize> = (step / 3..n).step_by(step).collect();
         let mut more = Vec::new();
         ctx.seal_search(&ks, order.len(), &mut more);
@@ -452,7 +470,7 @@ pub fn select_grasps(
         };
     }
     if round.sealing == 0 {
-        return Err(GraspError::NoSeal { best_support: round.best_support, required: params.min_support });
+        return Err(GraspError::NoSeal { best_support: round.best_support, required: params.seal.min_support });
     }
     if round.kept.is_empty() {
         return Err(GraspError::AllBlocked { candidates: round.sealing });
@@ -485,7 +503,7 @@ pub fn evaluate_grasps(
             let approach = Unit::try_new(cfw.rotation * a, 1e-12)
                 .filter(|a| a.iter().chain(p.iter()).all(|v| v.is_finite()))
                 .ok_or_else(|| GraspError::NonFinite("grasp contact or approach".into()))?;
-            let mut c = ctx.scored((Heuristic::Given, 0, cfw * p, approach));
+            let mut c = ctx.scored(RawCandidate { heuristic: Heuristic::Given, rank: 0, contact: cfw * p, approach });
             ctx.check_clearance(&mut c);
             Ok(c)
         })

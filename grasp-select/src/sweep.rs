@@ -3,10 +3,10 @@
 //!
 //! The NimbRo end effector is a finger on a linear axis with a rotary joint
 //! before the suction cup, so the cup can point up to
-//! [`GraspParams::max_bend_rad`] away from the finger. A candidate is
+//! [`crate::ToolGeometry::max_bend_rad`] away from the finger. A candidate is
 //! reached either **straight** (finger along the approach, swept back
-//! [`GraspParams::sweep_length_m`]) or **bent** (the cup's last
-//! [`GraspParams::cup_length_m`] along the approach, the finger entering
+//! [`crate::ToolGeometry::sweep_length_m`]) or **bent** (the cup's last
+//! [`crate::ToolGeometry::cup_length_m`] along the approach, the finger entering
 //! along the container's entry axis: into a shelf bin horizontally through
 //! its opening, into a tote from above). The first clear one is used.
 
@@ -14,8 +14,8 @@ use nalgebra::{Point3, Unit, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::shape::Capsule;
 
+use crate::params::GraspParams;
 use crate::select::{Container, Ctx, OpenSide};
-use crate::settings::GraspParams;
 
 /// Result of the clearance check of one candidate (container frame).
 #[derive(Debug, Clone, Copy)]
@@ -32,7 +32,7 @@ pub(crate) struct Clearance {
 
 impl Clearance {
     pub(crate) fn is_clear(&self, params: &GraspParams) -> bool {
-        !self.hits_container && self.blocking <= params.max_blocking_points
+        !self.hits_container && self.blocking <= params.clearance.max_blocking_points
     }
 }
 
@@ -100,18 +100,18 @@ impl Ctx<'_> {
         let start = c - a.into_inner() * 0.01;
         // The cup (radius `sweep_radius_m`) over its length, then the finger
         // (`finger_radius_m`).
-        let (r_cup, r_finger) = (p.sweep_radius_m, p.finger_radius_m.min(p.sweep_radius_m));
-        let b = c - a.into_inner() * p.cup_length_m.max(0.01);
-        let straight_end = c - a.into_inner() * p.sweep_length_m.max(p.cup_length_m);
+        let (r_cup, r_finger) = (p.tool.sweep_radius_m, p.tool.finger_radius_m.min(p.tool.sweep_radius_m));
+        let b = c - a.into_inner() * p.tool.cup_length_m.max(0.01);
+        let straight_end = c - a.into_inner() * p.tool.sweep_length_m.max(p.tool.cup_length_m);
         let straight = vec![(start, b, r_cup), (b, straight_end, r_finger)];
         let unset = |axis, bend| Clearance { blocking: 0, hits_container: false, finger_axis: axis, bend_rad: bend };
         let mut out = vec![(straight, unset(*a, 0.0))];
-        if p.max_bend_rad <= 0.0 {
+        if p.tool.max_bend_rad <= 0.0 {
             return out;
         }
-        for entry in entry_axes(container, p.max_entry_tilt_rad) {
+        for entry in entry_axes(container, p.clearance.max_entry_tilt_rad) {
             let bend = a.dot(&entry).clamp(-1.0, 1.0).acos();
-            if bend <= 1e-3 || bend > p.max_bend_rad + 1e-9 {
+            if bend <= 1e-3 || bend > p.tool.max_bend_rad + 1e-9 {
                 continue;
             }
             // Back along the entry axis until out of the container: through
@@ -166,7 +166,7 @@ impl Ctx<'_> {
         if hits {
             return (0, true);
         }
-        let cap_count = self.params.max_blocking_points.saturating_add(1);
+        let cap_count = self.params.clearance.max_blocking_points.saturating_add(1);
         let mut blocking = 0;
         for &(a0, a1, rad) in segs {
             let axis = a1 - a0;

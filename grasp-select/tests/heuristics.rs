@@ -4,7 +4,8 @@ mod common;
 
 use common::{exact_input, flat_box, mask_of, object, setup, setup_with};
 use grasp_select::{
-    Container, GraspError, GraspInput, GraspParams, Heuristic, ObjectSettings, OpenSide, select_grasps,
+    ClearanceParams, Container, GraspError, GraspInput, GraspParams, Heuristic, HeuristicParams, ObjectSettings,
+    OpenSide, SealModel, ToolGeometry, select_grasps,
 };
 use nalgebra::{Isometry3, Point3, Vector3};
 use rgbd_fusion::DepthImage;
@@ -101,12 +102,17 @@ fn bad_inputs_are_errors() {
     // Parameters: NaN, negative or out-of-range values are named.
     let input = GraspInput { mask: &full, ..input };
     for bad in [
-        GraspParams { depth_tolerance_m: f64::NAN, ..Default::default() },
-        GraspParams { support_band_m: -0.001, ..Default::default() },
-        GraspParams { cup_radius_m: 0.0, ..Default::default() },
-        GraspParams { min_support: 1.5, ..Default::default() },
+        GraspParams { seal: SealModel { depth_tolerance_m: f64::NAN, ..Default::default() }, ..Default::default() },
+        GraspParams { seal: SealModel { support_band_m: -0.001, ..Default::default() }, ..Default::default() },
+        GraspParams { tool: ToolGeometry { cup_radius_m: 0.0, ..Default::default() }, ..Default::default() },
+        GraspParams { seal: SealModel { min_support: 1.5, ..Default::default() }, ..Default::default() },
         GraspParams { mask_threshold: 0.0, ..Default::default() },
-        GraspParams { floor_margin_m: f64::INFINITY, ..Default::default() },
+        GraspParams { seal: SealModel { floor_margin_m: f64::INFINITY, ..Default::default() }, ..Default::default() },
+        GraspParams {
+            heuristics: HeuristicParams { top_height_fraction: 1.5, ..Default::default() },
+            ..Default::default()
+        },
+        GraspParams { clearance: ClearanceParams { wall_margin_m: -0.01, ..Default::default() }, ..Default::default() },
     ] {
         assert!(matches!(select_grasps(&input, &s, &bad), Err(GraspError::InvalidParameter(_))), "{bad:?}");
     }
@@ -140,7 +146,7 @@ fn top_grasp_in_the_shelf_needs_the_bent_finger() {
     assert!(best.finger_axis_world.dot(&into_shelf) > 0.99, "finger axis {:?}", best.finger_axis_world);
     // A rigid finger (no rotary joint) cannot reach any of these top-face
     // contacts: whatever it returns is not a downward grasp.
-    let rigid = GraspParams { max_bend_rad: 0.0, ..Default::default() };
+    let rigid = GraspParams { tool: ToolGeometry { max_bend_rad: 0.0, ..Default::default() }, ..Default::default() };
     match select_grasps(&input, &settings, &rigid) {
         Ok(c) => assert!(c.iter().all(|c| c.approach_world.z > -0.9 && c.parts.bend_rad == 0.0), "{c:?}"),
         Err(e) => assert!(matches!(e, GraspError::AllBlocked { .. } | GraspError::NoSeal { .. }), "{e:?}"),
@@ -175,7 +181,11 @@ fn missing_depth_inside_the_mask_still_supports_the_cup() {
     // Without counting masked holes, the disc loses the part over the hole:
     // the fraction of the 3 cm disc at the top grasp's contact that lies
     // within the 2 cm hole (the top grasp snaps next to the hole).
-    let strict = GraspParams { missing_depth_supports: false, use_seal_score: false, ..Default::default() };
+    let strict = GraspParams {
+        seal: SealModel { missing_depth_supports: false, ..Default::default() },
+        use_seal_score: false,
+        ..Default::default()
+    };
     let without = select_grasps(&input, &settings, &strict).unwrap();
     let top = without.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
     let c = top.contact_world;
@@ -198,8 +208,9 @@ fn missing_depth_inside_the_mask_still_supports_the_cup() {
         1.0 - f
     );
     // With the unmeasured part capped at 15 % of the disc.
-    let capped = GraspParams { max_unmeasured_support: 0.15, ..strict.clone() };
-    let capped = GraspParams { missing_depth_supports: true, ..capped };
+    let mut capped = strict.clone();
+    capped.seal.max_unmeasured_support = 0.15;
+    capped.seal.missing_depth_supports = true;
     let c = select_grasps(&input, &settings, &capped).unwrap();
     let top = c.iter().find(|c| c.heuristic == Heuristic::Top).unwrap();
     let expected = 1.0 - f + f.min(0.15);
@@ -234,14 +245,12 @@ fn plane_refit_aligns_seal_search_with_a_noisy_surface() {
     // Seal search only (no heuristics), every candidate kept.
     let settings = ObjectSettings { heuristics: Some(vec![]), ..Default::default() };
     let tilt = |refine: bool| {
-        let p = GraspParams {
-            refine_on_plane: refine,
-            min_support: 0.0,
-            max_plane_rms_m: 1.0,
-            max_blocking_points: usize::MAX,
-            max_candidates: 1000,
-            ..Default::default()
-        };
+        let mut p = GraspParams::default();
+        p.search.refine_on_plane = refine;
+        p.seal.min_support = 0.0;
+        p.seal.max_plane_rms_m = 1.0;
+        p.clearance.max_blocking_points = usize::MAX;
+        p.search.max_candidates = 1000;
         let c = select_grasps(&input, &settings, &p).unwrap();
         let mut t: Vec<f64> =
             c.iter().map(|c| c.approach_world.z.clamp(-1.0, 1.0).acos().to_degrees() - 180.0).map(f64::abs).collect();

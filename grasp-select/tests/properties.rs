@@ -53,7 +53,7 @@ fn select(c: &Case, refine: bool) -> (CameraIntrinsics, Isometry3<f64>, grasp_se
     let on = |x: u32, y: u32| x >= x0 && x < x1 && y >= y0 && y < y1;
     let depth = DepthImage::from_fn(W, H, |x, y| {
         let i = x + W * y;
-        if c.holes > 0 && i % (c.holes + 3) == 0 {
+        if c.holes > 0 && i.is_multiple_of(c.holes + 3) {
             return 0.0;
         }
         let wobble = c.noise_m * (((i * 7919) % 13) as f32 / 6.0 - 1.0);
@@ -64,7 +64,8 @@ fn select(c: &Case, refine: bool) -> (CameraIntrinsics, Isometry3<f64>, grasp_se
         .map(|(x, y)| if on(x, y) { c.inside } else { c.leak })
         .collect();
     let input = GraspInput { mask: &mask, depth: &depth, intrinsics: &cam, world_from_camera, container: &container };
-    let params = GraspParams { refine_on_plane: refine, ..GraspParams::default() };
+    let mut params = GraspParams::default();
+    params.search.refine_on_plane = refine;
     (cam, world_from_camera, select_grasps(&input, &ObjectSettings::default(), &params))
 }
 

@@ -4,7 +4,10 @@
 mod common;
 
 use common::{exact_input, flat_box, mask_of, object, setup};
-use grasp_select::{Container, GraspError, GraspParams, Heuristic, ObjectSettings, evaluate_grasps, select_grasps};
+use grasp_select::{
+    Container, GraspError, GraspParams, Heuristic, ObjectSettings, SealModel, SearchBudget, evaluate_grasps,
+    select_grasps,
+};
 use nalgebra::{Isometry3, Point3, Vector3};
 use scene_sim::mesh::Mesh;
 use scene_sim::render::{Rig, UnitFrame};
@@ -85,22 +88,21 @@ fn recentring_or_a_dense_second_round_find_a_narrow_face() {
     let input = exact_input(&mask, &u, &rig, &container);
     let search_only = ObjectSettings { heuristics: Some(vec![]), ..Default::default() };
     let few = |recentre_steps| GraspParams {
-        recentre_steps,
-        seal_search_samples: 4,
-        interior_samples: 0,
-        fallback_samples: 0,
+        seal: SealModel { recentre_steps, ..Default::default() },
+        search: SearchBudget { seal_search_samples: 4, interior_samples: 0, fallback_samples: 0, ..Default::default() },
         ..Default::default()
     };
     match select_grasps(&input, &search_only, &few(0)) {
         Err(GraspError::NoSeal { best_support, .. }) => assert!(best_support < 0.9),
         other => panic!("without recentring: {other:?}"),
     }
-    let c = select_grasps(&input, &search_only, &few(GraspParams::default().recentre_steps)).unwrap();
+    let c = select_grasps(&input, &search_only, &few(SealModel::default().recentre_steps)).unwrap();
     for c in &c {
         assert!((c.contact_world.x - 0.01).abs() < 0.005 && c.parts.support > 0.95, "{c:?}");
     }
     // Without recentring, the dense second round finds sealing spots.
-    let dense = GraspParams { fallback_samples: 512, ..few(0) };
+    let mut dense = few(0);
+    dense.search.fallback_samples = 512;
     let c = select_grasps(&input, &search_only, &dense).unwrap();
     assert!((c[0].contact_world.x - 0.01).abs() < 0.005 && c[0].parts.support > 0.95, "{:?}", c[0]);
 }
@@ -122,6 +124,7 @@ fn erosion_moves_contacts_inwards_but_the_seal_sees_the_whole_mask() {
     assert!(l.y.abs() < 0.011 && l.x.abs() < 0.031, "contact {l} outside the eroded mask");
     assert!(c[0].parts.support > 0.95, "support {}", c[0].parts.support);
     // Measuring the seal on the eroded mask too, nothing seals.
-    let eroded_only = GraspParams { seal_on_full_mask: false, ..Default::default() };
+    let eroded_only =
+        GraspParams { seal: SealModel { seal_on_full_mask: false, ..Default::default() }, ..Default::default() };
     assert!(matches!(select_grasps(&input, &settings, &eroded_only), Err(GraspError::NoSeal { .. })));
 }

@@ -39,7 +39,7 @@ fn stereo_pair() -> (GrayImage, GrayImage) {
 fn depth_scene() -> (DepthImage, CameraIntrinsics) {
     let cam = CameraIntrinsics::new(615.0, 615.0, 319.5, 239.5, 640, 480).expect("valid");
     let depth = DepthImage::from_fn(640, 480, |x, y| {
-        if x % 37 == 0 && y % 29 == 0 {
+        if x.is_multiple_of(37) && y.is_multiple_of(29) {
             0.0
         } else if (250..400).contains(&x) && (180..330).contains(&y) {
             0.62

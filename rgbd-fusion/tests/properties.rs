@@ -73,7 +73,7 @@ proptest! {
         // The second source: the first with a scrambled subset of pixels.
         let lower = DepthImage::from_fn(cam.width(), cam.height(), |x, y| {
             let h = (x as u64 * 31 + y as u64 * 17) ^ seed;
-            if h % 3 == 0 { 0.0 } else { upper.get(x, y).unwrap_or(0.0) * (0.9 + (h % 7) as f32 * 0.03) }
+            if h.is_multiple_of(3) { 0.0 } else { upper.get(x, y).unwrap_or(0.0) * (0.9 + (h % 7) as f32 * 0.03) }
         });
         let source = |depth, reference_from_source, role| DepthSource {
             depth,

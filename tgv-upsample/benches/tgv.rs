@@ -16,7 +16,7 @@ fn scene(w: usize, h: usize) -> (Plane, Plane, Plane) {
     let depth = |x: usize, y: usize| {
         if (250..400).contains(&x) && (180..330).contains(&y) { 0.62 } else { 0.7 + 0.0004 * y as f32 }
     };
-    let known = |x: usize, y: usize| x % 4 == 0 && y % 4 == 0;
+    let known = |x: usize, y: usize| x.is_multiple_of(4) && y.is_multiple_of(4);
     let data = Plane::from_fn(w, h, |x, y| if known(x, y) { depth(x, y) } else { 0.0 });
     let weight = Plane::from_fn(w, h, |x, y| known(x, y) as u8 as f32);
     let guide = Plane::from_fn(w, h, |x, y| (depth(x, y) - 0.5) * 2.0 + 0.05 * (((x / 7) + (y / 5)) % 2) as f32);
