@@ -91,22 +91,8 @@ pub fn load_toolbox_frames(
     let range = range.unwrap_or(0..scene.frames().len());
     let mut out = Vec::new();
     for index in range {
-        let Some(name) = scene.frames().get(index).cloned() else {
-            return Err(DetectError::InvalidInput(format!(
-                "frame index {index} out of range ({} frames in {})",
-                scene.frames().len(),
-                scene.dir().display()
-            )));
-        };
-        if !scene.dir().join("segm").join(format!("{name}.segm.png")).is_file() {
-            continue;
-        }
-        let rgb = scene.color(index)?;
-        let depth = scene.registered_depth(index)?;
-        let labels = scene.class_labels(index, classes.len())?;
-        if (labels.width(), labels.height()) != (rgb.width(), rgb.height()) {
-            return Err(DetectError::InvalidInput(format!("{name}: labels and colour differ in size")));
-        }
+        let Some(frame) = scene.labelled_frame(index, classes)? else { continue };
+        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam } = frame;
         let class_map: Vec<u32> = labels.as_slice().iter().map(|&v| v as u32).collect();
         let instance_path = scene.dir().join("instance").join(format!("{name}.instance.png"));
         let objects = if instance_path.is_file() {
@@ -124,7 +110,6 @@ pub fn load_toolbox_frames(
         } else {
             boxes_of_labels(&class_map, rgb.width()).into_iter().map(|(c, b)| (c as usize - 1, b)).collect()
         };
-        let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
         let hha = if with_hha { Some(hha_gupta(&depth, None, &cam)?) } else { None };
         out.push(LabelledFrame {
             image_id: first_id + out.len() as u64,

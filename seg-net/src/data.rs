@@ -46,25 +46,8 @@ pub fn load_toolbox_frames(
     let range = range.unwrap_or(0..scene.frames().len());
     let mut out = Vec::new();
     for index in range {
-        let Some(name) = scene.frames().get(index).cloned() else {
-            return Err(SegError::InvalidInput(format!(
-                "frame index {index} out of range ({} frames in {})",
-                scene.frames().len(),
-                scene.dir().display()
-            )));
-        };
-        if !scene.dir().join("segm").join(format!("{name}.segm.png")).is_file() {
-            continue;
-        }
-        let rgb = scene.color(index)?;
-        let depth = scene.registered_depth(index)?;
-        let labels = scene.class_labels(index, classes.len())?;
-        if (labels.width(), labels.height()) != (rgb.width(), rgb.height())
-            || (depth.width(), depth.height()) != (rgb.width(), rgb.height())
-        {
-            return Err(SegError::InvalidInput(format!("{name}: labels, depth and colour differ in size")));
-        }
-        let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
+        let Some(frame) = scene.labelled_frame(index, classes)? else { continue };
+        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam } = frame;
         out.push(SegFrame { name, rgb, depth, cam, labels, known: known.clone() });
     }
     Ok(out)

@@ -153,6 +153,37 @@ impl ApcScene {
             .collect()
     }
 
+    /// Whether frame `index` has a label file (`segm/NAME.segm.png`).
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn is_labelled(&self, index: usize) -> Result<bool> {
+        Ok(self.dir.join("segm").join(format!("{}.segm.png", self.frame(index)?)).is_file())
+    }
+
+    /// Frame `index` with its colour, registered depth, class map (against
+    /// `classes`, see [`class_labels`](Self::class_labels)) and intrinsics;
+    /// `None` for a frame without a label file.
+    ///
+    /// # Errors
+    /// Reader errors; [`RgbdError::InvalidArgument`] for a bad index or a
+    /// bad label value; [`RgbdError::SizeMismatch`] when the depth or labels
+    /// differ in size from the colour image.
+    pub fn labelled_frame(&self, index: usize, classes: &[String]) -> Result<Option<LabelledFrame>> {
+        if !self.is_labelled(index)? {
+            return Ok(None);
+        }
+        let name = self.frame(index)?.to_owned();
+        let rgb = self.color(index)?;
+        let depth = self.registered_depth(index)?;
+        let labels = self.class_labels(index, classes.len())?;
+        let size = (rgb.width(), rgb.height());
+        crate::image::check_size(&format!("{name} depth vs colour"), size, (depth.width(), depth.height()))?;
+        crate::image::check_size(&format!("{name} labels vs colour"), size, (labels.width(), labels.height()))?;
+        let cam = self.color_intrinsics(rgb.width(), rgb.height())?;
+        Ok(Some(LabelledFrame { name, rgb, depth, labels, cam }))
+    }
+
     /// Colour intrinsics with the size of `image`.
     ///
     /// # Errors
@@ -168,6 +199,21 @@ impl ApcScene {
     pub fn depth_intrinsics(&self, width: u32, height: u32) -> Result<CameraIntrinsics> {
         self.info.depth_intrinsics(width, height)
     }
+}
+
+/// One labelled frame of a toolbox folder, as the networks train on it.
+#[derive(Debug, Clone)]
+pub struct LabelledFrame {
+    /// Frame name (`frame-000000`).
+    pub name: String,
+    /// Colour image.
+    pub rgb: RgbImage,
+    /// Depth registered to the colour camera, same size.
+    pub depth: DepthImage,
+    /// Class map ([`ApcScene::class_labels`]), same size.
+    pub labels: ClassMap,
+    /// Colour intrinsics at the image's size.
+    pub cam: CameraIntrinsics,
 }
 
 /// Result of [`reprojection_check`].
