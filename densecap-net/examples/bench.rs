@@ -25,9 +25,9 @@ where
     }
 }
 
+/// The workspace's one percentile (nearest rank) at one half.
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    rgbd_fusion::metrics::percentile(&mut v, 0.5)
 }
 
 fn main() -> Result<()> {

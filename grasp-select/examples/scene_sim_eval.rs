@@ -201,12 +201,9 @@ fn failure_kind(e: &GraspError) -> String {
     format!("{e:?}").split([' ', '{']).next().unwrap_or("").to_owned()
 }
 
+/// The workspace's one percentile (nearest rank) at one half; NaN when empty.
 fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    rgbd_fusion::metrics::percentile(&mut v, 0.5)
 }
 
 fn main() {

@@ -18,9 +18,9 @@ use rgbd_fusion::RgbImage;
 use seg_net::{FrozenFront, SegNet, SegNetConfig};
 use serde_json::json;
 
+/// The workspace's one percentile (nearest rank) at one half.
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    rgbd_fusion::metrics::percentile(&mut v, 0.5)
 }
 
 /// Median (total, front, head + upsampling) ms of `runs` runs.

@@ -51,9 +51,9 @@ struct Args {
     save: Option<std::path::PathBuf>,
 }
 
+/// The workspace's one percentile (nearest rank) at one half.
 fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    rgbd_fusion::metrics::percentile(&mut v, 0.5)
 }
 
 /// Bytes one TGV iteration reads and writes per pixel (20 f32 per sweep).
