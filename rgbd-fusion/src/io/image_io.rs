@@ -183,13 +183,26 @@ where
     P: image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
 {
-    let mut out = Cursor::new(Vec::new());
+    use image::EncodableLayout;
+    encode_png_bytes(image.as_raw().as_bytes(), image.width(), image.height(), P::COLOR_TYPE, name)
+}
+
+/// PNG of 8-bit samples (or native-endian 16-bit ones) without copying them.
+fn encode_png_bytes(
+    bytes: &[u8],
+    width: u32,
+    height: u32,
+    color: image::ExtendedColorType,
+    name: &str,
+) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
     // `PngEncoder::new` compresses fast (depth and label files are written
     // per frame).
-    image
-        .write_with_encoder(PngEncoder::new(&mut out))
+    PngEncoder::new(&mut out)
+        .write_image(bytes, width, height, color)
         .map_err(|e| RgbdError::ImageEncode { name: name.to_owned(), source: Box::new(e) })?;
-    Ok(out.into_inner())
+    Ok(out)
 }
 
 /// Decodes a 16-bit grayscale depth image held in memory (PNG, or any
@@ -291,7 +304,7 @@ pub fn write_rgb_png(path: impl AsRef<Path>, image: &RgbImage) -> Result<()> {
 /// # Errors
 /// [`RgbdError::ImageEncode`].
 pub fn encode_rgb_png(image: &RgbImage) -> Result<Vec<u8>> {
-    encode_png(&image::RgbImage::from(image.clone()), "<rgb>")
+    encode_png_bytes(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8, "<rgb>")
 }
 
 /// Reads an 8-bit single-channel PNG (label images, masks).
@@ -341,7 +354,8 @@ pub fn decode_gray8_png(bytes: &[u8], name: &str, expected_size: Option<(u32, u3
 /// [`RgbdError::BufferLength`] if `data` does not match the size,
 /// [`RgbdError::ImageEncode`].
 pub fn encode_gray8_png(image: &GrayImage) -> Result<Vec<u8>> {
-    encode_png(&image::GrayImage::try_from(image.clone())?, "<gray>")
+    crate::image::check_len("gray image", image.width, image.height, image.data.len())?;
+    encode_png_bytes(&image.data, image.width, image.height, image::ExtendedColorType::L8, "<gray>")
 }
 
 /// Encodes 16-bit single-channel values (e.g. segment ids) as a PNG in
