@@ -127,10 +127,18 @@ pub const MAX_DECODED_IMAGE_BYTES: u64 = 1 << 30;
 /// allocated.
 const MAX_DEFLATE_RATIO: u64 = 1100;
 
-/// Other formats have no hard bound (progressive JPEG codes a run of up to
-/// 32767 empty blocks in a few bits), but no camera image comes near 32768
-/// decoded bytes per file byte (a flat baseline JPEG reaches a few hundred):
-/// a 100-byte file cannot make the decoder allocate more than 3.2 MB.
+/// A JPEG codes every 8 × 8 block's DC coefficient with at least one bit,
+/// in baseline and progressive files alike (arithmetic coding, which could
+/// do less, is not decoded): with the largest sampling factors (4 × 4 luma
+/// blocks per chroma block) that is at most 3072 decoded bytes per 18 bits,
+/// about 1365 per file byte. A header promising more than this bound with
+/// margin is truncated or forged (found by fuzzing: a 1.6 kB file declaring
+/// 65517 × 250 pixels kept the decoder busy for seconds).
+const MAX_JPEG_RATIO: u64 = 2048;
+
+/// Other formats have no such bound (LZ77 and LZW runs, WebP colour
+/// caches), but no camera image comes near 32768 decoded bytes per file
+/// byte: a 100-byte file cannot make the decoder allocate more than 3.2 MB.
 const MAX_OTHER_RATIO: u64 = 1 << 15;
 
 fn decode_error(name: &str, e: impl std::error::Error + Send + Sync + 'static) -> RgbdError {
@@ -150,7 +158,11 @@ fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_DECODED_IMAGE_BYTES);
     reader.limits(limits);
-    let is_png = reader.format() == Some(ImageFormat::Png);
+    let ratio = match reader.format() {
+        Some(ImageFormat::Png) => MAX_DEFLATE_RATIO,
+        Some(ImageFormat::Jpeg) => MAX_JPEG_RATIO,
+        _ => MAX_OTHER_RATIO,
+    };
     let decoder = reader.into_decoder().map_err(|e| decode_error(name, e))?;
     let (w, h) = decoder.dimensions();
     let size = decoder.total_bytes();
@@ -160,7 +172,6 @@ fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
             format!("header declares {w} × {h} ({size} bytes decoded), over the {MAX_DECODED_IMAGE_BYTES}-byte limit"),
         ));
     }
-    let ratio = if is_png { MAX_DEFLATE_RATIO } else { MAX_OTHER_RATIO };
     if size > (bytes.len() as u64).saturating_mul(ratio) {
         return Err(too_large(
             name,
@@ -541,12 +552,15 @@ mod tests {
         // is refused before the decoder allocates it.
         let bytes = jpeg.into_inner();
         let sof = bytes.windows(2).position(|w| w == [0xFF, 0xC0]).expect("baseline JPEG");
-        for side in [60_000u16, 4000] {
+        // 60000² is over the size limit; 4000² (48 MB), 1000² (3 MB) and the
+        // fuzzer's slow unit (65517 × 250 from 1.6 kB) are more than a JPEG
+        // of this length can code.
+        for (w, h) in [(60_000u16, 60_000u16), (4000, 4000), (1000, 1000), (65517, 250)] {
             let mut big = bytes.clone();
-            big[sof + 5..sof + 7].copy_from_slice(&side.to_be_bytes());
-            big[sof + 7..sof + 9].copy_from_slice(&side.to_be_bytes());
+            big[sof + 5..sof + 7].copy_from_slice(&h.to_be_bytes());
+            big[sof + 7..sof + 9].copy_from_slice(&w.to_be_bytes());
             let e = decode_rgb(&big, "big.jpg").unwrap_err().to_string();
-            assert!(e.contains(&format!("{side} × {side}")), "{e}");
+            assert!(e.contains(&format!("{w} × {h}")), "{e}");
         }
     }
 
