@@ -46,9 +46,10 @@ impl Default for GraspParams {
 }
 
 /// The suction end effector as the clearance and seal tests see it. The
-/// defaults are the shipped end effector (`ur10_kinematics::robot`: 3 cm cup,
-/// 2 cm fingertip link, 1.5 cm finger, 4 cm cup beyond the rotary joint of
-/// range π/2); a test in `clutter-pipeline` checks them against its URDF.
+/// defaults are the shipped end effector (`ur10_kinematics::robot`: a 3 cm
+/// cup, fingertip link and finger of 2 and 1.5 cm radius, 4 cm of cup beyond
+/// the rotary fingertip joint of range π/2); a test in `clutter-pipeline`
+/// checks them against its URDF.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ToolGeometry {
     /// Suction cup radius, m (3 cm cup).
