@@ -86,7 +86,7 @@ fn main() -> anyhow::Result<()> {
         scene = scene.upscaled(args.upscale)?;
     }
     if args.round_gt {
-        scene.ground_truth.iter_mut().filter(|g| g.is_finite() && **g >= 0.0).for_each(|g| *g = g.round());
+        scene = scene.with_rounded_ground_truth();
     }
     if let Some(dir) = &args.export_raw {
         std::fs::create_dir_all(dir)?;

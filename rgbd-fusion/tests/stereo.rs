@@ -355,7 +355,7 @@ fn middlebury_scenes_beat_libelas_bad2() {
         // result it refines.
         p.subpixel = false;
         let integer = match_stereo(&s.left, &s.right, &p).unwrap();
-        let rounded: Vec<f32> = s.ground_truth.iter().map(|g| if *g >= 0.0 { g.round() } else { *g }).collect();
+        let rounded = s.clone().with_rounded_ground_truth().ground_truth;
         let (r, i) = (evaluate_disparity(&refined, &rounded).unwrap(), evaluate_disparity(&integer, &rounded).unwrap());
         assert!(
             r.bad1_percent <= i.bad1_percent + 0.05 && r.bad2_percent <= i.bad2_percent + 0.05,

@@ -22,6 +22,16 @@ pub struct StereoScene {
 }
 
 impl StereoScene {
+    /// The scene with its ground truth rounded to whole pixels (unknown
+    /// pixels kept): the integer truth of full-size Middlebury 2006 scenes,
+    /// against which any sub-pixel change of an integer match can only lose.
+    pub fn with_rounded_ground_truth(mut self) -> Self {
+        for g in self.ground_truth.iter_mut().filter(|g| g.is_finite() && **g >= 0.0) {
+            *g = g.round();
+        }
+        self
+    }
+
     /// The scene `factor` times larger: images resampled bilinearly (pixel
     /// centres aligned), ground truth by nearest neighbour with disparities
     /// multiplied by `factor`, `ndisp` too. A way to test a matcher at sizes
@@ -211,6 +221,14 @@ mod tests {
     fn scene() -> StereoScene {
         let img = |off: u8| GrayImage { width: 3, height: 2, data: (0..6).map(|i| i * 10 + off).collect() };
         StereoScene { left: img(0), right: img(5), ground_truth: vec![1.0, 2.5, -1.0, 4.0, 0.0, 3.0], ndisp: Some(16) }
+    }
+
+    #[test]
+    fn rounding_keeps_unknown_pixels() {
+        let mut s = scene();
+        s.ground_truth[..4].copy_from_slice(&[2.4, 2.5, -1.0, 7.0]);
+        let r = s.with_rounded_ground_truth();
+        assert_eq!(&r.ground_truth[..4], &[2.0, 3.0, -1.0, 7.0]);
     }
 
     #[test]
