@@ -152,8 +152,9 @@ fn too_large(name: &str, what: String) -> RgbdError {
 /// Decodes any format the `image` crate was built with (PNG and, with the
 /// default `jpeg` feature, JPEG; the others when a crate in the build enables
 /// them on `image`), after refusing a header that declares more than
-/// [`MAX_DECODED_IMAGE_BYTES`] or more than the file can hold.
-fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
+/// [`MAX_DECODED_IMAGE_BYTES`] or more than the file can hold, or (with
+/// `expected_size`) another size, all from the one header parse.
+fn decode(bytes: &[u8], name: &str, expected_size: Option<(u32, u32)>) -> Result<DynamicImage> {
     let mut reader = ImageReader::new(Cursor::new(bytes)).with_guessed_format().map_err(|e| decode_error(name, e))?;
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_DECODED_IMAGE_BYTES);
@@ -165,6 +166,15 @@ fn decode(bytes: &[u8], name: &str) -> Result<DynamicImage> {
     };
     let decoder = reader.into_decoder().map_err(|e| decode_error(name, e))?;
     let (w, h) = decoder.dimensions();
+    if let Some((ew, eh)) = expected_size.filter(|&e| e != (w, h)) {
+        return Err(RgbdError::SizeMismatch {
+            what: name.to_owned(),
+            expected_width: ew,
+            expected_height: eh,
+            found_width: w,
+            found_height: h,
+        });
+    }
     let size = decoder.total_bytes();
     if size > MAX_DECODED_IMAGE_BYTES {
         return Err(too_large(
@@ -225,7 +235,7 @@ fn encode_png_bytes(
 /// [`RgbdError::InvalidArgument`] for a bad scale.
 pub fn decode_depth_png(bytes: &[u8], encoding: DepthEncoding, name: &str) -> Result<DepthImage> {
     encoding.check()?;
-    match decode(bytes, name)? {
+    match decode(bytes, name, None)? {
         DynamicImage::ImageLuma16(raw) => DepthImage::from_luma16(&raw, encoding),
         other => Err(unsupported(name, "16-bit grayscale depth", &other)),
     }
@@ -266,7 +276,11 @@ pub fn write_depth_png(path: impl AsRef<Path>, depth: &DepthImage, encoding: Dep
 /// [`RgbdError::UnsupportedPixelFormat`] for 16-bit or float single-channel
 /// images (depth or ids, not colour).
 pub fn decode_rgb(bytes: &[u8], name: &str) -> Result<RgbImage> {
-    let image = decode(bytes, name)?;
+    to_rgb(decode(bytes, name, None)?, name)
+}
+
+/// The colour reading of `image` (see [`decode_rgb`]).
+fn to_rgb(image: DynamicImage, name: &str) -> Result<RgbImage> {
     match image {
         DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_) => {
             Err(unsupported(name, "colour, or 8-bit grey", &image))
@@ -293,12 +307,9 @@ pub fn read_rgb(path: impl AsRef<Path>) -> Result<RgbImage> {
 pub fn read_luma(path: impl AsRef<Path>) -> Result<GrayImage> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    match decode(&read_file(path)?, &name)? {
+    match decode(&read_file(path)?, &name, None)? {
         DynamicImage::ImageLuma8(g) => Ok(GrayImage::from(g)),
-        image @ (DynamicImage::ImageLuma16(_) | DynamicImage::ImageLumaA16(_)) => {
-            Err(unsupported(&name, "colour, or 8-bit grey", &image))
-        }
-        other => Ok(GrayImage::from_rgb(&RgbImage::from(other.to_rgb8()))),
+        other => Ok(GrayImage::from_rgb(&to_rgb(other, &name)?)),
     }
 }
 
@@ -337,23 +348,7 @@ pub fn read_gray8_png(path: impl AsRef<Path>) -> Result<GrayImage> {
 /// for another size than expected, [`RgbdError::UnsupportedPixelFormat`]
 /// unless it is 8-bit grayscale.
 pub fn decode_gray8_png(bytes: &[u8], name: &str, expected_size: Option<(u32, u32)>) -> Result<GrayImage> {
-    if let Some((w, h)) = expected_size {
-        let (fw, fh) = ImageReader::new(Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| decode_error(name, e))?
-            .into_dimensions()
-            .map_err(|e| decode_error(name, e))?;
-        if (fw, fh) != (w, h) {
-            return Err(RgbdError::SizeMismatch {
-                what: name.to_owned(),
-                expected_width: w,
-                expected_height: h,
-                found_width: fw,
-                found_height: fh,
-            });
-        }
-    }
-    match decode(bytes, name)? {
+    match decode(bytes, name, expected_size)? {
         DynamicImage::ImageLuma8(g) => Ok(GrayImage::from(g)),
         other => Err(unsupported(name, "8-bit grayscale", &other)),
     }
@@ -389,7 +384,7 @@ pub fn encode_gray16_png(width: u32, height: u32, data: &[u16]) -> Result<Vec<u8
 /// [`RgbdError::ImageDecode`] for a corrupt stream,
 /// [`RgbdError::UnsupportedPixelFormat`] unless it is 16-bit grayscale.
 pub fn decode_gray16_png(bytes: &[u8], name: &str) -> Result<(u32, u32, Vec<u16>)> {
-    match decode(bytes, name)? {
+    match decode(bytes, name, None)? {
         DynamicImage::ImageLuma16(g) => Ok((g.width(), g.height(), g.into_raw())),
         other => Err(unsupported(name, "16-bit grayscale", &other)),
     }
