@@ -30,33 +30,21 @@ pub fn read_gray(path: &Path) -> Result<Plane, String> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// `(width, height, channels, interleaved bytes)` of a colour or grey image
-/// (grey replicated to three channels).
-fn read_guide(path: &Path) -> Result<(usize, usize, usize, Vec<u8>), String> {
-    let rgb = rgbd_fusion::io::read_rgb(path).map_err(|e| e.to_string())?;
-    Ok((rgb.width() as usize, rgb.height() as usize, 3, rgb.into_raw()))
-}
-
-fn grey(ch: usize, p: &[u8]) -> f32 {
-    if ch >= 3 { rgbd_fusion::luma_bt601([p[0], p[1], p[2]]) / 255.0 } else { p[0] as f32 / 255.0 }
-}
-
 /// Loads a scene folder (`gt.png`, `view1.png`, `depth_K_n.png`).
 pub fn load_scene(dir: &Path, guide_scale: f32) -> Result<Scene, String> {
     let gt = read_gray(&dir.join("gt.png"))?;
     let (w, h) = gt.size();
-    let (gw, gh, ch, rgb) = read_guide(&dir.join("view1.png"))?;
+    // A grey guide is read with its value replicated to three channels.
+    let view = dir.join("view1.png");
+    let rgb = rgbd_fusion::io::read_rgb(&view).map_err(|e| e.to_string())?;
+    let (gw, gh) = (rgb.width() as usize, rgb.height() as usize);
     if gw < w || gh < h {
         return Err(format!("{}: guide smaller than gt", dir.display()));
     }
     let (ox, oy) = ((gw - w) / 2, (gh - h) / 2);
-    let guide = Plane::from_fn(w, h, |x, y| guide_scale * grey(ch, &rgb[((y + oy) * gw + x + ox) * ch..]));
-    let guide_rgb = (0..3)
-        .map(|c| {
-            let c = if ch >= 3 { c } else { 0 };
-            Plane::from_fn(w, h, |x, y| guide_scale * rgb[((y + oy) * gw + x + ox) * ch + c] as f32 / 255.0)
-        })
-        .collect();
+    let at = |x: usize, y: usize| rgb.pixel((x + ox) as u32, (y + oy) as u32).expect("inside the guide");
+    let guide = Plane::from_fn(w, h, |x, y| guide_scale * rgbd_fusion::luma_bt601(at(x, y)) / 255.0);
+    let guide_rgb = (0..3).map(|c| Plane::from_fn(w, h, |x, y| guide_scale * at(x, y)[c] as f32 / 255.0)).collect();
     let mut inputs = Vec::new();
     for k in 1..=4 {
         let p = dir.join(format!("depth_{k}_n.png"));
