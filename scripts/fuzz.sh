@@ -51,6 +51,10 @@ seed cam_info "$APC/cam.info.txt"
 seed urdf ur10-kinematics/urdf/ur10_suction.urdf
 seed motion_yaml ur10-kinematics/motions/reach_bin_e.yaml
 for f in "$DATA"/stereo/*/calib.txt; do seed pfm "$f"; done
+# A 4 × 2 little-endian PFM (one infinite value), written here rather than
+# kept as a binary file in the tree.
+python3 -c 'import struct,sys; sys.stdout.buffer.write(b"Pf\n4 2\n-1.0\n" + struct.pack("<8f", 1, 2.5, float("inf"), 0, 3, 4, 5, 6))' \
+    >fuzz/corpus/pfm/small.pfm
 if [[ " $TARGETS " == *" weights "* ]]; then
     python3 cnn-backbones/tests/gen_vgg_pth.py fuzz/corpus/weights/vgg-zip.pth >/dev/null
 fi
