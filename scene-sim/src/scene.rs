@@ -15,6 +15,7 @@ pub use rgbd_fusion::container::{Container, OpenSide};
 use crate::mesh::Mesh;
 use crate::objects::{APC2016_CLASSES, Material, ObjectClass, WORKBENCH_CLASSES};
 use crate::rng::Rng;
+use crate::texture::class_texture_seed;
 
 /// Which set-up to generate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -42,7 +43,8 @@ pub struct SceneObject {
     pub material: Material,
     /// Base colour.
     pub color: [f32; 3],
-    /// Seed of the procedural texture.
+    /// Seed of the procedural texture: the class's
+    /// ([`crate::texture::class_texture_seed`]), a distractor's own.
     pub texture_seed: u64,
     /// Pose.
     pub world_from_object: Isometry3<f64>,
@@ -191,7 +193,11 @@ impl Scene {
                     } else {
                         class.color
                     },
-                    texture_seed: rng.next_u64(),
+                    // The stream draws a seed either way, so poses do not depend on the rule.
+                    texture_seed: match rng.next_u64() {
+                        own if distractor => own,
+                        _ => class_texture_seed(class.name),
+                    },
                     world_from_object: pose,
                     mesh,
                     half_extents_m: h,
@@ -416,6 +422,27 @@ pub fn world_points(mesh: &Mesh, world_from_object: &Isometry3<f64>) -> Vec<Poin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_instance_of_a_class_wears_the_class_print() {
+        let mut seen = std::collections::BTreeMap::new();
+        let mut distractor_seeds = std::collections::BTreeSet::new();
+        for kind in [SceneKind::Shelf, SceneKind::Workbench] {
+            for seed in 0..20 {
+                for o in Scene::generate(kind, seed).objects {
+                    if o.class_id == 0 {
+                        distractor_seeds.insert(o.texture_seed);
+                        continue;
+                    }
+                    assert_eq!(o.texture_seed, class_texture_seed(o.class_name), "{}", o.class_name);
+                    *seen.entry(o.class_name).or_insert(0) += 1;
+                }
+            }
+        }
+        assert!(seen.values().any(|&n| n > 1), "no class appeared twice: {seen:?}");
+        // Unknown clutter varies: the workbench's distractors are not one print.
+        assert!(distractor_seeds.len() > 10, "{}", distractor_seeds.len());
+    }
 
     #[test]
     fn scenes_are_deterministic_and_within_counts() {

@@ -1,6 +1,17 @@
-//! Procedural textures: every object gets its own pattern from its seed.
+//! Procedural textures: every object gets its pattern from its seed. Every
+//! instance of a class shares one seed ([`class_texture_seed`]): a product's
+//! print is the same on every box of it, as in the APC, so a class is
+//! recognisable by its print as well as by its colour, shape and size.
+//! Distractors (unknown clutter) get a seed of their own each.
 
 use crate::objects::Material;
+
+/// The texture seed of every instance of the class `name`: a fixed,
+/// non-zero hash of the name (FNV-1a), the same on every platform and run.
+pub fn class_texture_seed(name: &str) -> u64 {
+    let h = name.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01B3));
+    h.max(1)
+}
 
 fn hash(seed: u64, k: u64) -> f32 {
     let mut z = seed.wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
@@ -37,4 +48,20 @@ pub fn albedo(base: [f32; 3], material: Material, seed: u64, uv: [f32; 2]) -> [f
         c = mix(c, [0.05, 0.05, 0.05], 0.8);
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn class_seeds_are_fixed_distinct_and_non_zero() {
+        // FNV-1a of "a" (the published test vector), and of the empty name (the offset basis).
+        assert_eq!(class_texture_seed("a"), 0xAF63_DC4C_8601_EC8C);
+        assert_eq!(class_texture_seed(""), 0xCBF2_9CE4_8422_2325);
+        let seeds: std::collections::BTreeSet<u64> =
+            crate::objects::APC2016_CLASSES.iter().map(|c| class_texture_seed(c.name)).collect();
+        assert_eq!(seeds.len(), 39);
+        assert!(!seeds.contains(&0));
+    }
 }
