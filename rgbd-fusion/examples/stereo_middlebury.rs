@@ -21,7 +21,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
-use rgbd_fusion::datasets::middlebury_stereo::{evaluate_disparity, load_stereo_scene};
+use rgbd_fusion::datasets::middlebury_stereo::{StereoMetrics, evaluate_disparity, load_stereo_scene};
 use rgbd_fusion::stereo::{ElasParams, match_stereo};
 use rgbd_fusion::{DepthImage, io, viz};
 
@@ -79,6 +79,21 @@ struct Args {
     json: bool,
 }
 
+/// One JSON line: the metrics (rounded as printed before), and the median time when measured.
+fn metrics_json(m: &StereoMetrics, median_ms: Option<f64>) -> serde_json::Value {
+    let r = |v: f64, digits: i32| (v * 10f64.powi(digits)).round() / 10f64.powi(digits);
+    let mut j = serde_json::json!({
+        "bad1": r(m.bad1_percent, 2),
+        "bad2": r(m.bad2_percent, 2),
+        "mae_px": m.mae_px.map(|e| r(e, 3)),
+        "invalid": r(m.invalid_percent, 2),
+    });
+    if let Some(ms) = median_ms {
+        j["ms"] = serde_json::json!(r(ms, 1));
+    }
+    j
+}
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let mut scene = load_stereo_scene(&args.scene, args.gt_scale)?;
@@ -99,12 +114,7 @@ fn main() -> anyhow::Result<()> {
         let bytes = std::fs::read(path)?;
         let values = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         let disp = rgbd_fusion::stereo::DisparityMap::from_vec(scene.left.width, scene.left.height, values)?;
-        let m = evaluate_disparity(&disp, &scene.ground_truth)?;
-        let mae = m.mae_px.map_or("null".to_string(), |e| format!("{e:.3}"));
-        println!(
-            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {mae}, \"invalid\": {:.2}}}",
-            m.bad1_percent, m.bad2_percent, m.invalid_percent
-        );
+        println!("{}", metrics_json(&evaluate_disparity(&disp, &scene.ground_truth)?, None));
         return Ok(());
     }
     let mut params = match args.preset {
@@ -133,13 +143,10 @@ fn main() -> anyhow::Result<()> {
         });
         io::write_rgb_png(path, &viz::colorize_depth(&as_depth, 1.0, max + 1.0))?;
     }
-    let mae = m.mae_px.map_or("null".to_string(), |e| format!("{e:.3}"));
     if args.json {
-        println!(
-            "{{\"bad1\": {:.2}, \"bad2\": {:.2}, \"mae_px\": {mae}, \"invalid\": {:.2}, \"ms\": {:.1}}}",
-            m.bad1_percent, m.bad2_percent, m.invalid_percent, median
-        );
+        println!("{}", metrics_json(&m, Some(median)));
     } else {
+        let mae = m.mae_px.map_or("n/a".to_string(), |e| format!("{e:.3}"));
         println!(
             "{}: bad1 {:.2} %, bad2 {:.2} %, MAE {mae} px, invalid {:.2} %, {:.1} ms (median of {}; disp_max {})",
             args.scene.display(),
