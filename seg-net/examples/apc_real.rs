@@ -12,7 +12,10 @@
 //! code's mean F1 over the objects present, informed). With
 //! `--with-detector` densecap-net is trained on the same frames, the test
 //! frames use the combination (paper rule; the released and competition
-//! rules under `"combined"`) and `"pixel_f1_seg_only"` is added.
+//! rules under `"combined"`): every top-level figure (`pixel_f1`,
+//! `per_object`, `iou`, `dataset_f1`, `uninformed`) is the combination's, and
+//! segmentation alone is added as `pixel_f1_seg_only`, `per_object_seg_only`,
+//! `iou_seg_only`, `dataset_f1_seg_only`, `uninformed_seg_only`.
 //! Options: `--epochs N` (20), `--detector-epochs N` (30), `--preset
 //! fast|faithful|disaster`, `--depth hha|raw|none`, `--lr X`, `--no-fill`
 //! (HHA of the unfilled depth), `--no-flips`, `--seed S`, `--classes FILE`

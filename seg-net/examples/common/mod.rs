@@ -300,10 +300,11 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
             r["uninformed"] = metrics_json(&combined[k].1.finish(), &classes);
             rows.insert((*name).into(), r);
         }
-        out["pixel_f1_seg_only"] = out["pixel_f1"].clone();
-        out["per_object_seg_only"] = out["per_object"].clone();
-        out["pixel_f1"] = rows["paper"]["pixel_f1"].clone();
-        out["per_object"] = rows["paper"]["per_object"].clone();
+        // The top-level figures are the paper rule's; segmentation alone keeps them as `*_seg_only`.
+        for key in ["pixel_f1", "per_object", "iou", "dataset_f1", "uninformed"] {
+            out[format!("{key}_seg_only")] = out[key].clone();
+            out[key] = rows["paper"][key].clone();
+        }
         out["combined"] = Value::Object(rows);
         out["detector"] = d.summary.clone();
     }
