@@ -1,7 +1,7 @@
 //! Building blocks shared by the backbones: convolutions built from host
 //! weights, frozen BatchNorm and its folding into a convolution.
 
-use burn::module::{Module, Param};
+use burn::module::{Module, ModuleVisitor, Param};
 use burn::nn::conv::Conv2d;
 use burn::nn::{Linear, PaddingConfig2d};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -215,4 +215,21 @@ pub(crate) fn receptive_field(layers: &[(usize, usize)]) -> usize {
         jump *= s;
     }
     rf
+}
+
+/// Draws the initial values of every not yet initialised parameter of
+/// `module` now, from its device's random number generator as it stands.
+/// burn draws a fresh parameter's values when it is first read, so a net
+/// built right after seeding the device would otherwise take its values
+/// from whatever drew random numbers in between; seed, build, then call
+/// this for an initialisation that depends on the seed alone.
+pub fn initialize_now<M: Module>(module: &M) {
+    struct Touch;
+    impl ModuleVisitor for Touch {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            // Reading a lazy parameter initialises and caches it.
+            let _ = param.val();
+        }
+    }
+    module.visit(&mut Touch);
 }

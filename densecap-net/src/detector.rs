@@ -41,18 +41,34 @@ pub struct Proposal {
     pub score: f32,
 }
 
+/// Seed of [`DenseCap::new`]'s initialisation.
+pub const INIT_SEED: u64 = 0x0de5_eca9;
+
 impl DenseCap {
-    /// A detector with freshly initialised heads.
+    /// A detector with freshly initialised heads, from seed [`INIT_SEED`]
+    /// (so training runs are repeatable; this seeds `device`'s random number
+    /// generator).
     ///
     /// # Errors
     /// [`DetectError::InvalidConfig`].
     pub fn new(config: DenseCapConfig, device: &Device) -> Result<Self, DetectError> {
+        Self::new_seeded(config, INIT_SEED, device)
+    }
+
+    /// [`DenseCap::new`] initialised from `seed`.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`].
+    pub fn new_seeded(config: DenseCapConfig, seed: u64, device: &Device) -> Result<Self, DetectError> {
         config.validate()?;
+        device.seed(seed);
         let c = config.feature_channels();
         let rpn = Rpn::new(c, config.anchors.len(), device);
         let head =
             RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
-        Ok(Self { config, heads: DetectorHeads { rpn, head } })
+        let heads = DetectorHeads { rpn, head };
+        cnn_backbones::layers::initialize_now(&heads);
+        Ok(Self { config, heads })
     }
 
     /// The RoI sampler of this config.
@@ -364,5 +380,23 @@ pub fn restrict_rows(probs: &mut [f32], classes: usize, known: &BTreeSet<usize>)
         if s > 0.0 {
             row.iter_mut().for_each(|p| *p /= s);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn initialisation_follows_the_seed() {
+        let device = Device::default();
+        let config = || DenseCapConfig::fast(vec!["a".into(), "b".into()]);
+        let weights = |d: &DenseCap| d.heads.rpn.conv.weight.val().into_data().iter::<f32>().collect::<Vec<_>>();
+        // Read after the next net's construction reseeded the device: the values were drawn at construction.
+        let a = DenseCap::new(config(), &device).unwrap();
+        let b = DenseCap::new(config(), &device).unwrap();
+        let c = DenseCap::new_seeded(config(), INIT_SEED + 1, &device).unwrap();
+        assert_eq!(weights(&a), weights(&b));
+        assert_ne!(weights(&a), weights(&c));
     }
 }

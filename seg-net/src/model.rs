@@ -72,6 +72,7 @@ impl SegNet {
         config.validate()?;
         device.seed(seed);
         let head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
+        cnn_backbones::layers::initialize_now(&head);
         Ok(Self { config, head })
     }
 
@@ -218,5 +219,39 @@ impl Segmenter {
     pub fn segment(&self, rgb: &RgbImage, depth: Option<&RgbImage>) -> Result<ClassScores, SegError> {
         let f = self.front.extract(rgb, depth, false)?;
         self.net.segment(&f)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::module::{Module, ModuleVisitor, Param};
+    use burn::tensor::Tensor;
+
+    use super::*;
+
+    /// Every float parameter of `m`, in visiting order.
+    fn parameters(m: &impl Module) -> Vec<f32> {
+        struct Collect(Vec<f32>);
+        impl ModuleVisitor for Collect {
+            fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                self.0.extend(p.val().into_data().iter::<f32>());
+            }
+        }
+        let mut c = Collect(Vec::new());
+        m.visit(&mut c);
+        c.0
+    }
+
+    #[test]
+    fn initialisation_follows_the_seed() {
+        let device = Device::default();
+        let config = || SegNetConfig::fast(vec!["a".into(), "b".into()]);
+        let a = SegNet::new(config(), &device).unwrap();
+        let b = SegNet::new(config(), &device).unwrap();
+        let c = SegNet::new_seeded(config(), INIT_SEED + 1, &device).unwrap();
+        let pa = parameters(&a.head);
+        assert!(!pa.is_empty());
+        assert!(pa == parameters(&b.head));
+        assert!(pa != parameters(&c.head));
     }
 }
