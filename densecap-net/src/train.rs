@@ -201,6 +201,24 @@ impl FeatureCache {
     pub fn bytes(&self) -> usize {
         self.items.iter().flat_map(|(_, f)| f).map(CachedFeatures::bytes).sum()
     }
+
+    /// A cache of images `images` (indices into [`FeatureCache::items`], in
+    /// that order), so several models can be trained on parts of one cache
+    /// (cross-validation) without running the backbone again.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidInput`] for an index past the end.
+    pub fn subset(&self, images: &[usize]) -> Result<Self, DetectError> {
+        let items = images
+            .iter()
+            .map(|&i| {
+                self.items.get(i).cloned().ok_or_else(|| {
+                    DetectError::InvalidInput(format!("image {i} of a cache of {} images", self.items.len()))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { items })
+    }
 }
 
 /// Progress of a training run, reported after every step.
@@ -471,4 +489,33 @@ fn image_loss(
     let decay = model.heads.rpn.box_reg.weight.val().powi_scalar(2).sum()
         + model.heads.head.box_reg.weight.val().powi_scalar(2).sum();
     Ok(loss + decay.mul_scalar(0.5 * w.box_weight_decay))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_subset_keeps_the_chosen_images_in_order() {
+        let device = Device::default();
+        let view = |v: f32| {
+            CachedFeatures::new(&Features {
+                tensor: Tensor::from_data(TensorData::new(vec![v; 2], [1, 2, 1, 1]), &device),
+                input_size: (16, 16),
+                image_size: (16, 16),
+                flipped: false,
+            })
+            .unwrap()
+        };
+        let mut cache = FeatureCache::default();
+        for id in 0..3u64 {
+            cache.push(TrainTarget { image_id: id, objects: vec![] }, vec![view(id as f32)]);
+        }
+        let sub = cache.subset(&[2, 0]).unwrap();
+        assert_eq!(sub.items.iter().map(|(t, _)| t.image_id).collect::<Vec<_>>(), [2, 0]);
+        assert_eq!(sub.items[0].1[0].data, [2.0, 2.0]);
+        assert_eq!(sub.bytes(), 16);
+        let e = cache.subset(&[1, 5]).unwrap_err();
+        assert!(e.to_string().contains("image 5 of a cache of 3 images"), "{e}");
+    }
 }

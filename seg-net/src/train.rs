@@ -161,6 +161,25 @@ impl FeatureCache {
     pub fn bytes(&self) -> usize {
         self.frames.iter().flatten().map(|v| v.features.len() * 4 + v.labels.len() * 8).sum()
     }
+
+    /// A cache of frames `frames` (indices into [`FeatureCache::frames`], in
+    /// that order), so several nets can be trained on parts of one cache
+    /// (cross-validation) without running the front again; the class
+    /// weights of [`class_weights`] are then the subset's.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidInput`] for an index past the end.
+    pub fn subset(&self, frames: &[usize]) -> Result<Self, SegError> {
+        let picked = frames
+            .iter()
+            .map(|&i| {
+                self.frames.get(i).cloned().ok_or_else(|| {
+                    SegError::InvalidInput(format!("frame {i} of a cache of {} frames", self.frames.len()))
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { frames: picked, loss_stride: self.loss_stride, planes: self.planes })
+    }
 }
 
 /// `1 − (pixel share of the class)` per plane over the unmirrored views.
@@ -357,6 +376,31 @@ mod tests {
         cache.frames.push(vec![view(vec![0, 0, 0, 1], false)]);
         // 8 pixels: background 5, class 1 2, class 2 1 (the mirrored view is not counted).
         assert_eq!(class_weights(&cache), vec![1.0 - 5.0 / 8.0, 1.0 - 2.0 / 8.0, 1.0 - 1.0 / 8.0]);
+    }
+
+    #[test]
+    fn a_subset_keeps_the_chosen_frames_in_order_and_weighs_its_own_pixels() {
+        let view = |labels: Vec<i64>| CachedView {
+            features: vec![],
+            dims: [1, 0, 0, 0],
+            label_dims: [1, labels.len()],
+            labels,
+            flipped: false,
+        };
+        let mut cache = FeatureCache::new(3, 2);
+        cache.frames.push(vec![view(vec![0, 0, 1, 2])]);
+        cache.frames.push(vec![view(vec![0, 0, 0, 1])]);
+        cache.frames.push(vec![view(vec![2, 2, 2, 0])]);
+        let sub = cache.subset(&[2, 0]).unwrap();
+        assert_eq!(sub.loss_stride(), 2);
+        assert_eq!(
+            sub.frames.iter().map(|f| f[0].labels.clone()).collect::<Vec<_>>(),
+            [vec![2, 2, 2, 0], vec![0, 0, 1, 2]]
+        );
+        // 8 pixels: background 3, class 1 once, class 2 four times.
+        assert_eq!(class_weights(&sub), vec![1.0 - 3.0 / 8.0, 1.0 - 1.0 / 8.0, 1.0 - 4.0 / 8.0]);
+        let e = cache.subset(&[0, 3]).unwrap_err();
+        assert!(e.to_string().contains("frame 3 of a cache of 3 frames"), "{e}");
     }
 
     #[test]
