@@ -1,11 +1,12 @@
 //! `clutter eval`: the paper's evaluation by k-fold cross-validation on
 //! iterative stratified folds ([`crate::split`]). Per fold both nets are
-//! trained on the other folds ([`crate::models::train_models`]) and scored
+//! trained on the other folds (on features computed once for all folds) and scored
 //! on the fold; detections and pixels of all folds are pooled into one set
 //! of figures: detection mAP @ 0.5 uninformed and informed, localisation F1,
 //! pixel F1 of the segmentation alone and combined with the detections,
 //! per object.
 
+use std::borrow::Borrow;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -15,8 +16,8 @@ use seg_net::metrics::{PixelEvaluator, PixelMetrics};
 use seg_net::{CombineParams, Detection};
 use serde::Serialize;
 
-use crate::dataset::DataSet;
-use crate::models::{Models, TrainFrame, TrainOptions, TrainStage, load_frames, train_models};
+use crate::dataset::{DataSet, FoldGrouping};
+use crate::models::{Models, SharedFeatures, TrainFrame, TrainOptions, TrainStage, load_frames};
 use crate::setup::Setup;
 
 /// Per-object figures.
@@ -64,12 +65,19 @@ pub struct EvalReport {
     pub folds: usize,
     /// Frames per fold.
     pub fold_sizes: Vec<usize>,
+    /// How the folds were made (set by the caller that made them; `None`: not said).
+    pub grouping: Option<FoldGrouping>,
     /// Detector and segmenter epochs per fold.
     pub epochs: [usize; 2],
     /// The figures, all folds pooled.
     #[serde(flatten)]
     pub figures: Figures,
-    /// Training wall time over all folds, s.
+    /// Wall time of reading every frame, filling and encoding its depth and
+    /// running both nets' frozen layers on it (once for all folds), s.
+    pub prepare_s: f64,
+    /// Of `prepare_s`: the detector's and the segmenter's frozen features, s.
+    pub features_s: [f64; 2],
+    /// Training wall time over all folds (on the shared features), s.
     pub train_s: f64,
     /// Scoring wall time over all folds, s.
     pub test_s: f64,
@@ -98,8 +106,8 @@ pub(crate) struct Scorer {
 
 impl Scorer {
     /// Scores `frames` (unique image ids across calls) with `models`.
-    pub(crate) fn add(&mut self, models: &Models, frames: &[TrainFrame]) -> anyhow::Result<()> {
-        let det_frames: Vec<_> = frames.iter().map(|f| f.det.clone()).collect();
+    pub(crate) fn add<F: Borrow<TrainFrame>>(&mut self, models: &Models, frames: &[F]) -> anyhow::Result<()> {
+        let det_frames: Vec<_> = frames.iter().map(|f| f.borrow().det.clone()).collect();
         let r = densecap_net::eval::evaluate(
             &models.extractor,
             &models.detector,
@@ -108,7 +116,7 @@ impl Scorer {
             densecap_net::eval::external_proposals,
         )?;
         let params = CombineParams { rule: models.manifest.setup.combine, ..CombineParams::default() };
-        for f in frames {
+        for f in frames.iter().map(Borrow::borrow) {
             let id = f.det.image_id;
             let seg = models.segmenter.segment(&f.seg.rgb, Some(&f.depth_image))?;
             let of = |v: &[densecap_net::Detection]| -> Vec<Detection> {
@@ -168,8 +176,13 @@ impl Scorer {
 /// `set.frames`); each fold's model folder goes to `work/fold-K`.
 /// `progress(fold, stage, done, total)`.
 ///
+/// Every frame is read, its depth filled and encoded, and both nets' frozen
+/// layers run on it (and its mirror image) once; each fold's nets are then
+/// trained on the cached features of the other folds' frames, and scored
+/// by full inference on the fold's.
+///
 /// # Errors
-/// As [`train_models`]; an empty fold; metric input errors.
+/// As [`crate::models::train_models`]; an empty fold; metric input errors.
 pub fn cross_validate(
     setup: &Setup,
     set: &DataSet,
@@ -182,21 +195,32 @@ pub fn cross_validate(
     if let Some(k) = folds.iter().position(Vec::is_empty) {
         anyhow::bail!("fold {k} is empty");
     }
+    let t = std::time::Instant::now();
+    let mut all: Vec<usize> = folds.concat();
+    all.sort_unstable();
+    all.dedup();
+    let loaded = load_frames(setup, set, &all, 0, |d, n| progress(0, TrainStage::Load, d, n))?;
+    let shared = SharedFeatures::compute(setup, &loaded, &all, opts, |s, d, n| progress(0, s, d, n))?;
+    let prepare_s = t.elapsed().as_secs_f64();
+    // Set frame index → position in `loaded` (`all` is sorted and holds every fold's frames).
+    let position =
+        |frames: &[usize]| -> Vec<usize> { frames.iter().filter_map(|i| all.binary_search(i).ok()).collect() };
     let mut scorer = Scorer::default();
     let (mut train_s, mut test_s) = (0.0, 0.0);
-    let mut next_id = 0u64;
     for (k, test) in folds.iter().enumerate() {
-        let train: Vec<usize> =
+        let mut train: Vec<usize> =
             folds.iter().enumerate().filter(|(j, _)| *j != k).flat_map(|(_, f)| f.clone()).collect();
+        train.retain(|i| !test.contains(i));
+        anyhow::ensure!(!train.is_empty(), "fold {k}: every frame is in its test fold, none is left to train on");
         let t = std::time::Instant::now();
         let dir = work.join(format!("fold-{k}"));
-        train_models(setup, set, &train, opts, &dir, |s, d, n| progress(k, s, d, n))
+        shared
+            .train(setup, set, &position(&train), opts, &dir, |s, d, n| progress(k, s, d, n))
             .with_context(|| format!("training fold {k}"))?;
         train_s += t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let models = Models::load(&dir, Some(setup), &opts.weights)?;
-        let frames = load_frames(setup, set, test, next_id, |_, _| {})?;
-        next_id += frames.len() as u64;
+        let frames: Vec<&TrainFrame> = position(test).into_iter().map(|p| &loaded[p]).collect();
         scorer.add(&models, &frames)?;
         test_s += t.elapsed().as_secs_f64();
     }
@@ -204,8 +228,11 @@ pub fn cross_validate(
         setup: setup.name.clone(),
         folds: folds.len(),
         fold_sizes: folds.iter().map(Vec::len).collect(),
+        grouping: None,
         epochs: [opts.detector_epochs, opts.segmenter_epochs],
         figures: scorer.figures(&setup.classes),
+        prepare_s,
+        features_s: [shared.detector_s, shared.segmenter_s],
         train_s,
         test_s,
     })
@@ -219,8 +246,13 @@ impl EvalReport {
     /// The paper's tables as Markdown; the per-object pixel F1 in the
     /// informed setting or not.
     pub fn markdown(&self, informed: bool) -> String {
+        let grouping = match self.grouping {
+            Some(FoldGrouping::Scene) => ", each scene's frames in one fold",
+            Some(FoldGrouping::Frame) => ", frames split one by one",
+            None => "",
+        };
         format!(
-            "{}-fold cross-validation, setup {}, fold sizes {:?}, {} detector / {} segmenter epochs\n\n{}",
+            "{}-fold cross-validation, setup {}, fold sizes {:?}{grouping}, {} detector / {} segmenter epochs\n\n{}",
             self.folds,
             self.setup,
             self.fold_sizes,

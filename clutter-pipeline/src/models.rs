@@ -63,7 +63,7 @@ pub struct TrainOptions {
     pub detector_epochs: usize,
     /// Segmenter epochs.
     pub segmenter_epochs: usize,
-    /// Seed of sampling, shuffling and dropout.
+    /// Seed of the nets' initialisation, sampling, shuffling and dropout.
     pub seed: u64,
     /// Train on mirrored views too.
     pub flips: bool,
@@ -197,6 +197,26 @@ pub fn train_models(
     out: &Path,
     mut progress: impl FnMut(TrainStage, usize, usize),
 ) -> anyhow::Result<ModelManifest> {
+    check_training_set(setup, set, frames)?;
+    let mut times = TrainTimes::default();
+    let t = Instant::now();
+    let loaded = load_frames(setup, set, frames, 0, |d, n| progress(TrainStage::Load, d, n))?;
+    times.load = t.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let _ = std::fs::remove_file(out.join(MANIFEST_FILE));
+    // One net's cache at a time: the detector's is dropped before the segmenter's is built.
+    let (cache, seconds) = detector_cache(setup, &loaded, opts, &mut progress)?;
+    times.detector_features = seconds;
+    times.detector_train = train_detector(setup, &cache, opts, out, &mut progress)?;
+    drop(cache);
+    let (cache, seconds) = segmenter_cache(setup, &loaded, opts, &mut progress)?;
+    times.segmenter_features = seconds;
+    times.segmenter_train = train_segmenter(setup, &cache, opts, out, &mut progress)?;
+    write_manifest(setup, set, frames, opts, times, out)
+}
+
+/// A data set fit to train `setup` on `frames` of it.
+fn check_training_set(setup: &Setup, set: &DataSet, frames: &[usize]) -> anyhow::Result<()> {
     if let Some(classes) = &set.classes
         && classes != &setup.classes
     {
@@ -210,34 +230,113 @@ pub fn train_models(
     if frames.is_empty() {
         bail!("no training frames");
     }
-    let mut times = TrainTimes::default();
-    let t = Instant::now();
-    let loaded = load_frames(setup, set, frames, 0, |d, n| progress(TrainStage::Load, d, n))?;
-    times.load = t.elapsed().as_secs_f64();
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let _ = std::fs::remove_file(out.join(MANIFEST_FILE));
-    let device = Device::default();
+    Ok(())
+}
 
-    // Detector.
+/// What the frozen layers of both nets compute on a set of loaded frames
+/// (and their mirror images), kept so that several models can be trained
+/// on parts of it: cross-validation runs the backbones once per frame, not
+/// once per fold.
+pub(crate) struct SharedFeatures {
+    /// The detector's backbone features, one item per frame.
+    detector: densecap_net::FeatureCache,
+    /// The segmenter's front features, one entry per frame.
+    segmenter: seg_net::FeatureCache,
+    /// Index in the data set of each cached frame.
+    set_frames: Vec<usize>,
+    /// Wall times of the two caches, s.
+    pub(crate) detector_s: f64,
+    /// See `detector_s`.
+    pub(crate) segmenter_s: f64,
+}
+
+impl SharedFeatures {
+    /// Runs both frozen parts on `loaded`, which are frames `set_frames` of the data set.
+    pub(crate) fn compute(
+        setup: &Setup,
+        loaded: &[TrainFrame],
+        set_frames: &[usize],
+        opts: &TrainOptions,
+        mut progress: impl FnMut(TrainStage, usize, usize),
+    ) -> anyhow::Result<Self> {
+        let (detector, detector_s) = detector_cache(setup, loaded, opts, &mut progress)?;
+        let (segmenter, segmenter_s) = segmenter_cache(setup, loaded, opts, &mut progress)?;
+        anyhow::ensure!(
+            loaded.len() == set_frames.len(),
+            "{} frames loaded, {} indices",
+            loaded.len(),
+            set_frames.len()
+        );
+        Ok(Self { detector, segmenter, set_frames: set_frames.to_vec(), detector_s, segmenter_s })
+    }
+
+    /// Trains both nets on `frames` (indices into the loaded frames) of
+    /// `set` and writes the model folder `out`; the
+    /// manifest's feature times are zero (they were paid once, in
+    /// [`SharedFeatures::compute`]).
+    pub(crate) fn train(
+        &self,
+        setup: &Setup,
+        set: &DataSet,
+        frames: &[usize],
+        opts: &TrainOptions,
+        out: &Path,
+        mut progress: impl FnMut(TrainStage, usize, usize),
+    ) -> anyhow::Result<ModelManifest> {
+        let of_set: Vec<usize> = frames
+            .iter()
+            .map(|&i| {
+                self.set_frames
+                    .get(i)
+                    .copied()
+                    .with_context(|| format!("frame {i} of {} loaded", self.set_frames.len()))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        check_training_set(setup, set, &of_set)?;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        let _ = std::fs::remove_file(out.join(MANIFEST_FILE));
+        let detector_train = train_detector(setup, &self.detector.subset(frames)?, opts, out, &mut progress)?;
+        let segmenter_train = train_segmenter(setup, &self.segmenter.subset(frames)?, opts, out, &mut progress)?;
+        let times = TrainTimes { detector_train, segmenter_train, ..TrainTimes::default() };
+        write_manifest(setup, set, &of_set, opts, times, out)
+    }
+}
+
+/// The detector's backbone features of `loaded` and their wall time, s.
+fn detector_cache(
+    setup: &Setup,
+    loaded: &[TrainFrame],
+    opts: &TrainOptions,
+    progress: &mut impl FnMut(TrainStage, usize, usize),
+) -> anyhow::Result<(densecap_net::FeatureCache, f64)> {
     let t = Instant::now();
-    let config = setup.detector_config();
-    let extractor = densecap_net::FeatureExtractor::load(&config, &opts.weights, &device)
+    let extractor = densecap_net::FeatureExtractor::load(&setup.detector_config(), &opts.weights, &Device::default())
         .with_context(|| weights_context(&opts.weights))?;
     let det_frames: Vec<_> = loaded.iter().map(|f| f.det.clone()).collect();
     let cache = densecap_net::eval::cache_frames(&extractor, &det_frames, opts.flips, |d, n| {
         progress(TrainStage::DetectorFeatures, d, n);
     })?;
-    drop(det_frames);
-    times.detector_features = t.elapsed().as_secs_f64();
+    Ok((cache, t.elapsed().as_secs_f64()))
+}
+
+/// Trains the detector on `cache`, writes `out/detector`; the wall time, s.
+fn train_detector(
+    setup: &Setup,
+    cache: &densecap_net::FeatureCache,
+    opts: &TrainOptions,
+    out: &Path,
+    progress: &mut impl FnMut(TrainStage, usize, usize),
+) -> anyhow::Result<f64> {
     let t = Instant::now();
     let mut tc = densecap_net::TrainConfig::short(opts.detector_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    let mut detector = densecap_net::DenseCap::new(config, &device.clone().autodiff())?;
+    let mut detector =
+        densecap_net::DenseCap::new_seeded(setup.detector_config(), opts.seed, &Device::default().autodiff())?;
     let total = opts.detector_epochs;
     densecap_net::train::train(
         &mut detector,
-        &cache,
+        cache,
         &tc,
         opts.checkpoints.then(|| out.join("checkpoints/detector")).as_deref(),
         |p| {
@@ -247,29 +346,45 @@ pub fn train_models(
         },
     )?;
     detector.valid().save(out.join("detector"))?;
-    drop((cache, extractor, detector));
-    times.detector_train = t.elapsed().as_secs_f64();
+    Ok(t.elapsed().as_secs_f64())
+}
 
-    // Segmenter.
+/// The segmenter's front features of `loaded` and their wall time, s.
+fn segmenter_cache(
+    setup: &Setup,
+    loaded: &[TrainFrame],
+    opts: &TrainOptions,
+    progress: &mut impl FnMut(TrainStage, usize, usize),
+) -> anyhow::Result<(seg_net::FeatureCache, f64)> {
     let t = Instant::now();
     let config = setup.seg_config();
-    let front =
-        seg_net::FrozenFront::load(&config, &opts.weights, &device).with_context(|| weights_context(&opts.weights))?;
+    let front = seg_net::FrozenFront::load(&config, &opts.weights, &Device::default())
+        .with_context(|| weights_context(&opts.weights))?;
     let mut cache = seg_net::FeatureCache::new(config.planes(), 2);
     for (k, f) in loaded.iter().enumerate() {
         cache.add(&front, &f.seg.rgb, Some(&f.depth_image), &f.seg.labels, opts.flips)?;
         progress(TrainStage::SegmenterFeatures, k + 1, loaded.len());
     }
-    times.segmenter_features = t.elapsed().as_secs_f64();
+    Ok((cache, t.elapsed().as_secs_f64()))
+}
+
+/// Trains the segmenter on `cache`, writes `out/segmenter`; the wall time, s.
+fn train_segmenter(
+    setup: &Setup,
+    cache: &seg_net::FeatureCache,
+    opts: &TrainOptions,
+    out: &Path,
+    progress: &mut impl FnMut(TrainStage, usize, usize),
+) -> anyhow::Result<f64> {
     let t = Instant::now();
     let mut tc = seg_net::TrainConfig::paper(opts.segmenter_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    let mut net = seg_net::SegNet::new(config, &device.clone().autodiff())?;
+    let mut net = seg_net::SegNet::new_seeded(setup.seg_config(), opts.seed, &Device::default().autodiff())?;
     let total = opts.segmenter_epochs;
     seg_net::train::train(
         &mut net,
-        &cache,
+        cache,
         &tc,
         opts.checkpoints.then(|| out.join("checkpoints/segmenter")).as_deref(),
         |p| {
@@ -279,8 +394,18 @@ pub fn train_models(
         },
     )?;
     net.valid().save(out.join("segmenter"))?;
-    times.segmenter_train = t.elapsed().as_secs_f64();
+    Ok(t.elapsed().as_secs_f64())
+}
 
+/// Writes `out/clutter-model.json` (last: it marks the folder complete).
+fn write_manifest(
+    setup: &Setup,
+    set: &DataSet,
+    frames: &[usize],
+    opts: &TrainOptions,
+    times: TrainTimes,
+    out: &Path,
+) -> anyhow::Result<ModelManifest> {
     let manifest = ModelManifest {
         format: MODEL_FORMAT,
         setup: setup.clone(),
@@ -374,5 +499,97 @@ impl Models {
     /// The class list.
     pub fn classes(&self) -> &[String] {
         &self.manifest.setup.classes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::module::Module;
+
+    use super::*;
+
+    /// Every float parameter of `m`, in visiting order.
+    fn parameters(m: &impl Module) -> Vec<f32> {
+        struct Collect(Vec<f32>);
+        impl burn::module::ModuleVisitor for Collect {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<burn::tensor::Tensor<D>>) {
+                self.0.extend(p.val().into_data().iter::<f32>());
+            }
+        }
+        let mut c = Collect(Vec::new());
+        m.visit(&mut c);
+        c.0
+    }
+
+    /// The files under `dir` (relative paths), but the weight records
+    /// (compared by value: they hold random parameter ids).
+    fn files(dir: &Path) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else {
+                    let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+                    if rel.extension().is_some_and(|e| e == "json") && rel.as_os_str() != MANIFEST_FILE {
+                        // Configs: equal bytes.
+                        out.push(rel.with_extension(format!("json:{}", std::fs::read_to_string(&p).unwrap())));
+                    } else {
+                        out.push(rel);
+                    }
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn nets_trained_on_part_of_shared_features_equal_nets_trained_on_those_frames_alone() {
+        let weights = default_weights();
+        let bin = crate::shared_data_dir().join("apc2016-shelf-bin-b");
+        if !(weights.is_file() && bin.is_dir()) {
+            assert!(std::env::var_os("CI").is_none(), "missing under CI: {} or {}", weights.display(), bin.display());
+            eprintln!("SKIPPED: {} or {} missing", weights.display(), bin.display());
+            return;
+        }
+        let setup = Setup::named("picking").unwrap();
+        let set = DataSet::open(&bin).unwrap();
+        let opts = TrainOptions {
+            detector_epochs: 1,
+            segmenter_epochs: 1,
+            seed: 3,
+            flips: false,
+            weights,
+            checkpoints: false,
+        };
+        let tmp = std::env::temp_dir().join(format!("clutter-shared-features-{}", std::process::id()));
+        let (alone, shared) = (tmp.join("alone"), tmp.join("shared"));
+        let m_alone = train_models(&setup, &set, &[4, 2], &opts, &alone, |_, _, _| {}).unwrap();
+        // Frames 1–4 cached once; the nets trained on the cache's frames 4 and 2 (positions 3 and 1).
+        let set_frames = [1, 2, 3, 4];
+        let loaded = load_frames(&setup, &set, &set_frames, 0, |_, _| {}).unwrap();
+        let features = SharedFeatures::compute(&setup, &loaded, &set_frames, &opts, |_, _, _| {}).unwrap();
+        let m_shared = features.train(&setup, &set, &[3, 1], &opts, &shared, |_, _, _| {}).unwrap();
+
+        assert_eq!(m_shared.trained_on, m_alone.trained_on);
+        assert!(m_shared.trained_on[0].ends_with("frame-000004"), "{:?}", m_shared.trained_on);
+        assert_eq!(m_shared.times_s.detector_features, 0.0);
+        assert_eq!(files(&alone), files(&shared));
+        let device = Device::default();
+        let det = |dir: &Path| {
+            let d = densecap_net::DenseCap::load(dir.join("detector"), None, &device).unwrap();
+            parameters(&d.heads)
+        };
+        let seg = |dir: &Path| parameters(&seg_net::SegNet::load(dir.join("segmenter"), None, &device).unwrap().head);
+        let (da, ds) = (det(&alone), det(&shared));
+        assert!(da.len() > 1_000_000, "{} detector weights", da.len());
+        assert!(da == ds, "the detectors differ");
+        assert!(seg(&alone) == seg(&shared), "the segmenters differ");
+        let e = features.train(&setup, &set, &[0, 4], &opts, &shared, |_, _, _| {}).unwrap_err();
+        assert!(format!("{e:#}").contains("frame 4 of 4 loaded"), "{e:#}");
+        std::fs::remove_dir_all(&tmp).ok();
     }
 }
