@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 use rgbd_fusion::datasets::apc::{ApcScene, TOOLBOX_LABEL_SCALE};
+use serde::Serialize;
+
+use crate::split::{Split, grouped_iterative_stratification, iterative_stratification};
 
 /// One labelled frame of a data set.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -17,6 +20,17 @@ pub struct FrameRef {
     pub index: usize,
     /// Frame name, e.g. `frame-000003`.
     pub name: String,
+}
+
+/// How [`DataSet::folds`] keeps frames together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FoldGrouping {
+    /// Every scene's frames (views of one arrangement) in one fold: no test
+    /// frame shows an arrangement seen in training.
+    Scene,
+    /// Frames split one by one (views of one scene may be on both sides).
+    Frame,
 }
 
 /// The labelled frames of a folder, in order, and its class list if it names one.
@@ -86,6 +100,47 @@ impl DataSet {
             bail!("{}: no labelled frame (segm/frame-N.segm.png)", root.display());
         }
         Ok(Self { frames, classes })
+    }
+
+    /// A scene id per frame (0, 1, …): the frames of one folder — one
+    /// scene-sim scene, one recording of one container — share it.
+    pub fn frame_scenes(&self) -> Vec<usize> {
+        let mut dirs: Vec<&Path> = Vec::new();
+        self.frames
+            .iter()
+            .map(|f| {
+                dirs.iter().position(|d| *d == f.dir).unwrap_or_else(|| {
+                    dirs.push(&f.dir);
+                    dirs.len() - 1
+                })
+            })
+            .collect()
+    }
+
+    /// Stratified `k`-fold split of the frames (`labels`: class count),
+    /// keeping each scene's frames in one fold (`FoldGrouping::Scene`), or
+    /// not; `None` picks by scene when the set has at least `k` scenes and
+    /// by frame otherwise (a single recording). Returns the grouping used.
+    ///
+    /// # Errors
+    /// Unreadable label images; too few frames or scenes for `k` folds;
+    /// labels outside the class list.
+    pub fn folds(
+        &self,
+        labels: usize,
+        k: usize,
+        seed: u64,
+        grouping: Option<FoldGrouping>,
+    ) -> anyhow::Result<(Split, FoldGrouping)> {
+        let frame_labels = self.frame_labels()?;
+        let scenes = self.frame_scenes();
+        let count = scenes.iter().max().map_or(0, |m| m + 1);
+        let grouping = grouping.unwrap_or(if count >= k { FoldGrouping::Scene } else { FoldGrouping::Frame });
+        let split = match grouping {
+            FoldGrouping::Scene => grouped_iterative_stratification(&frame_labels, &scenes, labels, k, seed)?,
+            FoldGrouping::Frame => iterative_stratification(&frame_labels, labels, k, seed)?,
+        };
+        Ok((split, grouping))
     }
 
     /// The 0-based classes present in each frame's label image (value / 6 − 1).

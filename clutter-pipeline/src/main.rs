@@ -11,6 +11,24 @@ struct Cli {
     command: Command,
 }
 
+/// How folds keep frames together.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Groups {
+    /// Each scene's frames in one fold.
+    Scene,
+    /// Frames one by one.
+    Frame,
+}
+
+impl From<Groups> for clutter_pipeline::dataset::FoldGrouping {
+    fn from(g: Groups) -> Self {
+        match g {
+            Groups::Scene => Self::Scene,
+            Groups::Frame => Self::Frame,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run the whole picking system on a fresh machine and write a report:
@@ -153,6 +171,11 @@ enum Command {
         /// Do not train on mirrored views.
         #[arg(long)]
         no_flips: bool,
+        /// Keep each scene's frames in one fold (`scene`), or split frames
+        /// one by one (`frame`); default: by scene when the set has at least
+        /// as many scenes as folds.
+        #[arg(long, value_enum)]
+        groups: Option<Groups>,
         /// Folder for the per-fold models (default: a temporary one, removed after).
         #[arg(long)]
         work: Option<PathBuf>,
@@ -175,6 +198,10 @@ enum Command {
         /// Seed of the tie-breaking.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Keep each scene's frames (a scene-sim scene, a recording folder)
+        /// in one fold, as `clutter eval` does on a set of several scenes.
+        #[arg(long, value_enum, default_value = "frame")]
+        groups: Groups,
         /// Print `{"folds", "label_counts", "frame_labels", "frames"}` as one JSON object.
         #[arg(long)]
         json: bool,
@@ -199,18 +226,22 @@ enum Command {
     },
 }
 
-fn split(data: &std::path::Path, folds: usize, seed: u64, json: bool) -> anyhow::Result<()> {
+fn split(data: &std::path::Path, folds: usize, seed: u64, groups: Groups, json: bool) -> anyhow::Result<()> {
     let set = clutter_pipeline::dataset::DataSet::open(data)?;
     let labels = set.frame_labels()?;
     let count = set.classes.as_ref().map_or_else(|| labels.iter().flatten().max().map_or(0, |m| m + 1), Vec::len);
-    let s = clutter_pipeline::split::iterative_stratification(&labels, count, folds, seed)?;
+    let (s, _) = set.folds(count, folds, seed, Some(groups.into()))?;
     if json {
         let names: Vec<String> = set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
         let mut v = serde_json::to_value(&s)?;
         v["frames"] = serde_json::json!(names);
         println!("{v}");
     } else {
-        println!("{} frames, {count} classes, {folds} folds (iterative stratification, seed {seed})", labels.len());
+        let by = match groups {
+            Groups::Scene => ", each scene in one fold",
+            Groups::Frame => "",
+        };
+        println!("{} frames, {count} classes, {folds} folds (iterative stratification{by}, seed {seed})", labels.len());
         for (j, f) in s.folds.iter().enumerate() {
             let present = s.label_counts[j].iter().filter(|&&c| c > 0).count();
             println!("  fold {j}: {} frames, {present} classes present", f.len());
@@ -311,6 +342,7 @@ struct EvalArgs {
     detector_epochs: Option<usize>,
     segmenter_epochs: Option<usize>,
     seed: u64,
+    groups: Option<Groups>,
     work: Option<PathBuf>,
     weights: Option<PathBuf>,
     json: bool,
@@ -319,8 +351,7 @@ struct EvalArgs {
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let setup = clutter_pipeline::setup::Setup::named(&a.setup)?;
     let set = clutter_pipeline::dataset::DataSet::open(&a.data)?;
-    let labels = set.frame_labels()?;
-    let split = clutter_pipeline::split::iterative_stratification(&labels, setup.classes.len(), a.folds, a.seed)?;
+    let (split, grouping) = set.folds(setup.classes.len(), a.folds, a.seed, a.groups.map(Into::into))?;
     let mut opts = clutter_pipeline::models::TrainOptions::for_setup(&setup);
     opts.detector_epochs = a.detector_epochs.unwrap_or(opts.detector_epochs);
     opts.segmenter_epochs = a.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
@@ -343,12 +374,16 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     if temp {
         std::fs::remove_dir_all(&work).ok();
     }
-    let report = report?;
+    let mut report = report?;
+    report.grouping = Some(grouping);
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         print!("{}", report.markdown(a.informed));
-        println!("\ntraining {:.0} s, scoring {:.0} s (all folds)", report.train_s, report.test_s);
+        println!(
+            "\npreparing {:.0} s (depth, HHA and frozen features of every frame, once), training {:.0} s, scoring {:.0} s (all folds)",
+            report.prepare_s, report.train_s, report.test_s
+        );
     }
     Ok(())
 }
@@ -533,6 +568,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             detector_epochs,
             segmenter_epochs,
             seed,
+            groups,
             work,
             weights,
             json,
@@ -545,6 +581,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             detector_epochs,
             segmenter_epochs,
             seed,
+            groups,
             work,
             weights,
             json,
@@ -552,7 +589,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Pick { setup, scene, frame, object, model, weights, json } => {
             pick(PickArgs { setup, scene, frame, object, model, weights, json })?
         }
-        Command::Split { data, folds, seed, json } => split(&data, folds, seed, json)?,
+        Command::Split { data, folds, seed, groups, json } => split(&data, folds, seed, groups, json)?,
         Command::Annotate { data, port, host, classes } => {
             clutter_pipeline::annotate::serve(&clutter_pipeline::annotate::AnnotateOptions {
                 data,
