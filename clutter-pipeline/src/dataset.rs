@@ -207,4 +207,14 @@ mod tests {
         assert!(parse_frame_list("0-10", 10).unwrap_err().to_string().contains("10 labelled frames"));
         assert!(parse_frame_list("a", 10).is_err());
     }
+
+    #[test]
+    fn frames_of_one_folder_share_a_scene_id() {
+        let frame = |dir: &str, index| FrameRef { dir: PathBuf::from(dir), index, name: format!("frame-{index:06}") };
+        let set = DataSet {
+            frames: vec![frame("s0/upper", 0), frame("s0/upper", 1), frame("s1/upper", 0), frame("s0/upper", 2)],
+            classes: None,
+        };
+        assert_eq!(set.frame_scenes(), [0, 0, 1, 0]);
+    }
 }

@@ -42,7 +42,7 @@ pub enum SplitError {
         folds: usize,
     },
     /// Fewer groups than folds (a fold would be empty), or no folds.
-    #[error("cannot split {groups} groups of frames (scenes) into {folds} non-empty folds")]
+    #[error("cannot split {groups} scene(s) into {folds} non-empty folds (each scene's frames stay in one fold)")]
     TooFewGroups {
         /// Groups given.
         groups: usize,

@@ -32,4 +32,12 @@ fn split_cli_gives_five_balanced_non_empty_folds_of_the_shared_bin() {
         .unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("cannot split 10 frames into 11"));
+
+    // One recording is one scene: it cannot be split by scene.
+    let by_scene = Command::new(env!("CARGO_BIN_EXE_clutter"))
+        .args(["split", "--data", dir.to_str().unwrap(), "--folds", "5", "--groups", "scene"])
+        .output()
+        .unwrap();
+    assert!(!by_scene.status.success());
+    assert!(String::from_utf8_lossy(&by_scene.stderr).contains("cannot split 1 scene(s) into 5"));
 }
