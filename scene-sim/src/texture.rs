@@ -4,13 +4,16 @@
 //! recognisable by its print as well as by its colour, shape and size.
 //! Distractors (unknown clutter) get a seed of their own each.
 
+use std::hash::Hasher as _;
+
 use crate::objects::Material;
 
 /// The texture seed of every instance of the class `name`: a fixed,
 /// non-zero hash of the name (FNV-1a), the same on every platform and run.
 pub fn class_texture_seed(name: &str) -> u64 {
-    let h = name.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01B3));
-    h.max(1)
+    let mut h = fnv::FnvHasher::default();
+    h.write(name.as_bytes());
+    h.finish().max(1)
 }
 
 fn hash(seed: u64, k: u64) -> f32 {

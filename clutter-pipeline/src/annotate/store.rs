@@ -371,8 +371,10 @@ fn internal(e: impl std::fmt::Display) -> ApiError {
 
 /// FNV-1a 64 of the bytes, as hex: the version tag of a label file.
 fn version(bytes: &[u8]) -> String {
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
-    format!("{h:016x}")
+    use std::hash::Hasher as _;
+    let mut h = fnv::FnvHasher::default();
+    h.write(bytes);
+    format!("{:016x}", h.finish())
 }
 
 /// Writes `bytes` to a temporary file beside `path`, syncs it, keeps the
