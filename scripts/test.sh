@@ -22,11 +22,17 @@ fi
 # playwright-core (npm) drives Debian's chromium in the `clutter annotate`
 # browser test; installed into target/npm, idempotent.
 PLAYWRIGHT_VERSION=1.66.0
-if [[ -n "${CI:-}" ]] && { ! command -v chromium >/dev/null || ! command -v npm >/dev/null; }; then
+# Only what is missing: a machine may have Node.js with its own npm (e.g.
+# NodeSource's package), which conflicts with Debian's npm and would make
+# apt refuse chromium too.
+MISSING=()
+command -v chromium >/dev/null || MISSING+=(chromium)
+command -v npm >/dev/null || MISSING+=(nodejs npm)
+if [[ -n "${CI:-}" ]] && ((${#MISSING[@]})); then
     SUDO=""
     [[ "$(id -u)" != 0 ]] && command -v sudo >/dev/null && SUDO=sudo
-    $SUDO apt-get update -qq && $SUDO apt-get install -y -qq chromium nodejs npm ||
-        echo "warning: could not install chromium / node from Debian" >&2
+    $SUDO apt-get update -qq && $SUDO apt-get install -y -qq "${MISSING[@]}" ||
+        echo "warning: could not install ${MISSING[*]} from Debian" >&2
 fi
 if [[ ! -f target/npm/node_modules/playwright-core/package.json ]] ||
     ! grep -q "\"version\": \"$PLAYWRIGHT_VERSION\"" target/npm/node_modules/playwright-core/package.json; then
