@@ -27,6 +27,7 @@
 //! is differentiable in the boxes all the same.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use burn::optim::{AdamConfig, GradientsParams};
@@ -137,10 +138,11 @@ pub struct TrainTarget {
     pub objects: Vec<(usize, BoxXyxy)>,
 }
 
-/// Backbone features of one image kept on the host.
+/// Backbone features of one image kept on the host (shared, not copied,
+/// by clones: a [`FeatureCache::subset`] costs no feature memory).
 #[derive(Debug, Clone)]
 pub struct CachedFeatures {
-    data: Vec<f32>,
+    data: Arc<[f32]>,
     dims: [usize; 4],
     input_size: (usize, usize),
     image_size: (u32, u32),
@@ -154,7 +156,7 @@ impl CachedFeatures {
     /// Tensor read-back failures.
     pub fn new(f: &Features) -> Result<Self, DetectError> {
         Ok(Self {
-            data: to_host(&f.tensor)?,
+            data: to_host(&f.tensor)?.into(),
             dims: f.tensor.dims(),
             input_size: f.input_size,
             image_size: f.image_size,
@@ -165,7 +167,7 @@ impl CachedFeatures {
     /// Back on `device`.
     pub fn to_features(&self, device: &Device) -> Features {
         Features {
-            tensor: Tensor::from_data(TensorData::new(self.data.clone(), self.dims), device),
+            tensor: Tensor::from_data(TensorData::new(self.data.to_vec(), self.dims), device),
             input_size: self.input_size,
             image_size: self.image_size,
             flipped: self.flipped,
@@ -204,7 +206,8 @@ impl FeatureCache {
 
     /// A cache of images `images` (indices into [`FeatureCache::items`], in
     /// that order), so several models can be trained on parts of one cache
-    /// (cross-validation) without running the backbone again.
+    /// (cross-validation) without running the backbone again; the feature
+    /// maps are shared with `self`, not copied.
     ///
     /// # Errors
     /// [`DetectError::InvalidInput`] for an index past the end.
@@ -513,7 +516,8 @@ mod tests {
         }
         let sub = cache.subset(&[2, 0]).unwrap();
         assert_eq!(sub.items.iter().map(|(t, _)| t.image_id).collect::<Vec<_>>(), [2, 0]);
-        assert_eq!(sub.items[0].1[0].data, [2.0, 2.0]);
+        assert_eq!(*sub.items[0].1[0].data, [2.0, 2.0]);
+        assert!(Arc::ptr_eq(&sub.items[1].1[0].data, &cache.items[0].1[0].data), "features copied");
         assert_eq!(sub.bytes(), 16);
         let e = cache.subset(&[1, 5]).unwrap_err();
         assert!(e.to_string().contains("image 5 of a cache of 3 images"), "{e}");

@@ -14,6 +14,7 @@
 //! dropout); checkpoints with resume.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use burn::optim::decay::WeightDecayConfig;
@@ -54,12 +55,14 @@ impl TrainConfig {
     }
 }
 
-/// One view of one frame: front features and labels on the loss grid.
+/// One view of one frame: front features and labels on the loss grid
+/// (shared, not copied, by clones: a [`FeatureCache::subset`] costs no
+/// feature memory).
 #[derive(Debug, Clone)]
 pub struct CachedView {
-    features: Vec<f32>,
+    features: Arc<[f32]>,
     dims: [usize; 4],
-    labels: Vec<i64>,
+    labels: Arc<[i64]>,
     label_dims: [usize; 2],
     flipped: bool,
 }
@@ -67,7 +70,7 @@ pub struct CachedView {
 impl CachedView {
     /// The features back on `device`.
     fn tensor(&self, device: &Device) -> Tensor<4> {
-        Tensor::from_data(TensorData::new(self.features.clone(), self.dims), device)
+        Tensor::from_data(TensorData::new(self.features.to_vec(), self.dims), device)
     }
 
     /// Whether this is the mirrored view.
@@ -146,9 +149,9 @@ impl FeatureCache {
                 subsample(labels, self.loss_stride)
             };
             views.push(CachedView {
-                features: to_host(&f.tensor)?,
+                features: to_host(&f.tensor)?.into(),
                 dims: f.tensor.dims(),
-                labels: l,
+                labels: l.into(),
                 label_dims,
                 flipped: flip,
             });
@@ -186,7 +189,7 @@ impl FeatureCache {
 pub fn class_weights(cache: &FeatureCache) -> Vec<f32> {
     let mut counts = vec![0u64; cache.planes];
     for v in cache.frames.iter().filter_map(|f| f.first()) {
-        for &l in &v.labels {
+        for &l in v.labels.iter() {
             counts[l as usize] += 1;
         }
     }
@@ -242,7 +245,7 @@ fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) 
     let probs = upsample_probs(softmax(logits, 1), net.config.upsample, [lh, lw]);
     let n = lh * lw;
     let logp = probs.clamp_min(PROB_FLOOR).log().reshape([p, n]).swap_dims(0, 1); // [n, p]
-    let idx = Tensor::<2, Int>::from_data(TensorData::new(view.labels.clone(), [n, 1]), device);
+    let idx = Tensor::<2, Int>::from_data(TensorData::new(view.labels.to_vec(), [n, 1]), device);
     let w: Vec<f32> = view.labels.iter().map(|&l| weights[l as usize]).collect();
     let wsum: f32 = w.iter().sum::<f32>().max(f32::MIN_POSITIVE);
     let w = Tensor::<2>::from_data(TensorData::new(w, [n, 1]), device);
@@ -365,10 +368,10 @@ mod tests {
     #[test]
     fn class_weights_are_one_minus_the_pixel_share_of_unmirrored_views() {
         let view = |labels: Vec<i64>, flipped| CachedView {
-            features: vec![],
+            features: Arc::from([]),
             dims: [1, 0, 0, 0],
             label_dims: [1, labels.len()],
-            labels,
+            labels: labels.into(),
             flipped,
         };
         let mut cache = FeatureCache::new(3, 1);
@@ -381,10 +384,10 @@ mod tests {
     #[test]
     fn a_subset_keeps_the_chosen_frames_in_order_and_weighs_its_own_pixels() {
         let view = |labels: Vec<i64>| CachedView {
-            features: vec![],
+            features: Arc::from([]),
             dims: [1, 0, 0, 0],
             label_dims: [1, labels.len()],
-            labels,
+            labels: labels.into(),
             flipped: false,
         };
         let mut cache = FeatureCache::new(3, 2);
@@ -394,9 +397,10 @@ mod tests {
         let sub = cache.subset(&[2, 0]).unwrap();
         assert_eq!(sub.loss_stride(), 2);
         assert_eq!(
-            sub.frames.iter().map(|f| f[0].labels.clone()).collect::<Vec<_>>(),
+            sub.frames.iter().map(|f| f[0].labels.to_vec()).collect::<Vec<_>>(),
             [vec![2, 2, 2, 0], vec![0, 0, 1, 2]]
         );
+        assert!(Arc::ptr_eq(&sub.frames[1][0].labels, &cache.frames[0][0].labels), "views copied");
         // 8 pixels: background 3, class 1 once, class 2 four times.
         assert_eq!(class_weights(&sub), vec![1.0 - 3.0 / 8.0, 1.0 - 1.0 / 8.0, 1.0 - 4.0 / 8.0]);
         let e = cache.subset(&[0, 3]).unwrap_err();
