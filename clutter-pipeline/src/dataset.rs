@@ -117,28 +117,38 @@ impl DataSet {
             .collect()
     }
 
-    /// Stratified `k`-fold split of the frames (`labels`: class count),
-    /// keeping each scene's frames in one fold (`FoldGrouping::Scene`), or
-    /// not; `None` picks by scene when the set has at least `k` scenes and
-    /// by frame otherwise (a single recording). Returns the grouping used.
+    /// Stratified `k`-fold split of the frames with label sets
+    /// `frame_labels` (from [`DataSet::frame_labels`]; `labels`: class
+    /// count), keeping each scene's frames in one fold
+    /// (`FoldGrouping::Scene`), or not; `None` picks by scene when the set
+    /// has at least `k` scenes and by frame otherwise (a single recording).
+    /// Returns the grouping used.
     ///
     /// # Errors
-    /// Unreadable label images; too few frames or scenes for `k` folds;
-    /// labels outside the class list.
+    /// Too few frames or scenes for `k` folds; labels outside the class
+    /// list; not one label set per frame.
     pub fn folds(
         &self,
+        frame_labels: &[Vec<usize>],
         labels: usize,
         k: usize,
         seed: u64,
         grouping: Option<FoldGrouping>,
     ) -> anyhow::Result<(Split, FoldGrouping)> {
-        let frame_labels = self.frame_labels()?;
         let scenes = self.frame_scenes();
         let count = scenes.iter().max().map_or(0, |m| m + 1);
         let grouping = grouping.unwrap_or(if count >= k { FoldGrouping::Scene } else { FoldGrouping::Frame });
         let split = match grouping {
-            FoldGrouping::Scene => grouped_iterative_stratification(&frame_labels, &scenes, labels, k, seed)?,
-            FoldGrouping::Frame => iterative_stratification(&frame_labels, labels, k, seed)?,
+            FoldGrouping::Scene => grouped_iterative_stratification(frame_labels, &scenes, labels, k, seed)?,
+            FoldGrouping::Frame => {
+                anyhow::ensure!(
+                    frame_labels.len() == self.frames.len(),
+                    "{} label sets for {} frames",
+                    frame_labels.len(),
+                    self.frames.len()
+                );
+                iterative_stratification(frame_labels, labels, k, seed)?
+            }
         };
         Ok((split, grouping))
     }

@@ -230,7 +230,7 @@ fn split(data: &std::path::Path, folds: usize, seed: u64, groups: Groups, json: 
     let set = clutter_pipeline::dataset::DataSet::open(data)?;
     let labels = set.frame_labels()?;
     let count = set.classes.as_ref().map_or_else(|| labels.iter().flatten().max().map_or(0, |m| m + 1), Vec::len);
-    let (s, _) = set.folds(count, folds, seed, Some(groups.into()))?;
+    let (s, _) = set.folds(&labels, count, folds, seed, Some(groups.into()))?;
     if json {
         let names: Vec<String> = set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
         let mut v = serde_json::to_value(&s)?;
@@ -351,7 +351,8 @@ struct EvalArgs {
 fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let setup = clutter_pipeline::setup::Setup::named(&a.setup)?;
     let set = clutter_pipeline::dataset::DataSet::open(&a.data)?;
-    let (split, grouping) = set.folds(setup.classes.len(), a.folds, a.seed, a.groups.map(Into::into))?;
+    let labels = set.frame_labels()?;
+    let (split, grouping) = set.folds(&labels, setup.classes.len(), a.folds, a.seed, a.groups.map(Into::into))?;
     let mut opts = clutter_pipeline::models::TrainOptions::for_setup(&setup);
     opts.detector_epochs = a.detector_epochs.unwrap_or(opts.detector_epochs);
     opts.segmenter_epochs = a.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
