@@ -331,8 +331,10 @@ fn train_detector(
     let mut tc = densecap_net::TrainConfig::short(opts.detector_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    let mut detector =
-        densecap_net::DenseCap::new_seeded(setup.detector_config(), opts.seed, &Device::default().autodiff())?;
+    // The extractor only lends the pretrained blocks a fine-tuned detector starts from.
+    let extractor = densecap_net::FeatureExtractor::load(&setup.detector_config(), &opts.weights, &Device::default())
+        .with_context(|| weights_context(&opts.weights))?;
+    let mut detector = densecap_net::DenseCap::from_pretrained(&extractor, opts.seed, &Device::default().autodiff())?;
     let total = opts.detector_epochs;
     densecap_net::train::train(
         &mut detector,
@@ -467,6 +469,7 @@ impl Models {
                 (m.crop != s.crop, "crop"),
                 (m.detector.longest_side_px != s.detector.longest_side_px, "detector input size"),
                 (m.detector.hha_concat != s.detector.hha_concat, "detector depth input"),
+                (m.detector.tuned_blocks != s.detector.tuned_blocks, "detector fine-tuned blocks"),
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),
             ]
             .into_iter()

@@ -60,6 +60,11 @@ pub struct DetectorSetup {
     pub hha_concat: bool,
     /// Add the RGB-D segment proposals of `rgbd-fusion` to the RPN's.
     pub rgbd_proposals: bool,
+    /// Backbone blocks fine-tuned with the detector's heads
+    /// (`densecap_net::DenseCapConfig::tuned_blocks`; 0 = frozen backbone,
+    /// the default when the field is absent).
+    #[serde(default)]
+    pub tuned_blocks: usize,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
@@ -179,6 +184,13 @@ impl Setup {
         if !(64..=4096).contains(&self.detector.longest_side_px) {
             bail!("detector.longest_side_px = {}: expected 64..=4096", self.detector.longest_side_px);
         }
+        if self.detector.tuned_blocks > densecap_net::config::MAX_TUNED_BLOCKS {
+            bail!(
+                "detector.tuned_blocks = {}: expected 0..={}",
+                self.detector.tuned_blocks,
+                densecap_net::config::MAX_TUNED_BLOCKS
+            );
+        }
         if !["fast", "faithful"].contains(&self.segmenter.preset.as_str()) {
             bail!("segmenter.preset = {:?}: expected \"fast\" or \"faithful\"", self.segmenter.preset);
         }
@@ -225,6 +237,7 @@ impl Setup {
             densecap_net::DenseCapConfig::fast(self.classes.clone()).with_input_side(self.detector.longest_side_px);
         c.depth.hha_concat = self.detector.hha_concat;
         c.depth.external_proposals = self.detector.rgbd_proposals;
+        c.tuned_blocks = self.detector.tuned_blocks;
         c
     }
 }
@@ -263,5 +276,17 @@ mod tests {
         let bad = PICKING_JSON.replace("\"longest_side_px\": 720", "\"longest_side_px\": 7");
         let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
         assert!(e.contains("detector.longest_side_px"), "{e}");
+    }
+
+    #[test]
+    fn fine_tuned_blocks_are_optional_and_checked() {
+        assert_eq!(Setup::named("picking").unwrap().detector_config().tuned_blocks, 0);
+        let with = |n: &str| {
+            PICKING_JSON
+                .replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, \"tuned_blocks\": {n}"))
+        };
+        assert_eq!(Setup::parse(&with("3"), "x.json").unwrap().detector_config().tuned_blocks, 3);
+        let e = format!("{:#}", Setup::parse(&with("9"), "x.json").unwrap_err());
+        assert!(e.contains("detector.tuned_blocks") && e.contains("x.json"), "{e}");
     }
 }

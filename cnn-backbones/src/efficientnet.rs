@@ -11,7 +11,9 @@ use burn::tensor::{Device, Tensor};
 
 use crate::backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization, check_input, last_level};
 use crate::error::{BackboneError, WeightsError};
-use crate::layers::{BatchNormMode, ConvBn, ConvSpec, Pad, receptive_field, relu6, take_conv_bn, take_linear};
+use crate::layers::{
+    BatchNormMode, ConvBn, ConvSpec, Pad, random_conv, receptive_field, relu6, take_conv_bn, take_linear,
+};
 use crate::weights::{StateDict, load_state_dict};
 
 /// BatchNorm epsilon of the TF-trained weights.
@@ -57,6 +59,66 @@ impl MbConvBlock {
         y = self.project.forward(y);
         if self.residual { y + x } else { y }
     }
+
+    /// A randomly initialised block of the `index`-th block's geometry
+    /// ([`block_geometry`]; He-normal weights, zero biases, BatchNorm folded
+    /// away), or `None` past the last block. A skeleton to load trained
+    /// weights into; to fine-tune, start from the pretrained block
+    /// ([`EfficientNetLite0::blocks`]) instead.
+    pub fn random(index: usize, seed: u64, device: &Device) -> Option<Self> {
+        let g = block_geometry(index)?;
+        let mid = g.c_in * g.expand;
+        let spec = |c_in, c_out, kernel, stride, groups| ConvSpec {
+            c_in,
+            c_out,
+            kernel,
+            stride,
+            groups,
+            padding: Pad::TfSame,
+        };
+        let conv_bn = |s: ConvSpec, k: u64| ConvBn { conv: random_conv(s, seed.wrapping_add(k), device), bn: None };
+        Some(Self {
+            expand: (g.expand != 1).then(|| conv_bn(spec(g.c_in, mid, 1, 1, 1), 0)),
+            depthwise: conv_bn(spec(mid, mid, g.kernel, g.stride, mid), 1),
+            project: conv_bn(spec(mid, g.c_out, 1, 1, 1), 2),
+            residual: g.stride == 1 && g.c_in == g.c_out,
+        })
+    }
+}
+
+/// Shape of one MBConv block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockGeometry {
+    /// Input channels.
+    pub c_in: usize,
+    /// Output channels.
+    pub c_out: usize,
+    /// Depthwise kernel size.
+    pub kernel: usize,
+    /// Depthwise stride.
+    pub stride: usize,
+    /// Expansion ratio of the hidden width.
+    pub expand: usize,
+    /// Output stride relative to the input image.
+    pub out_stride: usize,
+}
+
+/// The geometry of block `index` (0–15), or `None` past the last.
+pub fn block_geometry(index: usize) -> Option<BlockGeometry> {
+    let mut out_stride = 2; // the stem
+    let mut i = 0;
+    for &(repeats, kernel, stride, expand, c_in, c_out) in &STAGES {
+        for r in 0..repeats {
+            let s = if r == 0 { stride } else { 1 };
+            out_stride *= s;
+            if i == index {
+                let c_in = if r == 0 { c_in } else { c_out };
+                return Some(BlockGeometry { c_in, c_out, kernel, stride: s, expand, out_stride });
+            }
+            i += 1;
+        }
+    }
+    None
 }
 
 /// Options for loading EfficientNet-Lite0.
@@ -224,6 +286,23 @@ impl EfficientNetLite0 {
         self
     }
 
+    /// The stem and the first `blocks` MBConv blocks on a normalised
+    /// `[n, 3, h, w]` input (e.g. everything below the blocks a detector
+    /// fine-tunes).
+    ///
+    /// # Errors
+    /// [`BackboneError::InvalidInput`] for a bad input or more blocks than the net has.
+    pub fn forward_blocks(&self, input: Tensor<4>, blocks: usize) -> Result<Tensor<4>, BackboneError> {
+        check_input(&input)?;
+        if blocks > self.blocks.len() {
+            return Err(BackboneError::InvalidInput(format!(
+                "{blocks} blocks asked for; the net has {}",
+                self.blocks.len()
+            )));
+        }
+        Ok(self.blocks[..blocks].iter().fold(relu6(self.stem.forward(input)), |x, b| b.forward(x)))
+    }
+
     /// ImageNet logits `[n, 1000]`.
     ///
     /// # Errors
@@ -307,5 +386,36 @@ impl Backbone for EfficientNetLite0 {
             out.push(FeatureMap { level: levels[last].clone(), tensor: y });
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_geometry_follows_the_stage_table() {
+        let g = |i| block_geometry(i).unwrap();
+        // Block 8 opens stage 4: 80 → 112, 5 × 5, stride 1 at stride 16.
+        assert_eq!(g(8), BlockGeometry { c_in: 80, c_out: 112, kernel: 5, stride: 1, expand: 6, out_stride: 16 });
+        assert_eq!(g(9).c_in, 112);
+        assert_eq!(g(5), BlockGeometry { c_in: 40, c_out: 80, kernel: 3, stride: 2, expand: 6, out_stride: 16 });
+        assert_eq!(g(0), BlockGeometry { c_in: 32, c_out: 16, kernel: 3, stride: 1, expand: 1, out_stride: 2 });
+        assert_eq!(g(15).out_stride, 32);
+        assert_eq!(block_geometry(16), None);
+    }
+
+    #[test]
+    fn a_random_block_has_the_shapes_and_output_of_its_geometry() {
+        let device = Device::default();
+        let b = MbConvBlock::random(9, 3, &device).unwrap();
+        assert!(b.residual && b.depthwise.bn.is_none());
+        assert_eq!(b.expand.as_ref().unwrap().conv.weight.dims(), [672, 112, 1, 1]);
+        assert_eq!(b.depthwise.conv.weight.dims(), [672, 1, 5, 5]);
+        assert_eq!(b.project.conv.weight.dims(), [112, 672, 1, 1]);
+        assert!(MbConvBlock::random(0, 3, &device).unwrap().expand.is_none());
+        let y = MbConvBlock::random(5, 3, &device).unwrap().forward(Tensor::zeros([1, 40, 8, 12], &device));
+        assert_eq!(y.dims(), [1, 80, 4, 6]);
+        assert!(MbConvBlock::random(16, 3, &device).is_none());
     }
 }

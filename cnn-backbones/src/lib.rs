@@ -53,7 +53,7 @@ pub mod vgg;
 pub mod weights;
 
 pub use backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization};
-pub use efficientnet::{EfficientNetConfig, EfficientNetLite0};
+pub use efficientnet::{BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, block_geometry};
 pub use error::{BackboneError, KeyMismatch, WeightsError};
 pub use layers::BatchNormMode;
 pub use vgg::{OverFeatFront, Vgg16, Vgg16Config};

@@ -141,3 +141,20 @@ fn own_legacy_reader_equals_pytorch_reader_on_the_real_file() {
     let stem = ours.get("_conv_stem.weight").unwrap();
     assert_eq!(stem.shape, vec![32, 3, 3, 3]);
 }
+
+#[test]
+fn the_first_blocks_then_the_rest_equal_the_stride_16_features() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let net =
+        EfficientNetLite0::load(&w, EfficientNetConfig { classifier: false, ..Default::default() }, &device).unwrap();
+    let x = burn::tensor::Tensor::<4>::random([1, 3, 96, 128], burn::tensor::Distribution::Uniform(-1.0, 1.0), &device);
+    let whole = net.forward_features(x.clone(), 16).unwrap().pop().unwrap().tensor;
+    let below = net.forward_blocks(x, 8).unwrap(); // stride 16, 80 channels: stage 4's input
+    assert_eq!(below.dims(), [1, 80, 6, 8]);
+    let top = net.blocks[8..11].iter().fold(below, |y, b| b.forward(y));
+    let (a, b): (Vec<f32>, Vec<f32>) = (whole.into_data().try_to_vec().unwrap(), top.into_data().try_to_vec().unwrap());
+    assert_eq!(a.len(), 112 * 6 * 8);
+    assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() <= 1e-5 * p.abs().max(1.0)));
+    assert!(net.forward_blocks(burn::tensor::Tensor::<4>::zeros([1, 3, 32, 32], &device), 17).is_err());
+}

@@ -3,8 +3,11 @@
 //!
 //! ```text
 //! scripts/fetch-weights.sh
-//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N]
+//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N]
 //! ```
+//! With `--tune-blocks N` the last N backbone blocks belong to the trained
+//! part (`DenseCapConfig::tuned_blocks`): "backbone" is then the frozen part
+//! below them and the tuned blocks count in the RPN's and the head's time.
 //! The heads are freshly initialised (the cost does not depend on the
 //! weights); a textured synthetic image stands in for a frame.
 
@@ -36,11 +39,12 @@ fn main() -> Result<()> {
     let classes: usize = arg(&args, "--classes", 39)?;
     let mut config = DenseCapConfig::fast((0..classes).map(|i| format!("class{i}")).collect());
     config.inference.proposals = arg(&args, "--proposals", config.inference.proposals)?;
+    config.tuned_blocks = arg(&args, "--tune-blocks", 0)?;
     let device = Device::default();
     let weights = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);
     let extractor = FeatureExtractor::load(&config, &weights, &device)
         .context("loading the weights (run scripts/fetch-weights.sh)")?;
-    let model = DenseCap::new(config, &device)?;
+    let model = DenseCap::from_pretrained(&extractor, densecap_net::detector::INIT_SEED, &device)?;
     let mut img = RgbImage::new_black(720, 405);
     for (i, p) in img.as_raw_mut().iter_mut().enumerate() {
         *p = ((i * 37) % 251) as u8;
@@ -69,7 +73,7 @@ fn main() -> Result<()> {
     let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "default".into());
     let out = serde_json::json!({
         "ms_720x405": median(total), "backbone_ms": median(backbone), "rpn_ms": median(rpn), "head_ms": median(head),
-        "runs": runs, "threads": threads,
+        "runs": runs, "threads": threads, "tuned_blocks": model.config.tuned_blocks,
     });
     if args.iter().any(|a| a == "--json") {
         println!("{out}");

@@ -103,7 +103,23 @@ pub struct DenseCapConfig {
     pub depth: DepthOptions,
     /// Test-time limits.
     pub inference: InferenceParams,
+    /// How many of the RGB backbone's last stride-16 blocks train with the
+    /// heads (EfficientNet-Lite0 only; 0 to [`MAX_TUNED_BLOCKS`]). 0 keeps
+    /// the whole backbone frozen; 3 fine-tunes stage 4 from its ImageNet
+    /// weights, and the cache then holds stage 4's input (80 channels).
+    /// Models saved before this field existed read as 0.
+    #[serde(default)]
+    pub tuned_blocks: usize,
 }
+
+/// Most blocks [`DenseCapConfig::tuned_blocks`] may fine-tune: the
+/// EfficientNet-Lite0 blocks after the last stride change below stride 16
+/// (stage 3's last two and stage 4's three), all 80 channels in.
+pub const MAX_TUNED_BLOCKS: usize = 5;
+/// EfficientNet-Lite0 blocks up to and including the last stride-16 one.
+pub const STRIDE16_BLOCKS: usize = 11;
+/// Input channels of every block that may be fine-tuned.
+pub const TUNED_INPUT_CHANNELS: usize = 80;
 
 /// Feature stride of both backbones.
 pub const FEATURE_STRIDE: usize = 16;
@@ -124,6 +140,7 @@ impl DenseCapConfig {
             dropout: 0.5,
             depth: DepthOptions::default(),
             inference: InferenceParams { proposals: 300, ..InferenceParams::default() },
+            tuned_blocks: 0,
         }
     }
 
@@ -148,6 +165,17 @@ impl DenseCapConfig {
         c + if self.depth.hha_cnn { c } else { 0 } + if self.depth.hha_concat { 3 } else { 0 }
     }
 
+    /// Channels of what the frozen part gives ([`crate::Features`], the
+    /// training cache): [`DenseCapConfig::feature_channels`], with the RGB
+    /// part taken below the tuned blocks when some are tuned.
+    pub fn frozen_channels(&self) -> usize {
+        if self.tuned_blocks == 0 {
+            self.feature_channels()
+        } else {
+            self.feature_channels() - self.backbone.channels() + TUNED_INPUT_CHANNELS
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -167,6 +195,15 @@ impl DenseCapConfig {
         }
         if self.roi_size == 0 {
             return bad("roi_size", "must be ≥ 1".into());
+        }
+        if self.tuned_blocks > 0 && self.backbone != BackboneKind::EfficientNetLite0 {
+            return bad(
+                "tuned_blocks",
+                format!("fine-tuning is built for EfficientNet-Lite0, not {:?}", self.backbone),
+            );
+        }
+        if self.tuned_blocks > MAX_TUNED_BLOCKS {
+            return bad("tuned_blocks", format!("{} is above {MAX_TUNED_BLOCKS}", self.tuned_blocks));
         }
         if !(0.0..1.0).contains(&self.dropout) {
             return bad("dropout", format!("{} is not in [0, 1)", self.dropout));
@@ -207,5 +244,24 @@ mod tests {
         let mut bad = c.clone();
         bad.dropout = 1.0;
         assert!(matches!(bad.validate(), Err(DetectError::InvalidConfig { field: "dropout", .. })));
+    }
+
+    #[test]
+    fn tuned_blocks_change_the_frozen_channels_and_are_checked() {
+        let mut c = DenseCapConfig::fast(vec!["a".into()]);
+        c.depth.hha_concat = true;
+        assert_eq!((c.feature_channels(), c.frozen_channels()), (115, 115));
+        c.tuned_blocks = 3;
+        assert_eq!((c.feature_channels(), c.frozen_channels()), (115, 83));
+        assert!(c.validate().is_ok());
+        c.tuned_blocks = MAX_TUNED_BLOCKS + 1;
+        assert!(matches!(c.validate(), Err(DetectError::InvalidConfig { field: "tuned_blocks", .. })));
+        let mut vgg = DenseCapConfig::paper(vec!["a".into()]);
+        vgg.tuned_blocks = 1;
+        assert!(matches!(vgg.validate(), Err(DetectError::InvalidConfig { field: "tuned_blocks", .. })));
+        // A config written before the field existed reads as fully frozen.
+        let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
+        json.as_object_mut().unwrap().remove("tuned_blocks");
+        assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().tuned_blocks, 0);
     }
 }

@@ -11,9 +11,11 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::anchors::AnchorGrid;
 use crate::boxes::{BoxXyxy, nms};
-use crate::config::{DenseCapConfig, FEATURE_STRIDE};
+use cnn_backbones::MbConvBlock;
+
+use crate::config::{DenseCapConfig, FEATURE_STRIDE, MAX_TUNED_BLOCKS, STRIDE16_BLOCKS};
 use crate::error::DetectError;
-use crate::features::Features;
+use crate::features::{FeatureExtractor, Features};
 use crate::metrics::Detection;
 use crate::net::{DetectorHeads, RecognitionHead, Rpn};
 use crate::roi::{RoiSampler, to_host};
@@ -28,7 +30,7 @@ pub const WEIGHTS_FILE: &str = "heads.bpk";
 pub struct DenseCap {
     /// What the detector is.
     pub config: DenseCapConfig,
-    /// RPN and recognition head.
+    /// RPN and recognition head (and the fine-tuned backbone blocks).
     pub heads: DetectorHeads,
 }
 
@@ -59,16 +61,64 @@ impl DenseCap {
     ///
     /// # Errors
     /// [`DetectError::InvalidConfig`].
+    /// A config with [`DenseCapConfig::tuned_blocks`] is refused: its
+    /// tuned blocks start from the pretrained ones
+    /// ([`DenseCap::from_pretrained`]).
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`].
     pub fn new_seeded(config: DenseCapConfig, seed: u64, device: &Device) -> Result<Self, DetectError> {
+        if config.tuned_blocks > 0 {
+            return Err(DetectError::InvalidConfig {
+                field: "tuned_blocks",
+                message: "fine-tuned blocks start from the pretrained ones: use DenseCap::from_pretrained".into(),
+            });
+        }
+        Self::build(config, seed, Vec::new(), device)
+    }
+
+    /// A detector for `extractor`'s config with fresh heads (from `seed`)
+    /// and, when the config fine-tunes backbone blocks, those blocks copied
+    /// from the extractor's pretrained backbone onto `device` (the training
+    /// device, usually with autodiff).
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`].
+    pub fn from_pretrained(extractor: &FeatureExtractor, seed: u64, device: &Device) -> Result<Self, DetectError> {
+        // Loaded for inference, the pretrained blocks track no gradient:
+        // `train` restores their trainable state on an autodiff device.
+        let tuned = extractor
+            .pretrained_tuned_blocks()?
+            .into_iter()
+            .map(|b| if device.is_autodiff() { b.to_device(device).train() } else { b.to_device(device) })
+            .collect();
+        Self::build(extractor.config().clone(), seed, tuned, device)
+    }
+
+    fn build(config: DenseCapConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, DetectError> {
         config.validate()?;
         device.seed(seed);
         let c = config.feature_channels();
         let rpn = Rpn::new(c, config.anchors.len(), device);
         let head =
             RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
-        let heads = DetectorHeads { rpn, head };
+        let heads = DetectorHeads { rpn, head, tuned };
         cnn_backbones::layers::initialize_now(&heads);
         Ok(Self { config, heads })
+    }
+
+    /// A detector of `config` whose tuned blocks (if any) are random
+    /// stand-ins of the right shapes, for loading trained weights into.
+    fn skeleton(config: DenseCapConfig, device: &Device) -> Result<Self, DetectError> {
+        let t = config.tuned_blocks.min(MAX_TUNED_BLOCKS);
+        let tuned = (STRIDE16_BLOCKS - t..STRIDE16_BLOCKS)
+            .map(|i| MbConvBlock::random(i, INIT_SEED, device))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| DetectError::InvalidConfig {
+                field: "tuned_blocks",
+                message: format!("{} blocks are not in the backbone", config.tuned_blocks),
+            })?;
+        Self::build(config, INIT_SEED, tuned, device)
     }
 
     /// The RoI sampler of this config.
@@ -84,7 +134,7 @@ impl DenseCap {
     /// Checks that `features` fit this detector.
     pub(crate) fn check_features(&self, features: &Features) -> Result<(), DetectError> {
         let [n, c, h, w] = features.tensor.dims();
-        let want = self.config.feature_channels();
+        let want = self.config.frozen_channels();
         if n != 1 || c != want || h == 0 || w == 0 {
             return Err(DetectError::InvalidInput(format!(
                 "features are [{n}, {c}, {h}, {w}]; this detector needs [1, {want}, h, w]"
@@ -100,8 +150,13 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn proposals(&self, features: &Features) -> Result<Vec<Proposal>, DetectError> {
         self.check_features(features)?;
-        let [_, _, h, w] = features.tensor.dims();
-        let out = self.heads.rpn.forward(features.tensor.clone());
+        self.proposals_on(&self.heads.trunk(features.tensor.clone()), features)
+    }
+
+    /// [`DenseCap::proposals`] on `trunk` = the trunk of `features`.
+    fn proposals_on(&self, trunk: &Tensor<4>, features: &Features) -> Result<Vec<Proposal>, DetectError> {
+        let [_, _, h, w] = trunk.dims();
+        let out = self.heads.rpn.forward(trunk.clone());
         let scores = to_host(&sigmoid(out.objectness))?;
         let deltas = to_host(&out.box_reg)?;
         let anchors = self.anchor_grid(w, h).boxes();
@@ -122,7 +177,9 @@ impl DenseCap {
     /// # Errors
     /// Features that do not fit; non-finite external boxes.
     pub fn regions(&self, features: &Features, external: &[BoxXyxy]) -> Result<Regions, DetectError> {
-        let mut props: Vec<BoxXyxy> = self.proposals(features)?.into_iter().map(|p| p.bbox).collect();
+        self.check_features(features)?;
+        let trunk = self.heads.trunk(features.tensor.clone());
+        let mut props: Vec<BoxXyxy> = self.proposals_on(&trunk, features)?.into_iter().map(|p| p.bbox).collect();
         let (sx, sy) = features.scale_to_image();
         let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
         if self.config.depth.external_proposals {
@@ -140,7 +197,7 @@ impl DenseCap {
                 }
             }
         }
-        self.regions_of(features, props)
+        self.regions_on(trunk, features, props)
     }
 
     /// The recognition head on given boxes (network-input pixels).
@@ -149,6 +206,11 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn regions_of(&self, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
         self.check_features(features)?;
+        self.regions_on(self.heads.trunk(features.tensor.clone()), features, boxes)
+    }
+
+    /// [`DenseCap::regions_of`] on `trunk` = the trunk of `features`.
+    fn regions_on(&self, trunk: Tensor<4>, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
         let classes = self.config.classes.len();
         if boxes.is_empty() {
             return Ok(Regions { boxes, probs: vec![], deltas: vec![], features: vec![], classes });
@@ -157,7 +219,7 @@ impl DenseCap {
         let r = boxes.len();
         let flat: Vec<f32> = boxes.iter().flat_map(|b| b.to_array()).collect();
         let t = Tensor::<2>::from_data(TensorData::new(flat, [r, 4]), &device);
-        let rois = self.roi_sampler().forward(features.tensor.clone(), t)?; // [r, s·s, c]
+        let rois = self.roi_sampler().forward(trunk, t)?; // [r, s·s, c]
         let out = self.heads.head.forward(rois);
         Ok(Regions {
             boxes,
@@ -283,6 +345,7 @@ impl DenseCap {
                 (e.anchors != config.anchors, "anchors"),
                 (e.roi_size != config.roi_size, "RoI size"),
                 (e.depth != config.depth, "depth options"),
+                (e.tuned_blocks != config.tuned_blocks, "tuned blocks"),
             ];
             let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
             if !differ.is_empty() {
@@ -292,7 +355,7 @@ impl DenseCap {
                 });
             }
         }
-        let mut model = Self::new(config, device)
+        let mut model = Self::skeleton(config, device)
             .map_err(|e| DetectError::ModelMismatch { path: dir.join(CONFIG_FILE), message: e.to_string() })?;
         cnn_backbones::weights::record::load_record(&mut model.heads, dir.join(WEIGHTS_FILE)).map_err(|e| match e {
             cnn_backbones::WeightsError::Mismatch(m) => {

@@ -6,17 +6,20 @@
 //! network, so its output is computed once per frame (and per flip) and
 //! cached ([`crate::train`]). The trade: the backbone keeps its ImageNet
 //! features (no adaptation of the early and middle layers to the objects),
-//! which the paper's fine-tuning of everything above conv1 had.
+//! which the paper's fine-tuning of everything above conv1 had. With
+//! [`DenseCapConfig::tuned_blocks`] the last blocks move out of this frozen
+//! part into the trained [`crate::net::DetectorHeads`]: the extractor then
+//! stops below them, at a smaller feature map (80 channels instead of 112).
 
 use std::path::Path;
 
 use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, Vgg16, Vgg16Config};
+use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, MbConvBlock, Vgg16, Vgg16Config};
 use rgbd_fusion::RgbImage;
 
-use crate::config::{BackboneKind, DenseCapConfig, FEATURE_STRIDE};
+use crate::config::{BackboneKind, DenseCapConfig, FEATURE_STRIDE, MAX_TUNED_BLOCKS, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 
 /// A pretrained stride-16 feature extractor.
@@ -59,9 +62,32 @@ impl BackboneNet {
         }
     }
 
-    /// The deepest stride-16 features of a normalised `[1, 3, h, w]` input.
-    fn stride16(&self, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
-        stride16_of(self.backbone(), x)
+    /// The deepest stride-16 features of a normalised `[1, 3, h, w]` input,
+    /// or, with `tuned` > 0 blocks fine-tuned elsewhere, the input of the
+    /// first of them.
+    fn stride16(&self, x: Tensor<4>, tuned: usize) -> Result<Tensor<4>, DetectError> {
+        match (self, tuned) {
+            (_, 0) => stride16_of(self.backbone(), x),
+            (Self::EfficientNet(n), t) if t <= MAX_TUNED_BLOCKS => Ok(n.forward_blocks(x, STRIDE16_BLOCKS - t)?),
+            _ => Err(DetectError::InvalidConfig {
+                field: "tuned_blocks",
+                message: format!("{tuned} blocks cannot be fine-tuned on {:?}", self.kind()),
+            }),
+        }
+    }
+
+    /// Copies of the last `tuned` stride-16 blocks with their pretrained
+    /// weights: where fine-tuning starts.
+    fn last_blocks(&self, tuned: usize) -> Result<Vec<MbConvBlock>, DetectError> {
+        match self {
+            Self::EfficientNet(n) if tuned <= MAX_TUNED_BLOCKS => {
+                Ok(n.blocks[STRIDE16_BLOCKS - tuned..STRIDE16_BLOCKS].to_vec())
+            }
+            _ => Err(DetectError::InvalidConfig {
+                field: "tuned_blocks",
+                message: format!("{tuned} blocks cannot be fine-tuned on {:?}", self.kind()),
+            }),
+        }
     }
 }
 
@@ -94,7 +120,7 @@ pub(crate) fn network_input(
 /// Stride-16 features of one image.
 #[derive(Debug, Clone)]
 pub struct Features {
-    /// `[1, c, ⌈h/16⌉, ⌈w/16⌉]` (c = [`DenseCapConfig::feature_channels`]).
+    /// `[1, c, ⌈h/16⌉, ⌈w/16⌉]` (c = [`DenseCapConfig::frozen_channels`]).
     pub tensor: Tensor<4>,
     /// Network input size `(w, h)` in pixels.
     pub input_size: (usize, usize),
@@ -163,6 +189,16 @@ impl FeatureExtractor {
         &self.config
     }
 
+    /// The RGB backbone's last [`DenseCapConfig::tuned_blocks`] blocks with
+    /// their pretrained weights, where [`crate::DenseCap::from_pretrained`]
+    /// starts fine-tuning.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`] for a backbone that cannot be fine-tuned.
+    pub fn pretrained_tuned_blocks(&self) -> Result<Vec<MbConvBlock>, DetectError> {
+        self.rgb.last_blocks(self.config.tuned_blocks)
+    }
+
     /// The device it runs on.
     pub fn device(&self) -> &Device {
         &self.device
@@ -199,10 +235,11 @@ impl FeatureExtractor {
             (false, _) => None,
         };
         let input_size = self.config.input_size(rgb.width(), rgb.height());
-        let mut parts = vec![self.rgb.stride16(self.input(&self.rgb, rgb, flip)?)?]; // [1, c, h/16, w/16]
+        let tuned = self.config.tuned_blocks;
+        let mut parts = vec![self.rgb.stride16(self.input(&self.rgb, rgb, flip)?, tuned)?]; // [1, c, h/16, w/16]
         let [_, _, fh, fw] = parts[0].dims();
         if let (Some(net), Some(h)) = (&self.hha, hha) {
-            parts.push(net.stride16(self.input(net, h, flip)?)?);
+            parts.push(net.stride16(self.input(net, h, flip)?, 0)?);
         }
         if let (true, Some(h)) = (depth.hha_concat, hha) {
             // HHA in [−1, 1], averaged over each feature cell: [1, 3, h/16, w/16].

@@ -2,14 +2,17 @@
 //!
 //! The object detector of Schwarz et al. (IJRR 2017), after DenseCap
 //! (Johnson et al., CVPR 2016): a frozen pretrained backbone to stride 16
-//! ([`features`]), a region proposal network and a recognition head
+//! ([`features`]; optionally its last blocks fine-tuned,
+//! [`DenseCapConfig::tuned_blocks`]), a region proposal network and a recognition head
 //! ([`net`]) joined by differentiable bilinear RoI sampling ([`roi`]),
 //! trained on cached backbone features ([`train`]), with the paper's
 //! detection metrics ([`metrics`], usable without the network).
 //!
 //! Start from [`DenseCapConfig::fast`] (EfficientNet-Lite0) or
 //! [`DenseCapConfig::paper`] (VGG-16), a [`FeatureExtractor`] for the
-//! backbone and a [`DenseCap`] for the trained part. Around them:
+//! backbone and a [`DenseCap`] for the trained part
+//! ([`DenseCap::from_pretrained`] builds one for any config, fine-tuned
+//! blocks included). Around them:
 //! [`data`] reads labelled frames in the APC toolbox layout, [`eval`]
 //! caches training features and scores test frames, [`svm`] holds the
 //! plain and tailored Platt-scaled SVMs, [`distill`] trains an HHA

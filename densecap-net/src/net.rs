@@ -1,12 +1,15 @@
 //! The trainable networks on top of the frozen backbone: the region
 //! proposal network ([`Rpn`]) and the recognition head ([`RecognitionHead`]),
-//! together [`DetectorHeads`].
+//! together [`DetectorHeads`] (with the backbone blocks fine-tuned, if any).
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Dropout, DropoutConfig, Initializer, Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{leaky_relu, relu};
 use burn::tensor::{Device, Tensor};
+use cnn_backbones::MbConvBlock;
+
+use crate::config::TUNED_INPUT_CHANNELS;
 
 /// RPN hidden width (DenseCap: a 3 × 3 conv with 256 filters).
 pub const RPN_HIDDEN: usize = 256;
@@ -153,4 +156,28 @@ pub struct DetectorHeads {
     pub rpn: Rpn,
     /// The recognition head.
     pub head: RecognitionHead,
+    /// The backbone's fine-tuned last blocks
+    /// ([`crate::DenseCapConfig::tuned_blocks`]; empty when all is frozen),
+    /// run on the first [`crate::config::TUNED_INPUT_CHANNELS`] channels of
+    /// the cached features before the RPN and the RoI sampler.
+    pub tuned: Vec<MbConvBlock>,
+}
+
+impl DetectorHeads {
+    /// The features the RPN and the RoI sampler see: `frozen` (`[1, c, h,
+    /// w]` from [`crate::FeatureExtractor`]) with its RGB part passed
+    /// through the tuned blocks, the rest (HHA parts) unchanged.
+    pub fn trunk(&self, frozen: Tensor<4>) -> Tensor<4> {
+        if self.tuned.is_empty() {
+            return frozen;
+        }
+        let [_, c, _, _] = frozen.dims();
+        let rgb = frozen.clone().narrow(1, 0, TUNED_INPUT_CHANNELS);
+        let rgb = self.tuned.iter().fold(rgb, |x, b| b.forward(x));
+        if c == TUNED_INPUT_CHANNELS {
+            rgb
+        } else {
+            Tensor::cat(vec![rgb, frozen.narrow(1, TUNED_INPUT_CHANNELS, c - TUNED_INPUT_CHANNELS)], 1)
+        }
+    }
 }

@@ -434,7 +434,8 @@ fn image_loss(
 
     // --- RPN ---
     let anchors = model.anchor_grid(fw, fh).boxes();
-    let out = model.heads.rpn.forward(features.tensor.clone());
+    let trunk = model.heads.trunk(features.tensor.clone());
+    let out = model.heads.rpn.forward(trunk.clone());
     let mut matches = best_match(&anchors, &gt);
     let mut forced = vec![false; anchors.len()];
     // Each ground truth's best anchor is positive for it, whatever its IoU.
@@ -475,7 +476,7 @@ fn image_loss(
     let regions: Vec<usize> = hp.iter().chain(&hn).copied().collect();
     let r = regions.len();
     let flat: Vec<f32> = regions.iter().flat_map(|&i| props[i].to_array()).collect();
-    let rois = model.roi_sampler().forward(features.tensor.clone(), float_tensor(flat, [r, 4], &device))?;
+    let rois = model.roi_sampler().forward(trunk, float_tensor(flat, [r, 4], &device))?;
     let head = model.heads.head.forward(rois);
     let classes: Vec<i64> = hp.iter().map(|&i| gt_class[pm[i].0] as i64 + 1).chain(hn.iter().map(|_| 0)).collect();
     let class_idx = Tensor::<2, Int>::from_data(TensorData::new(classes, [r, 1]), &device);

@@ -218,3 +218,53 @@ fn distillation_moves_the_hha_features_towards_the_rgb_ones() {
     let plain = EfficientNetLite0::load(&w, cfg, &device).unwrap();
     assert!(distill(&teacher, plain, &pairs, &dc, |_, _, _| {}).is_err());
 }
+
+#[test]
+fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let frozen_cfg = config();
+    let mut cfg = config();
+    cfg.tuned_blocks = 3;
+    // A tuned detector must start from the pretrained blocks.
+    assert!(matches!(
+        DenseCap::new(cfg.clone(), &device),
+        Err(DetectError::InvalidConfig { field: "tuned_blocks", .. })
+    ));
+    let frozen = FeatureExtractor::load(&frozen_cfg, &w, &device).unwrap();
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let frames = frames();
+    let below = extractor.extract(&frames[0].rgb, None, false).unwrap();
+    assert_eq!(below.tensor.dims()[1], 80);
+    // Before training the trunk is the frozen backbone's stride-16 output.
+    let model = DenseCap::from_pretrained(&extractor, 1, &device.clone().autodiff()).unwrap();
+    let whole: Vec<f32> = frozen.extract(&frames[0].rgb, None, false).unwrap().tensor.into_data().try_to_vec().unwrap();
+    let trunk: Vec<f32> = model.valid().heads.trunk(below.tensor.clone()).into_data().try_to_vec().unwrap();
+    assert_eq!(whole.len(), trunk.len());
+    assert!(whole.iter().zip(&trunk).all(|(a, b)| (a - b).abs() <= 1e-4 * a.abs().max(1.0)));
+    // The frozen features do not fit a tuned detector, nor the other way round.
+    let whole_f = frozen.extract(&frames[0].rgb, None, false).unwrap();
+    assert!(matches!(model.valid().detect(&whole_f, &[], None, 0), Err(DetectError::InvalidInput(_))));
+
+    let depthwise =
+        |m: &DenseCap| -> Vec<f32> { m.heads.tuned[2].depthwise.conv.weight.val().into_data().iter::<f32>().collect() };
+    let before = depthwise(&model);
+    let mut model = model;
+    let cache = cache_frames(&extractor, &frames, false, |_, _| {}).unwrap();
+    let report = train(&mut model, &cache, &TrainConfig::short(3), None, |_| {}).unwrap();
+    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
+    let after = depthwise(&model);
+    assert!(before.iter().zip(&after).any(|(a, b)| a != b), "the tuned blocks did not train");
+
+    let model = model.valid();
+    let dir = std::env::temp_dir().join(format!("densecap-tuned-{}", std::process::id()));
+    model.save(&dir).unwrap();
+    let loaded = DenseCap::load(&dir, Some(&cfg), &device).unwrap();
+    assert_eq!(depthwise(&loaded), after);
+    let (a, b) = (model.detect(&below, &[], None, 0).unwrap(), loaded.detect(&below, &[], None, 0).unwrap());
+    assert_eq!(a.len(), b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.score - y.score).abs() < 1e-5));
+    // A fine-tuned model is not the frozen one asked for.
+    assert!(matches!(DenseCap::load(&dir, Some(&frozen_cfg), &device), Err(DetectError::ModelMismatch { .. })));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -21,6 +21,8 @@ pub struct Options {
     pub flips: bool,
     pub hha_concat: bool,
     pub hha_cnn: bool,
+    /// Backbone blocks fine-tuned with the heads (`--tune-blocks N`).
+    pub tuned_blocks: usize,
     /// Also score with plain and tailored SVMs and with external proposals.
     pub all_rows: bool,
     /// Anchors by k-means on the training boxes instead of DenseCap's.
@@ -47,6 +49,7 @@ impl Options {
             flips: true,
             hha_concat: false,
             hha_cnn: false,
+            tuned_blocks: 0,
             all_rows: false,
             kmeans_anchors: false,
             external: false,
@@ -65,6 +68,7 @@ impl Options {
             match k.as_str() {
                 "--epochs" => o.epochs = v()?.parse()?,
                 "--seed" => o.seed = v()?.parse()?,
+                "--tune-blocks" => o.tuned_blocks = v()?.parse()?,
                 "--weights" => o.weights = Some(v()?.into()),
                 "--coco-out" => o.coco_out = Some(v()?.into()),
                 "--model-out" => o.model_out = Some(v()?.into()),
@@ -95,6 +99,7 @@ impl Options {
         c.depth.hha_concat = self.hha_concat;
         c.depth.hha_cnn = self.hha_cnn;
         c.depth.external_proposals = self.external;
+        c.tuned_blocks = self.tuned_blocks;
         c
     }
 }
@@ -192,7 +197,8 @@ pub fn run(
     let (model, report) = match &o.load_model {
         Some(dir) => (DenseCap::load(dir, Some(&config), &device)?, None),
         None => {
-            let mut model = DenseCap::new(config.clone(), &device.clone().autodiff())?;
+            let mut model =
+                DenseCap::from_pretrained(&extractor, densecap_net::detector::INIT_SEED, &device.clone().autodiff())?;
             let report = train::train(&mut model, &cache, &tc, None, |p| {
                 if !o.json && p.step == p.steps {
                     eprintln!("epoch {} loss {:.4} lr {:.2e}", p.epoch, p.loss, p.lr);
@@ -222,7 +228,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     if o.all_rows {
