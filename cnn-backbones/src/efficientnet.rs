@@ -35,6 +35,11 @@ const HEAD_CHANNELS: usize = 1280;
 /// ImageNet classes of the classifier.
 pub const NUM_CLASSES: usize = 1000;
 
+/// A convolution with TensorFlow "SAME" padding, as every one of this net's.
+fn same_spec(c_in: usize, c_out: usize, kernel: usize, stride: usize, groups: usize) -> ConvSpec {
+    ConvSpec { c_in, c_out, kernel, stride, groups, padding: Pad::TfSame }
+}
+
 /// One inverted-residual (MBConv) block without squeeze-excite.
 #[derive(Module, Debug)]
 pub struct MbConvBlock {
@@ -68,14 +73,7 @@ impl MbConvBlock {
     pub fn random(index: usize, seed: u64, device: &Device) -> Option<Self> {
         let g = block_geometry(index)?;
         let mid = g.c_in * g.expand;
-        let spec = |c_in, c_out, kernel, stride, groups| ConvSpec {
-            c_in,
-            c_out,
-            kernel,
-            stride,
-            groups,
-            padding: Pad::TfSame,
-        };
+        let spec = same_spec;
         let conv_bn = |s: ConvSpec, k: u64| ConvBn { conv: random_conv(s, seed.wrapping_add(k), device), bn: None };
         Some(Self {
             expand: (g.expand != 1).then(|| conv_bn(spec(g.c_in, mid, 1, 1, 1), 0)),
@@ -190,14 +188,7 @@ impl EfficientNetLite0 {
             sd.ignore(|k| k.starts_with("_fc."));
         }
         let mode = config.batch_norm;
-        let spec = |c_in, c_out, kernel, stride, groups| ConvSpec {
-            c_in,
-            c_out,
-            kernel,
-            stride,
-            groups,
-            padding: Pad::TfSame,
-        };
+        let spec = same_spec;
         let stem =
             take_conv_bn(&mut sd, spec(3, STEM_CHANNELS, 3, 2, 1), "_conv_stem.weight", "_bn0", BN_EPS, mode, device);
         let mut blocks = Vec::new();
