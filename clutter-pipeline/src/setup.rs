@@ -184,12 +184,10 @@ impl Setup {
         if !(64..=4096).contains(&self.detector.longest_side_px) {
             bail!("detector.longest_side_px = {}: expected 64..=4096", self.detector.longest_side_px);
         }
-        if self.detector.tuned_blocks > densecap_net::config::MAX_TUNED_BLOCKS {
-            bail!(
-                "detector.tuned_blocks = {}: expected 0..={}",
-                self.detector.tuned_blocks,
-                densecap_net::config::MAX_TUNED_BLOCKS
-            );
+        // The detector's own checks (tuned_blocks among them), its field named as the setup's.
+        match self.detector_config().validate() {
+            Err(densecap_net::DetectError::InvalidConfig { field, message }) => bail!("detector.{field}: {message}"),
+            other => other?,
         }
         if !["fast", "faithful"].contains(&self.segmenter.preset.as_str()) {
             bail!("segmenter.preset = {:?}: expected \"fast\" or \"faithful\"", self.segmenter.preset);

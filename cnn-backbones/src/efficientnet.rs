@@ -65,6 +65,14 @@ impl MbConvBlock {
         if self.residual { y + x } else { y }
     }
 
+    /// Input channels.
+    pub fn in_channels(&self) -> usize {
+        match &self.expand {
+            Some(e) => e.conv.weight.dims()[1],
+            None => self.depthwise.conv.weight.dims()[0],
+        }
+    }
+
     /// A randomly initialised block of the `index`-th block's geometry
     /// ([`block_geometry`]; He-normal weights, zero biases, BatchNorm folded
     /// away), or `None` past the last block. A skeleton to load trained
@@ -401,6 +409,8 @@ mod tests {
         let device = Device::default();
         let b = MbConvBlock::random(9, 3, &device).unwrap();
         assert!(b.residual && b.depthwise.bn.is_none());
+        assert_eq!(b.in_channels(), 112);
+        assert_eq!(MbConvBlock::random(0, 3, &device).unwrap().in_channels(), 32);
         assert_eq!(b.expand.as_ref().unwrap().conv.weight.dims(), [672, 112, 1, 1]);
         assert_eq!(b.depthwise.conv.weight.dims(), [672, 1, 5, 5]);
         assert_eq!(b.project.conv.weight.dims(), [112, 672, 1, 1]);

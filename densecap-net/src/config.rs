@@ -114,12 +114,10 @@ pub struct DenseCapConfig {
 
 /// Most blocks [`DenseCapConfig::tuned_blocks`] may fine-tune: the
 /// EfficientNet-Lite0 blocks after the last stride change below stride 16
-/// (stage 3's last two and stage 4's three), all 80 channels in.
+/// (stage 3's last two and stage 4's three).
 pub const MAX_TUNED_BLOCKS: usize = 5;
 /// EfficientNet-Lite0 blocks up to and including the last stride-16 one.
 pub const STRIDE16_BLOCKS: usize = 11;
-/// Input channels of every block that may be fine-tuned.
-pub const TUNED_INPUT_CHANNELS: usize = 80;
 
 /// Feature stride of both backbones.
 pub const FEATURE_STRIDE: usize = 16;
@@ -169,10 +167,19 @@ impl DenseCapConfig {
     /// training cache): [`DenseCapConfig::feature_channels`], with the RGB
     /// part taken below the tuned blocks when some are tuned.
     pub fn frozen_channels(&self) -> usize {
-        if self.tuned_blocks == 0 {
-            self.feature_channels()
-        } else {
-            self.feature_channels() - self.backbone.channels() + TUNED_INPUT_CHANNELS
+        self.feature_channels() - self.backbone.channels() + self.tuned_input_channels()
+    }
+
+    /// Channels of the RGB part where the frozen part stops: the first
+    /// tuned block's input (80 below stage 4, 112 inside it), or the
+    /// backbone's stride-16 channels when nothing is tuned.
+    pub fn tuned_input_channels(&self) -> usize {
+        match self.tuned_blocks {
+            0 => self.backbone.channels(),
+            t => STRIDE16_BLOCKS
+                .checked_sub(t)
+                .and_then(cnn_backbones::block_geometry)
+                .map_or(self.backbone.channels(), |g| g.c_in),
         }
     }
 
@@ -254,6 +261,13 @@ mod tests {
         c.tuned_blocks = 3;
         assert_eq!((c.feature_channels(), c.frozen_channels()), (115, 83));
         assert!(c.validate().is_ok());
+        // Inside stage 4 the frozen part stops at 112 channels, below it at 80.
+        let frozen = |t| DenseCapConfig { tuned_blocks: t, ..c.clone() }.frozen_channels();
+        assert_eq!([1, 2, 3, 4, 5].map(frozen), [115, 115, 83, 83, 83]);
+        // The block count matches the backbone: the last stride-16 block, then stride 32.
+        assert_eq!(cnn_backbones::block_geometry(STRIDE16_BLOCKS - 1).unwrap().out_stride, 16);
+        assert_eq!(cnn_backbones::block_geometry(STRIDE16_BLOCKS).unwrap().out_stride, 32);
+        assert_eq!(cnn_backbones::block_geometry(STRIDE16_BLOCKS - MAX_TUNED_BLOCKS - 1).unwrap().stride, 2);
         c.tuned_blocks = MAX_TUNED_BLOCKS + 1;
         assert!(matches!(c.validate(), Err(DetectError::InvalidConfig { field: "tuned_blocks", .. })));
         let mut vgg = DenseCapConfig::paper(vec!["a".into()]);

@@ -9,11 +9,11 @@ use burn::module::Module;
 use burn::tensor::activation::{sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 
-use crate::anchors::AnchorGrid;
-use crate::boxes::{BoxXyxy, nms};
 use cnn_backbones::MbConvBlock;
 
-use crate::config::{DenseCapConfig, FEATURE_STRIDE, MAX_TUNED_BLOCKS, STRIDE16_BLOCKS};
+use crate::anchors::AnchorGrid;
+use crate::boxes::{BoxXyxy, nms};
+use crate::config::{DenseCapConfig, FEATURE_STRIDE, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 use crate::features::{FeatureExtractor, Features};
 use crate::metrics::Detection;
@@ -59,8 +59,6 @@ impl DenseCap {
 
     /// [`DenseCap::new`] initialised from `seed`.
     ///
-    /// # Errors
-    /// [`DetectError::InvalidConfig`].
     /// A config with [`DenseCapConfig::tuned_blocks`] is refused: its
     /// tuned blocks start from the pretrained ones
     /// ([`DenseCap::from_pretrained`]).
@@ -110,8 +108,8 @@ impl DenseCap {
     /// A detector of `config` whose tuned blocks (if any) are random
     /// stand-ins of the right shapes, for loading trained weights into.
     fn skeleton(config: DenseCapConfig, device: &Device) -> Result<Self, DetectError> {
-        let t = config.tuned_blocks.min(MAX_TUNED_BLOCKS);
-        let tuned = (STRIDE16_BLOCKS - t..STRIDE16_BLOCKS)
+        config.validate()?; // tuned_blocks ≤ MAX_TUNED_BLOCKS < STRIDE16_BLOCKS from here
+        let tuned = (STRIDE16_BLOCKS - config.tuned_blocks..STRIDE16_BLOCKS)
             .map(|i| MbConvBlock::random(i, INIT_SEED, device))
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| DetectError::InvalidConfig {

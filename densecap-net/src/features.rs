@@ -9,7 +9,7 @@
 //! which the paper's fine-tuning of everything above conv1 had. With
 //! [`DenseCapConfig::tuned_blocks`] the last blocks move out of this frozen
 //! part into the trained [`crate::net::DetectorHeads`]: the extractor then
-//! stops below them, at a smaller feature map (80 channels instead of 112).
+//! stops below them (at 80 channels when all of stage 4 is tuned).
 
 use std::path::Path;
 
@@ -66,23 +66,22 @@ impl BackboneNet {
     /// or, with `tuned` > 0 blocks fine-tuned elsewhere, the input of the
     /// first of them.
     fn stride16(&self, x: Tensor<4>, tuned: usize) -> Result<Tensor<4>, DetectError> {
-        match (self, tuned) {
-            (_, 0) => stride16_of(self.backbone(), x),
-            (Self::EfficientNet(n), t) if t <= MAX_TUNED_BLOCKS => Ok(n.forward_blocks(x, STRIDE16_BLOCKS - t)?),
-            _ => Err(DetectError::InvalidConfig {
-                field: "tuned_blocks",
-                message: format!("{tuned} blocks cannot be fine-tuned on {:?}", self.kind()),
-            }),
+        match tuned {
+            0 => stride16_of(self.backbone(), x),
+            t => Ok(self.tunable(t)?.forward_blocks(x, STRIDE16_BLOCKS - t)?),
         }
     }
 
     /// Copies of the last `tuned` stride-16 blocks with their pretrained
     /// weights: where fine-tuning starts.
     fn last_blocks(&self, tuned: usize) -> Result<Vec<MbConvBlock>, DetectError> {
+        Ok(self.tunable(tuned)?.blocks[STRIDE16_BLOCKS - tuned..STRIDE16_BLOCKS].to_vec())
+    }
+
+    /// The network whose last `tuned` stride-16 blocks can be fine-tuned.
+    fn tunable(&self, tuned: usize) -> Result<&EfficientNetLite0, DetectError> {
         match self {
-            Self::EfficientNet(n) if tuned <= MAX_TUNED_BLOCKS => {
-                Ok(n.blocks[STRIDE16_BLOCKS - tuned..STRIDE16_BLOCKS].to_vec())
-            }
+            Self::EfficientNet(n) if tuned <= MAX_TUNED_BLOCKS => Ok(n),
             _ => Err(DetectError::InvalidConfig {
                 field: "tuned_blocks",
                 message: format!("{tuned} blocks cannot be fine-tuned on {:?}", self.kind()),

@@ -9,8 +9,6 @@ use burn::tensor::activation::{leaky_relu, relu};
 use burn::tensor::{Device, Tensor};
 use cnn_backbones::MbConvBlock;
 
-use crate::config::TUNED_INPUT_CHANNELS;
-
 /// RPN hidden width (DenseCap: a 3 × 3 conv with 256 filters).
 pub const RPN_HIDDEN: usize = 256;
 /// Hidden widths of the released recognition head (fc → 2048 → 1024).
@@ -158,8 +156,9 @@ pub struct DetectorHeads {
     pub head: RecognitionHead,
     /// The backbone's fine-tuned last blocks
     /// ([`crate::DenseCapConfig::tuned_blocks`]; empty when all is frozen),
-    /// run on the first [`crate::config::TUNED_INPUT_CHANNELS`] channels of
-    /// the cached features before the RPN and the RoI sampler.
+    /// run on the RGB channels (the first block's input,
+    /// [`crate::DenseCapConfig::tuned_input_channels`]) of the cached
+    /// features before the RPN and the RoI sampler.
     pub tuned: Vec<MbConvBlock>,
 }
 
@@ -172,12 +171,9 @@ impl DetectorHeads {
             return frozen;
         }
         let [_, c, _, _] = frozen.dims();
-        let rgb = frozen.clone().narrow(1, 0, TUNED_INPUT_CHANNELS);
+        let k = self.tuned[0].in_channels();
+        let rgb = frozen.clone().narrow(1, 0, k);
         let rgb = self.tuned.iter().fold(rgb, |x, b| b.forward(x));
-        if c == TUNED_INPUT_CHANNELS {
-            rgb
-        } else {
-            Tensor::cat(vec![rgb, frozen.narrow(1, TUNED_INPUT_CHANNELS, c - TUNED_INPUT_CHANNELS)], 1)
-        }
+        if c == k { rgb } else { Tensor::cat(vec![rgb, frozen.narrow(1, k, c - k)], 1) }
     }
 }

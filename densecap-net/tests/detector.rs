@@ -242,6 +242,20 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     let trunk: Vec<f32> = model.valid().heads.trunk(below.tensor.clone()).into_data().try_to_vec().unwrap();
     assert_eq!(whole.len(), trunk.len());
     assert!(whole.iter().zip(&trunk).all(|(a, b)| (a - b).abs() <= 1e-4 * a.abs().max(1.0)));
+    // Inside stage 4 (two blocks tuned) the frozen part stops at 112 channels; the trunk still equals the backbone.
+    let two = DenseCapConfig { tuned_blocks: 2, ..cfg.clone() };
+    let ex2 = FeatureExtractor::load(&two, &w, &device).unwrap();
+    let below2 = ex2.extract(&frames[0].rgb, None, false).unwrap();
+    assert_eq!(below2.tensor.dims()[1], 112);
+    let trunk2: Vec<f32> = DenseCap::from_pretrained(&ex2, 1, &device)
+        .unwrap()
+        .heads
+        .trunk(below2.tensor.clone())
+        .into_data()
+        .try_to_vec()
+        .unwrap();
+    assert!(whole.iter().zip(&trunk2).all(|(a, b)| (a - b).abs() <= 1e-4 * a.abs().max(1.0)));
+    assert!(DenseCap::from_pretrained(&ex2, 1, &device).unwrap().detect(&below2, &[], None, 0).is_ok());
     // The frozen features do not fit a tuned detector, nor the other way round.
     let whole_f = frozen.extract(&frames[0].rgb, None, false).unwrap();
     assert!(matches!(model.valid().detect(&whole_f, &[], None, 0), Err(DetectError::InvalidInput(_))));
