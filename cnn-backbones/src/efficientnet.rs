@@ -201,56 +201,52 @@ impl EfficientNetLite0 {
             take_conv_bn(&mut sd, spec(3, STEM_CHANNELS, 3, 2, 1), "_conv_stem.weight", "_bn0", BN_EPS, mode, device);
         let mut blocks = Vec::new();
         let mut complete = stem.is_some();
-        let mut idx = 0;
-        for &(repeats, k, stride, expand, c_in, c_out) in &STAGES {
-            for r in 0..repeats {
-                let (cin, s) = if r == 0 { (c_in, stride) } else { (c_out, 1) };
-                let mid = cin * expand;
-                let p = format!("_blocks.{idx}");
-                let expand_layer = if expand != 1 {
-                    let e = take_conv_bn(
-                        &mut sd,
-                        spec(cin, mid, 1, 1, 1),
-                        &format!("{p}._expand_conv.weight"),
-                        &format!("{p}._bn0"),
-                        BN_EPS,
-                        mode,
-                        device,
-                    );
-                    complete &= e.is_some();
-                    e
-                } else {
-                    None
-                };
-                let dw = take_conv_bn(
+        for (idx, g) in (0..).map_while(|i| block_geometry(i).map(|g| (i, g))) {
+            let BlockGeometry { c_in, c_out, kernel: k, stride: s, expand, .. } = g;
+            let mid = c_in * expand;
+            let p = format!("_blocks.{idx}");
+            let expand_layer = if expand != 1 {
+                let e = take_conv_bn(
                     &mut sd,
-                    spec(mid, mid, k, s, mid),
-                    &format!("{p}._depthwise_conv.weight"),
-                    &format!("{p}._bn1"),
+                    spec(c_in, mid, 1, 1, 1),
+                    &format!("{p}._expand_conv.weight"),
+                    &format!("{p}._bn0"),
                     BN_EPS,
                     mode,
                     device,
                 );
-                let pr = take_conv_bn(
-                    &mut sd,
-                    spec(mid, c_out, 1, 1, 1),
-                    &format!("{p}._project_conv.weight"),
-                    &format!("{p}._bn2"),
-                    BN_EPS,
-                    mode,
-                    device,
-                );
-                if let (Some(depthwise), Some(project)) = (dw, pr) {
-                    blocks.push(MbConvBlock {
-                        expand: expand_layer,
-                        depthwise,
-                        project,
-                        residual: s == 1 && cin == c_out,
-                    });
-                } else {
-                    complete = false;
-                }
-                idx += 1;
+                complete &= e.is_some();
+                e
+            } else {
+                None
+            };
+            let dw = take_conv_bn(
+                &mut sd,
+                spec(mid, mid, k, s, mid),
+                &format!("{p}._depthwise_conv.weight"),
+                &format!("{p}._bn1"),
+                BN_EPS,
+                mode,
+                device,
+            );
+            let pr = take_conv_bn(
+                &mut sd,
+                spec(mid, c_out, 1, 1, 1),
+                &format!("{p}._project_conv.weight"),
+                &format!("{p}._bn2"),
+                BN_EPS,
+                mode,
+                device,
+            );
+            if let (Some(depthwise), Some(project)) = (dw, pr) {
+                blocks.push(MbConvBlock {
+                    expand: expand_layer,
+                    depthwise,
+                    project,
+                    residual: s == 1 && c_in == c_out,
+                });
+            } else {
+                complete = false;
             }
         }
         let head =
