@@ -331,10 +331,16 @@ fn train_detector(
     let mut tc = densecap_net::TrainConfig::short(opts.detector_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    // The extractor only lends the pretrained blocks a fine-tuned detector starts from.
-    let extractor = densecap_net::FeatureExtractor::load(&setup.detector_config(), &opts.weights, &Device::default())
-        .with_context(|| weights_context(&opts.weights))?;
-    let mut detector = densecap_net::DenseCap::from_pretrained(&extractor, opts.seed, &Device::default().autodiff())?;
+    let config = setup.detector_config();
+    let device = Device::default().autodiff();
+    let mut detector = if config.tuned_blocks == 0 {
+        densecap_net::DenseCap::new_seeded(config, opts.seed, &device)?
+    } else {
+        // The extractor only lends the pretrained blocks a fine-tuned detector starts from.
+        let extractor = densecap_net::FeatureExtractor::load(&config, &opts.weights, &Device::default())
+            .with_context(|| weights_context(&opts.weights))?;
+        densecap_net::DenseCap::from_pretrained(&extractor, opts.seed, &device)?
+    };
     let total = opts.detector_epochs;
     densecap_net::train::train(
         &mut detector,
@@ -382,7 +388,16 @@ fn train_segmenter(
     let mut tc = seg_net::TrainConfig::paper(opts.segmenter_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    let mut net = seg_net::SegNet::new_seeded(setup.seg_config(), opts.seed, &Device::default().autodiff())?;
+    let config = setup.seg_config();
+    let device = Device::default().autodiff();
+    let mut net = if config.tuned_blocks == 0 {
+        seg_net::SegNet::new_seeded(config, opts.seed, &device)?
+    } else {
+        // The front only lends the pretrained blocks a fine-tuned segmenter starts from.
+        let front = seg_net::FrozenFront::load(&config, &opts.weights, &Device::default())
+            .with_context(|| weights_context(&opts.weights))?;
+        seg_net::SegNet::from_pretrained(&front, opts.seed, &device)?
+    };
     let total = opts.segmenter_epochs;
     seg_net::train::train(
         &mut net,
@@ -471,6 +486,7 @@ impl Models {
                 (m.detector.hha_concat != s.detector.hha_concat, "detector depth input"),
                 (m.detector.tuned_blocks != s.detector.tuned_blocks, "detector fine-tuned blocks"),
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),
+                (m.segmenter.tuned_blocks != s.segmenter.tuned_blocks, "segmenter fine-tuned blocks"),
             ]
             .into_iter()
             .filter_map(|(d, what)| d.then_some(what))

@@ -77,6 +77,11 @@ pub struct DetectorSetup {
 pub struct SegmenterSetup {
     /// `fast` (frozen EfficientNet-Lite0 front) or `faithful` (the published one).
     pub preset: String,
+    /// Front blocks fine-tuned with the segmenter's three layers
+    /// (`seg_net::SegNetConfig::tuned_blocks`; 0 = frozen front, the
+    /// default when the field is absent; the fast preset only).
+    #[serde(default)]
+    pub tuned_blocks: usize,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo`.
@@ -192,6 +197,11 @@ impl Setup {
         if !["fast", "faithful"].contains(&self.segmenter.preset.as_str()) {
             bail!("segmenter.preset = {:?}: expected \"fast\" or \"faithful\"", self.segmenter.preset);
         }
+        // The segmenter's own checks, its field named as the setup's.
+        match self.seg_config().validate() {
+            Err(seg_net::SegError::InvalidConfig { field, message }) => bail!("segmenter.{field}: {message}"),
+            other => other?,
+        }
         if let DepthEncoding::Raw { min_m, max_m } = self.depth_encoding
             && !(min_m.is_finite() && max_m.is_finite() && 0.0 <= min_m && min_m < max_m)
         {
@@ -226,6 +236,7 @@ impl Setup {
             _ => seg_net::SegNetConfig::fast(classes),
         };
         c.depth = self.depth_encoding.seg_input();
+        c.tuned_blocks = self.segmenter.tuned_blocks;
         c
     }
 
@@ -286,5 +297,15 @@ mod tests {
         assert_eq!(Setup::parse(&with("3"), "x.json").unwrap().detector_config().tuned_blocks, 3);
         let e = format!("{:#}", Setup::parse(&with("9"), "x.json").unwrap_err());
         assert!(e.contains("detector.tuned_blocks") && e.contains("x.json"), "{e}");
+        // The segmenter's, likewise.
+        assert_eq!(Setup::named("picking").unwrap().seg_config().tuned_blocks, 0);
+        let seg = |preset: &str, n: &str| {
+            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"{preset}\", \"tuned_blocks\": {n}"))
+        };
+        assert_eq!(Setup::parse(&seg("fast", "3"), "x.json").unwrap().seg_config().tuned_blocks, 3);
+        for bad in [seg("fast", "7"), seg("faithful", "1")] {
+            let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
+            assert!(e.contains("segmenter.tuned_blocks") && e.contains("x.json"), "{e}");
+        }
     }
 }

@@ -17,7 +17,8 @@
 //! segmentation alone is added as `pixel_f1_seg_only`, `per_object_seg_only`,
 //! `iou_seg_only`, `dataset_f1_seg_only`, `uninformed_seg_only`.
 //! Options: `--epochs N` (20), `--detector-epochs N` (30), `--preset
-//! fast|faithful|disaster`, `--depth hha|raw|none`, `--lr X`, `--no-fill`
+//! fast|faithful|disaster`, `--depth hha|raw|none`, `--tune-blocks N` (the
+//! last N front blocks fine-tuned with the head, 0–6; 0), `--lr X`, `--no-fill`
 //! (HHA of the unfilled depth), `--no-flips`, `--seed S`, `--classes FILE`
 //! (default the shared `apc2016-objects.tsv`), `--model-out DIR`, `--draw
 //! DIR`, `--weights FILE`.

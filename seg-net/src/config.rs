@@ -9,6 +9,7 @@
 //! | frozen RGB front | EfficientNet-Lite0 to stride 16, ImageNet weights; stride-8 (40 ch) + stride-16 (112 ch, upsampled) | conv 3→96 11×11 + 2× pool, conv 96→256 5×5 + 2× pool (stride 4) |
 //! | frozen depth front | the same network on HHA (152 ch) | conv 3→96 11×11 + 4× pool |
 //! | front weights | real ImageNet weights | **random (He, seeded)**: the OverFeat weights the paper used cannot be had |
+//! | fine-tuning | optionally the last 1–6 stride-16 blocks ([`SegNetConfig::tuned_blocks`]; 0 by default) | none |
 //! | trained layers | 3 × 3 (dilated 2) → 128, → 64, 3 × 3 → C, at stride 8 | 11 × 11 → 128, → 64, → C, at stride 4 |
 //! | output | bilinear to the image | nearest-neighbour to the image (as published) |
 //! | trained multiply-adds, 720 × 405 | ≈ 2 G | ≈ 120 G |
@@ -97,6 +98,15 @@ pub struct SegNetConfig {
     pub upsample: Upsample,
     /// Images whose longest side exceeds this are scaled down to it first.
     pub max_side_px: u32,
+    /// The last blocks of the EfficientNet front's stride-16 part that are
+    /// fine-tuned with the three layers (0, the default: the whole front
+    /// frozen; at most [`MAX_TUNED_BLOCKS`]; the faithful front has none).
+    /// They start from the ImageNet weights
+    /// ([`crate::SegNet::from_pretrained`]) and are shared by the RGB and
+    /// depth branches, as the frozen front is; the cache then holds the
+    /// activations entering them ([`SegNetConfig::tuned_input_channels`]).
+    #[serde(default)]
+    pub tuned_blocks: usize,
 }
 
 /// Stride of the fast front's output.
@@ -104,9 +114,18 @@ pub const FAST_STRIDE: usize = 8;
 /// Stride of the faithful front's output.
 pub const FAITHFUL_STRIDE: usize = 4;
 /// Channels of one fast branch: EfficientNet stage 2 (40) + stage 4 (112).
-pub const FAST_BRANCH_CHANNELS: usize = 40 + 112;
+pub const FAST_BRANCH_CHANNELS: usize = STRIDE8_CHANNELS + 112;
 /// Channels of the faithful RGB / depth branch.
 pub const FAITHFUL_CHANNELS: [usize; 2] = [256, 96];
+/// EfficientNet-Lite0 blocks up to the fast front's stride-8 level (stage 2's output).
+pub const STRIDE8_BLOCKS: usize = 5;
+/// EfficientNet-Lite0 blocks up to the fast front's stride-16 level (stage 4's output).
+pub const STRIDE16_BLOCKS: usize = 11;
+/// Most fine-tunable blocks: every block between the stride-8 and the
+/// stride-16 level (stages 3 and 4).
+pub const MAX_TUNED_BLOCKS: usize = STRIDE16_BLOCKS - STRIDE8_BLOCKS;
+/// Channels of the fast front's stride-8 level.
+const STRIDE8_CHANNELS: usize = 40;
 
 impl SegNetConfig {
     /// The fast default: frozen EfficientNet-Lite0 on RGB and HHA, 3 × 3
@@ -119,6 +138,7 @@ impl SegNetConfig {
             head: HeadConfig { hidden: [128, 64], kernel: 3, dilation: 2, dropout: [0.5, 0.25] },
             upsample: Upsample::Bilinear,
             max_side_px: 720,
+            tuned_blocks: 0,
         }
     }
 
@@ -131,6 +151,7 @@ impl SegNetConfig {
             head: HeadConfig { hidden: [128, 64], kernel: 11, dilation: 1, dropout: [0.5, 0.5] },
             upsample: Upsample::Nearest,
             max_side_px: 720,
+            tuned_blocks: 0,
         }
     }
 
@@ -155,12 +176,34 @@ impl SegNetConfig {
 
     /// Channels the trained layers see.
     pub fn feature_channels(&self) -> usize {
-        let branches = if self.depth.is_used() { 2 } else { 1 };
+        let branches = self.branches();
         match self.front {
             FrontKind::EfficientNetLite0 => branches * FAST_BRANCH_CHANNELS,
             FrontKind::Faithful { .. } => {
                 FAITHFUL_CHANNELS[0] + if self.depth.is_used() { FAITHFUL_CHANNELS[1] } else { 0 }
             }
+        }
+    }
+
+    /// Branches of the front: 2 with a depth branch, else 1.
+    pub fn branches(&self) -> usize {
+        if self.depth.is_used() { 2 } else { 1 }
+    }
+
+    /// Channels of the frozen features the trained part takes directly
+    /// ([`crate::FrontFeatures::tensor`]): all of [`SegNetConfig::feature_channels`]
+    /// without fine-tuned blocks, the stride-8 part of each branch with them.
+    pub fn frozen_channels(&self) -> usize {
+        if self.tuned_blocks == 0 { self.feature_channels() } else { self.branches() * STRIDE8_CHANNELS }
+    }
+
+    /// Channels entering the first fine-tuned block (per branch), or `None`
+    /// without fine-tuned blocks (or with more than there are).
+    pub fn tuned_input_channels(&self) -> Option<usize> {
+        match self.tuned_blocks {
+            0 => None,
+            t if t <= MAX_TUNED_BLOCKS => cnn_backbones::block_geometry(STRIDE16_BLOCKS - t).map(|g| g.c_in),
+            _ => None,
         }
     }
 
@@ -198,6 +241,15 @@ impl SegNetConfig {
         if self.max_side_px < 32 {
             return bad("max_side_px", format!("{} (need ≥ 32)", self.max_side_px));
         }
+        if self.tuned_blocks > 0 && self.front != FrontKind::EfficientNetLite0 {
+            return bad(
+                "tuned_blocks",
+                format!("{} (the faithful front has no pretrained blocks to tune)", self.tuned_blocks),
+            );
+        }
+        if self.tuned_blocks > MAX_TUNED_BLOCKS {
+            return bad("tuned_blocks", format!("{} (need 0 … {MAX_TUNED_BLOCKS})", self.tuned_blocks));
+        }
         if let DepthInput::RawDepth { min_m, max_m } = self.depth
             && !(min_m.is_finite() && max_m.is_finite() && 0.0 <= min_m && min_m < max_m)
         {
@@ -230,5 +282,19 @@ mod tests {
         assert!(matches!(bad.validate(), Err(SegError::InvalidConfig { field: "head.kernel", .. })));
         bad = SegNetConfig::fast(vec![]);
         assert!(matches!(bad.validate(), Err(SegError::InvalidConfig { field: "classes", .. })));
+        // Fine-tuning: stage 4 (3 blocks) starts at 80 channels, part of it at 112, stages 3–4 at 40.
+        let tuned = |t| SegNetConfig { tuned_blocks: t, ..fast.clone() };
+        assert_eq!(fast.tuned_input_channels(), None);
+        assert_eq!(fast.frozen_channels(), 304);
+        assert_eq!([1, 2, 3, 6].map(|t| tuned(t).tuned_input_channels()), [112, 112, 80, 40].map(Some));
+        assert_eq!((tuned(3).frozen_channels(), tuned(3).feature_channels()), (80, 304));
+        tuned(MAX_TUNED_BLOCKS).validate().unwrap();
+        assert!(matches!(tuned(7).validate(), Err(SegError::InvalidConfig { field: "tuned_blocks", .. })));
+        let faithful_tuned = SegNetConfig { tuned_blocks: 1, ..SegNetConfig::faithful(vec!["a".into()]) };
+        assert!(matches!(faithful_tuned.validate(), Err(SegError::InvalidConfig { field: "tuned_blocks", .. })));
+        // Older config files (no tuned_blocks) read as frozen.
+        let mut json: serde_json::Value = serde_json::to_value(&fast).unwrap();
+        json.as_object_mut().unwrap().remove("tuned_blocks");
+        assert_eq!(serde_json::from_value::<SegNetConfig>(json).unwrap(), fast);
     }
 }

@@ -4,7 +4,10 @@
 //! Nothing here is trained: on two CPU cores a backward pass through a
 //! pretrained network at full resolution costs far more than the three
 //! trained layers, so the front's output is computed once per frame (and
-//! per mirror image) and cached for training ([`crate::train`]).
+//! per mirror image) and cached for training ([`crate::train`]). A config
+//! that fine-tunes the last blocks ([`SegNetConfig::tuned_blocks`]) stops
+//! the frozen pass below them and hands over the activations entering
+//! them ([`FrontFeatures::tuned_input`]); the blocks train with the head.
 
 use std::path::Path;
 
@@ -16,10 +19,12 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, InputNormalization};
+use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, InputNormalization, MbConvBlock};
 use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 
-use crate::config::{DepthInput, FAITHFUL_CHANNELS, FrontKind, SegNetConfig};
+use crate::config::{
+    DepthInput, FAITHFUL_CHANNELS, FrontKind, MAX_TUNED_BLOCKS, STRIDE8_BLOCKS, STRIDE16_BLOCKS, SegNetConfig,
+};
 use crate::error::SegError;
 
 /// The 3-channel depth image a configuration's depth branch reads: HHA
@@ -92,8 +97,15 @@ enum Nets {
 /// Front features of one image.
 #[derive(Debug, Clone)]
 pub struct FrontFeatures {
-    /// `[1, c, h/s, w/s]` (c = [`SegNetConfig::feature_channels`], s = [`SegNetConfig::stride`]).
+    /// `[1, c, h/s, w/s]` (c = [`SegNetConfig::frozen_channels`], s =
+    /// [`SegNetConfig::stride`]): everything the trained layers see, or
+    /// with fine-tuned blocks the stride-8 part of each branch.
     pub tensor: Tensor<4>,
+    /// With fine-tuned blocks ([`SegNetConfig::tuned_blocks`]): the
+    /// activations entering them, one batch item per branch (RGB first),
+    /// `[branches, c, h/16, w/16]` (c = [`SegNetConfig::tuned_input_channels`];
+    /// stride 8 when all of stage 3 is tuned); `None` otherwise.
+    pub tuned_input: Option<Tensor<4>>,
     /// Network input size `(w, h)`.
     pub input_size: (usize, usize),
     /// Original image size `(w, h)`.
@@ -145,6 +157,24 @@ impl FrozenFront {
         &self.config
     }
 
+    /// Copies of the blocks the config fine-tunes, with their pretrained
+    /// weights: where fine-tuning starts ([`crate::SegNet::from_pretrained`]).
+    /// Empty for a config that tunes none.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`] for a config that tunes blocks of a front without them.
+    pub fn pretrained_tuned_blocks(&self) -> Result<Vec<MbConvBlock>, SegError> {
+        let t = self.config.tuned_blocks;
+        match &self.nets {
+            _ if t == 0 => Ok(Vec::new()),
+            Nets::Fast(net) if t <= MAX_TUNED_BLOCKS => Ok(net.blocks[STRIDE16_BLOCKS - t..STRIDE16_BLOCKS].to_vec()),
+            _ => Err(SegError::InvalidConfig {
+                field: "tuned_blocks",
+                message: format!("{t} blocks cannot be fine-tuned on {:?}", self.config.front),
+            }),
+        }
+    }
+
     /// The device it runs on.
     pub fn device(&self) -> &Device {
         &self.device
@@ -194,6 +224,14 @@ impl FrozenFront {
         Ok(Tensor::cat(vec![s8, s16], 1))
     }
 
+    /// With `tuned` fine-tuned blocks: stage 2's output (stride 8, 40
+    /// channels) and the activations entering the tuned blocks, `[b, c, h', w']`.
+    fn fast_split(net: &EfficientNetLite0, x: Tensor<4>, tuned: usize) -> Result<(Tensor<4>, Tensor<4>), SegError> {
+        let s8 = net.forward_blocks(x, STRIDE8_BLOCKS)?;
+        let below = net.blocks[STRIDE8_BLOCKS..STRIDE16_BLOCKS - tuned].iter().fold(s8.clone(), |x, b| b.forward(x));
+        Ok((s8, below))
+    }
+
     /// Front features of `rgb` and, with a depth branch, its 3-channel
     /// depth image `depth` ([`encode_depth`]), optionally mirrored.
     ///
@@ -223,6 +261,7 @@ impl FrozenFront {
             (true, d) => d,
             (false, _) => None,
         };
+        let mut tuned_input = None;
         let tensor = match &self.nets {
             Nets::Fast(net) => {
                 // RGB and depth image through the shared frozen weights as one batch: [b, 3, h, w].
@@ -231,9 +270,15 @@ impl FrozenFront {
                     inputs.push(self.input(d, flip)?);
                 }
                 let b = inputs.len();
-                let x = Self::fast_branch(net, Tensor::cat(inputs, 0))?; // [b, 152, h/8, w/8]
+                let x = if self.config.tuned_blocks == 0 {
+                    Self::fast_branch(net, Tensor::cat(inputs, 0))? // [b, 152, h/8, w/8]
+                } else {
+                    let (s8, below) = Self::fast_split(net, Tensor::cat(inputs, 0), self.config.tuned_blocks)?;
+                    tuned_input = Some(below); // [b, c, h/16, w/16]
+                    s8 // [b, 40, h/8, w/8]
+                };
                 let [_, c, fh, fw] = x.dims();
-                x.reshape([1, b * c, fh, fw]) // [1, 152·b, h/8, w/8]: RGB channels first
+                x.reshape([1, b * c, fh, fw]) // [1, c·b, h/8, w/8]: RGB channels first
             }
             Nets::Faithful(nets) => {
                 let (rgb_net, depth_net) = nets.as_ref();
@@ -250,6 +295,7 @@ impl FrozenFront {
         };
         Ok(FrontFeatures {
             tensor,
+            tuned_input,
             input_size: self.config.input_size(rgb.width(), rgb.height()),
             image_size: (rgb.width(), rgb.height()),
             flipped: flip,

@@ -8,9 +8,10 @@ use burn::tensor::activation::softmax;
 use burn::tensor::module::interpolate;
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
+use cnn_backbones::MbConvBlock;
 use rgbd_fusion::RgbImage;
 
-use crate::config::{SegNetConfig, Upsample};
+use crate::config::{STRIDE16_BLOCKS, SegNetConfig, Upsample};
 use crate::error::SegError;
 use crate::front::{FrontFeatures, FrozenFront};
 use crate::net::SegHead;
@@ -66,29 +67,96 @@ impl SegNet {
 
     /// [`SegNet::new`] initialised from `seed`.
     ///
+    /// A config with [`SegNetConfig::tuned_blocks`] is refused: its tuned
+    /// blocks start from the pretrained ones ([`SegNet::from_pretrained`]).
+    ///
     /// # Errors
     /// [`SegError::InvalidConfig`].
     pub fn new_seeded(config: SegNetConfig, seed: u64, device: &Device) -> Result<Self, SegError> {
+        if config.tuned_blocks > 0 {
+            return Err(SegError::InvalidConfig {
+                field: "tuned_blocks",
+                message: "fine-tuned blocks start from the pretrained ones: use SegNet::from_pretrained".into(),
+            });
+        }
+        Self::build(config, seed, Vec::new(), device)
+    }
+
+    /// A net for `front`'s config with fresh layers (from `seed`) and, when
+    /// the config fine-tunes blocks, those blocks copied from the front's
+    /// pretrained network onto `device` (the training device, usually with
+    /// autodiff, where they are made trainable).
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`].
+    pub fn from_pretrained(front: &FrozenFront, seed: u64, device: &Device) -> Result<Self, SegError> {
+        // Loaded for inference, the pretrained blocks track no gradient:
+        // `train` restores their trainable state on an autodiff device.
+        let tuned = front
+            .pretrained_tuned_blocks()?
+            .into_iter()
+            .map(|b| if device.is_autodiff() { b.to_device(device).train() } else { b.to_device(device) })
+            .collect();
+        Self::build(front.config().clone(), seed, tuned, device)
+    }
+
+    fn build(config: SegNetConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, SegError> {
         config.validate()?;
         device.seed(seed);
-        let head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
+        let mut head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
+        head.tuned = tuned;
         cnn_backbones::layers::initialize_now(&head);
         Ok(Self { config, head })
+    }
+
+    /// A net of `config` whose tuned blocks (if any) are random stand-ins
+    /// of the right shapes, for loading trained weights into.
+    fn skeleton(config: SegNetConfig, device: &Device) -> Result<Self, SegError> {
+        config.validate()?; // tuned_blocks ≤ MAX_TUNED_BLOCKS from here
+        let tuned = (STRIDE16_BLOCKS - config.tuned_blocks..STRIDE16_BLOCKS)
+            .map(|i| MbConvBlock::random(i, INIT_SEED, device))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| SegError::InvalidConfig {
+                field: "tuned_blocks",
+                message: format!("{} blocks are not in the backbone", config.tuned_blocks),
+            })?;
+        Self::build(config, INIT_SEED, tuned, device)
+    }
+
+    /// Checks front output shapes (`frozen` = [`FrontFeatures::tensor`]'s,
+    /// `tuned` = [`FrontFeatures::tuned_input`]'s) against this net.
+    pub(crate) fn check_shapes(&self, frozen: [usize; 4], tuned: Option<[usize; 4]>) -> Result<(), SegError> {
+        let mismatch = |message: String| Err(SegError::ModelMismatch { path: "<features>".into(), message });
+        if frozen[1] != self.config.frozen_channels() {
+            return mismatch(format!(
+                "features have {} channels, the net takes {}{}",
+                frozen[1],
+                self.config.frozen_channels(),
+                if self.config.tuned_blocks > 0 { " (it fine-tunes blocks of the front)" } else { "" }
+            ));
+        }
+        match (tuned, self.config.tuned_input_channels()) {
+            (None, None) => Ok(()),
+            (Some(t), Some(c)) if t[0] == self.config.branches() && t[1] == c => Ok(()),
+            (Some(t), Some(c)) => mismatch(format!(
+                "the tuned blocks' input is {:?}, the net takes {} items of {c} channels",
+                t,
+                self.config.branches()
+            )),
+            (Some(_), None) => mismatch("features for fine-tuned blocks, the net tunes none".into()),
+            (None, Some(_)) => {
+                mismatch("the net fine-tunes blocks of the front: features from its own front needed".into())
+            }
+        }
     }
 
     /// Checks that `f` came from a front of this config.
     ///
     /// # Errors
-    /// [`SegError::ModelMismatch`] for another channel count.
+    /// [`SegError::ModelMismatch`] for another channel count, or features
+    /// of a front that stops elsewhere (fine-tuned blocks or not).
     pub fn check_features(&self, f: &FrontFeatures) -> Result<(), SegError> {
-        let c = f.tensor.dims()[1];
-        if c != self.head.channels() {
-            return Err(SegError::ModelMismatch {
-                path: "<features>".into(),
-                message: format!("features have {c} channels, the net takes {}", self.head.channels()),
-            });
-        }
-        Ok(())
+        self.check_shapes(f.tensor.dims(), f.tuned_input.as_ref().map(|t| t.dims()))
     }
 
     /// Logits at the front's stride, `[1, planes, h/s, w/s]`.
@@ -97,7 +165,7 @@ impl SegNet {
     /// As [`SegNet::check_features`].
     pub fn logits(&self, f: &FrontFeatures) -> Result<Tensor<4>, SegError> {
         self.check_features(f)?;
-        Ok(self.head.forward(f.tensor.clone()))
+        Ok(self.head.forward(self.head.trunk(f.tensor.clone(), f.tuned_input.clone())))
     }
 
     /// Per-pixel class probabilities at the original image size (undoing
@@ -158,6 +226,7 @@ impl SegNet {
                 (e.head != config.head, "trained layers"),
                 (e.upsample != config.upsample, "upsampling"),
                 (e.max_side_px != config.max_side_px, "input size"),
+                (e.tuned_blocks != config.tuned_blocks, "tuned blocks"),
             ];
             let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
             if !differ.is_empty() {
@@ -167,7 +236,7 @@ impl SegNet {
                 });
             }
         }
-        let mut model = Self::new(config, device)
+        let mut model = Self::skeleton(config, device)
             .map_err(|e| SegError::ModelMismatch { path: dir.join(CONFIG_FILE), message: e.to_string() })?;
         cnn_backbones::weights::record::load_record(&mut model.head, dir.join(WEIGHTS_FILE)).map_err(|e| match e {
             cnn_backbones::WeightsError::Mismatch(m) => {

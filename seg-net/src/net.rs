@@ -1,9 +1,13 @@
-//! The three trained layers ([`SegHead`]).
+//! The three trained layers ([`SegHead`]), and the front's fine-tuned
+//! blocks when the config has them.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Dropout, DropoutConfig, Initializer, PRelu, PReluConfig, PaddingConfig2d};
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
+use cnn_backbones::MbConvBlock;
 
 use crate::config::HeadConfig;
 
@@ -25,6 +29,9 @@ pub struct SegHead {
     pub dropout1: Dropout,
     /// Dropout after the second layer.
     pub dropout2: Dropout,
+    /// The front's fine-tuned blocks, shared by the branches (empty when
+    /// the whole front is frozen).
+    pub tuned: Vec<MbConvBlock>,
 }
 
 fn conv(c_in: usize, c_out: usize, k: usize, dilation: usize, init: Initializer, device: &Device) -> Conv2d {
@@ -49,6 +56,7 @@ impl SegHead {
             classify: conv(c.hidden[1], planes, c.kernel, 1, small, device),
             dropout1: DropoutConfig::new(c.dropout[0]).init(),
             dropout2: DropoutConfig::new(c.dropout[1]).init(),
+            tuned: Vec::new(),
         }
     }
 
@@ -60,6 +68,28 @@ impl SegHead {
     /// Output planes (background + classes).
     pub fn planes(&self) -> usize {
         self.classify.weight.dims()[0]
+    }
+
+    /// The three layers' input from a front's output: `frozen` itself
+    /// without tuned blocks; with them, `tuned_input` (`[b, c, h', w']`, one
+    /// item per branch) through the blocks, resized (bilinear) to `frozen`'s
+    /// stride-8 grid and placed after each branch's stride-8 channels —
+    /// the frozen front's layout, `[1, 152·b, h/8, w/8]`. Shapes are the
+    /// caller's to check ([`crate::SegNet::check_features`]).
+    pub fn trunk(&self, frozen: Tensor<4>, tuned_input: Option<Tensor<4>>) -> Tensor<4> {
+        let Some(x) = tuned_input.filter(|_| !self.tuned.is_empty()) else {
+            return frozen;
+        };
+        let y = self.tuned.iter().fold(x, |x, b| b.forward(x)); // [b, 112, h/16, w/16]
+        let [b, _, _, _] = y.dims();
+        let [_, c, h, w] = frozen.dims();
+        let y = interpolate(
+            y,
+            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h, w]),
+        );
+        let x = Tensor::cat(vec![frozen.reshape([b, c / b, h, w]), y], 1); // [b, 152, h/8, w/8]
+        let [_, cb, _, _] = x.dims();
+        x.reshape([1, b * cb, h, w])
     }
 
     /// `features`: `[n, c, h, w]` → logits `[n, planes, h, w]`.

@@ -2,7 +2,8 @@
 //!
 //! The front is frozen, so its output is computed once per frame and per
 //! mirror image ([`FeatureCache`]); an epoch then costs only the trained
-//! layers. Per step (one image, as the released code): softmax at the
+//! layers (and the fine-tuned blocks, when the config has them: they run
+//! forward and backward on the cached activations entering them). Per step (one image, as the released code): softmax at the
 //! front's stride, resized to the label grid (the image subsampled by
 //! [`FeatureCache::loss_stride`], 2 by default) the way inference resizes
 //! it, and the negative log-likelihood weighted per class by
@@ -62,15 +63,18 @@ impl TrainConfig {
 pub struct CachedView {
     features: Arc<[f32]>,
     dims: [usize; 4],
+    /// The activations entering the fine-tuned blocks, if the net has them.
+    tuned_input: Option<(Arc<[f32]>, [usize; 4])>,
     labels: Arc<[i64]>,
     label_dims: [usize; 2],
     flipped: bool,
 }
 
 impl CachedView {
-    /// The features back on `device`.
-    fn tensor(&self, device: &Device) -> Tensor<4> {
-        Tensor::from_data(TensorData::new(self.features.to_vec(), self.dims), device)
+    /// The features (and the tuned blocks' input) back on `device`.
+    fn tensors(&self, device: &Device) -> (Tensor<4>, Option<Tensor<4>>) {
+        let tensor = |data: &Arc<[f32]>, dims| Tensor::from_data(TensorData::new(data.to_vec(), dims), device);
+        (tensor(&self.features, self.dims), self.tuned_input.as_ref().map(|(d, dims)| tensor(d, *dims)))
     }
 
     /// Whether this is the mirrored view.
@@ -148,9 +152,14 @@ impl FeatureCache {
             } else {
                 subsample(labels, self.loss_stride)
             };
+            let tuned_input = match &f.tuned_input {
+                Some(t) => Some((to_host(t)?.into(), t.dims())),
+                None => None,
+            };
             views.push(CachedView {
                 features: to_host(&f.tensor)?.into(),
                 dims: f.tensor.dims(),
+                tuned_input,
                 labels: l.into(),
                 label_dims,
                 flipped: flip,
@@ -162,7 +171,8 @@ impl FeatureCache {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.frames.iter().flatten().map(|v| v.features.len() * 4 + v.labels.len() * 8).sum()
+        let tuned = |v: &CachedView| v.tuned_input.as_ref().map_or(0, |t| t.0.len());
+        self.frames.iter().flatten().map(|v| (v.features.len() + tuned(v)) * 4 + v.labels.len() * 8).sum()
     }
 
     /// A cache of frames `frames` (indices into [`FeatureCache::frames`], in
@@ -238,7 +248,8 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
 /// The weighted NLL of one view (module doc).
 fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) -> Tensor<1> {
-    let logits = net.head.forward(view.tensor(device)); // [1, p, h/s, w/s]
+    let (frozen, tuned_input) = view.tensors(device);
+    let logits = net.head.forward(net.head.trunk(frozen, tuned_input)); // [1, p, h/s, w/s]
     let [lh, lw] = view.label_dims;
     let p = logits.dims()[1];
     // Softmax at the front's stride, resampled as inference does: [1, p, lh, lw].
@@ -316,12 +327,7 @@ pub fn train(
         let mut sum = 0f64;
         for (k, &(i, v)) in order.iter().enumerate() {
             let view = &cache.frames[i][v];
-            if view.dims[1] != net.head.channels() {
-                return Err(SegError::ModelMismatch {
-                    path: "<cache>".into(),
-                    message: format!("features have {} channels, the net takes {}", view.dims[1], net.head.channels()),
-                });
-            }
+            net.check_shapes(view.dims, view.tuned_input.as_ref().map(|t| t.1))?;
             let loss = view_loss(net, view, &weights, &device);
             let value = to_host(&loss)?.first().copied().unwrap_or(f32::NAN);
             if !value.is_finite() {
@@ -370,6 +376,7 @@ mod tests {
         let view = |labels: Vec<i64>, flipped| CachedView {
             features: Arc::from([]),
             dims: [1, 0, 0, 0],
+            tuned_input: None,
             label_dims: [1, labels.len()],
             labels: labels.into(),
             flipped,
@@ -386,6 +393,7 @@ mod tests {
         let view = |labels: Vec<i64>| CachedView {
             features: Arc::from([]),
             dims: [1, 0, 0, 0],
+            tuned_input: None,
             label_dims: [1, labels.len()],
             labels: labels.into(),
             flipped: false,

@@ -7,11 +7,11 @@
 
 use std::path::PathBuf;
 
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor};
 use seg_net::data::load_toolbox_frames;
 use seg_net::metrics::PixelEvaluator;
 use seg_net::train::train;
-use seg_net::{FeatureCache, FrozenFront, SegNet, SegNetConfig, Segmenter, TrainConfig, encode_depth};
+use seg_net::{FeatureCache, FrozenFront, SegError, SegNet, SegNetConfig, Segmenter, TrainConfig, encode_depth};
 
 fn inputs() -> Option<(PathBuf, PathBuf)> {
     let weights = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);
@@ -27,18 +27,25 @@ fn inputs() -> Option<(PathBuf, PathBuf)> {
     None
 }
 
+/// The full APC 2016 object list (first column of the shared table), which the labels index.
+fn apc_classes(data: &std::path::Path) -> Vec<String> {
+    let table = std::fs::read_to_string(data.join("apc2016-objects.tsv")).unwrap();
+    table.lines().skip(1).filter_map(|l| l.split('\t').next()).filter(|s| !s.is_empty()).map(String::from).collect()
+}
+
+/// Every value of `t`.
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().iter::<f32>().collect()
+}
+
+fn close(a: &[f32], b: &[f32]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-4 * x.abs().max(1.0))
+}
+
 #[test]
 fn three_real_frames_teach_the_fourth() {
     let Some((weights, data)) = inputs() else { return };
-    // The labels index the full APC 2016 object list (first column of the table).
-    let table = std::fs::read_to_string(data.join("apc2016-objects.tsv")).unwrap();
-    let classes: Vec<String> = table
-        .lines()
-        .skip(1)
-        .filter_map(|l| l.split('\t').next())
-        .filter(|s| !s.is_empty())
-        .map(String::from)
-        .collect();
+    let classes = apc_classes(&data);
     let bin = data.join("apc2016-shelf-bin-b");
     let config = SegNetConfig::fast(classes.clone());
     let device = Device::default();
@@ -67,4 +74,71 @@ fn three_real_frames_teach_the_fourth() {
     assert!(m.mean_f1 > 0.45, "{m:?}");
     assert!(m.per_class.values().all(|c| c.f1 > 0.2), "{m:?}");
     assert!(report.epoch_loss[9] < report.epoch_loss[0] * 0.25, "{:?}", report.epoch_loss);
+}
+
+#[test]
+fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
+    let Some((weights, data)) = inputs() else { return };
+    let device = Device::default();
+    // Half size keeps the backward pass through the blocks cheap.
+    let frozen_cfg = SegNetConfig { max_side_px: 320, ..SegNetConfig::fast(apc_classes(&data)) };
+    let cfg = SegNetConfig { tuned_blocks: 3, ..frozen_cfg.clone() };
+    // A tuned net must start from the pretrained blocks.
+    assert!(matches!(SegNet::new(cfg.clone(), &device), Err(SegError::InvalidConfig { field: "tuned_blocks", .. })));
+    let frozen = FrozenFront::load(&frozen_cfg, &weights, &device).unwrap();
+    let front = FrozenFront::load(&cfg, &weights, &device).unwrap();
+    let frames = load_toolbox_frames(data.join("apc2016-shelf-bin-b"), &frozen_cfg.classes, Some(0..2)).unwrap();
+    let hha = |i: usize| encode_depth(cfg.depth, &frames[i].depth, &frames[i].cam).unwrap();
+    let whole = frozen.extract(&frames[0].rgb, hha(0).as_ref(), false).unwrap();
+    let below = front.extract(&frames[0].rgb, hha(0).as_ref(), false).unwrap();
+    // Stride 8 of both branches, and the two branches entering stage 4 (80 channels at stride 16).
+    let [_, _, h8, w8] = whole.tensor.dims();
+    assert_eq!(below.tensor.dims(), [1, 80, h8, w8]);
+    assert_eq!(below.tuned_input.as_ref().unwrap().dims(), [2, 80, h8.div_ceil(2), w8.div_ceil(2)]);
+    // Before training, the trunk is the frozen front's output.
+    let net = SegNet::from_pretrained(&front, 1, &device.clone().autodiff()).unwrap();
+    let trunk = |n: &SegNet, f: &seg_net::FrontFeatures| values(n.head.trunk(f.tensor.clone(), f.tuned_input.clone()));
+    let whole_v = values(whole.tensor.clone());
+    assert!(close(&whole_v, &trunk(&net.valid(), &below)));
+    // Two blocks (part of stage 4) start at 112 channels; the trunk still equals the front.
+    let two = SegNetConfig { tuned_blocks: 2, ..cfg.clone() };
+    let front2 = FrozenFront::load(&two, &weights, &device).unwrap();
+    let below2 = front2.extract(&frames[0].rgb, hha(0).as_ref(), false).unwrap();
+    assert_eq!(below2.tuned_input.as_ref().unwrap().dims()[1], 112);
+    assert!(close(&whole_v, &trunk(&SegNet::from_pretrained(&front2, 1, &device).unwrap(), &below2)));
+    // Features of the frozen front do not fit a tuned net, nor the other way round.
+    let frozen_net = SegNet::new(frozen_cfg.clone(), &device).unwrap();
+    assert!(matches!(net.valid().segment(&whole), Err(SegError::ModelMismatch { .. })));
+    assert!(matches!(frozen_net.segment(&below), Err(SegError::ModelMismatch { .. })));
+    assert!(matches!(
+        SegNet::from_pretrained(&front2, 1, &device).unwrap().segment(&below),
+        Err(SegError::ModelMismatch { .. })
+    ));
+
+    let depthwise = |n: &SegNet| values(n.head.tuned[2].depthwise.conv.weight.val());
+    let before = depthwise(&net);
+    let mut cache = FeatureCache::new(cfg.planes(), 2);
+    for (i, f) in frames.iter().enumerate() {
+        cache.add(&front, &f.rgb, hha(i).as_ref(), &f.labels, true).unwrap();
+    }
+    let mut net = net;
+    let report = train(&mut net, &cache, &TrainConfig::paper(3), None, |_| {}).unwrap();
+    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
+    let after = depthwise(&net);
+    assert!(before.iter().zip(&after).any(|(a, b)| a != b), "the tuned blocks did not train");
+
+    let net = net.valid();
+    let dir = std::env::temp_dir().join(format!("seg-net-tuned-{}", std::process::id()));
+    net.save(&dir).unwrap();
+    let loaded = SegNet::load(&dir, Some(&cfg), &device).unwrap();
+    assert_eq!(depthwise(&loaded), after);
+    assert_eq!(net.segment(&below).unwrap(), loaded.segment(&below).unwrap());
+    // The whole segmenter runs from images.
+    let seg = Segmenter::new(front, &loaded).unwrap();
+    let scores = seg.segment(&frames[1].rgb, hha(1).as_ref()).unwrap();
+    assert_eq!((scores.width(), scores.height()), (frames[1].rgb.width(), frames[1].rgb.height()));
+    // A fine-tuned model is not the frozen one asked for.
+    let e = SegNet::load(&dir, Some(&frozen_cfg), &device).unwrap_err();
+    assert!(matches!(&e, SegError::ModelMismatch { message, .. } if message.contains("tuned blocks")), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -27,6 +27,8 @@ pub struct Options {
     pub preset: String,
     /// `hha`, `raw` or `none` (overrides the preset's).
     pub depth: Option<String>,
+    /// Front blocks fine-tuned with the head (`SegNetConfig::tuned_blocks`).
+    pub tune_blocks: usize,
     pub with_detector: bool,
     pub no_fill: bool,
     pub lr: Option<f64>,
@@ -46,6 +48,7 @@ impl Options {
             flips: true,
             preset: "fast".into(),
             depth: None,
+            tune_blocks: 0,
             with_detector: false,
             no_fill: false,
             lr: None,
@@ -64,6 +67,7 @@ impl Options {
                 "--seed" => o.seed = v()?.parse()?,
                 "--preset" => o.preset = v()?,
                 "--depth" => o.depth = Some(v()?),
+                "--tune-blocks" => o.tune_blocks = v()?.parse()?,
                 "--lr" => o.lr = Some(v()?.parse()?),
                 "--weights" => o.weights = Some(v()?.into()),
                 "--model-out" => o.model_out = Some(v()?.into()),
@@ -95,6 +99,7 @@ impl Options {
                 d => bail!("--depth {d}: expected hha, raw or none"),
             };
         }
+        c.tuned_blocks = self.tune_blocks;
         Ok(c)
     }
 
@@ -238,7 +243,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     if let Some(lr) = o.lr {
         tc.lr = lr;
     }
-    let mut net = SegNet::new(config.clone(), &device.clone().autodiff())?;
+    let mut net = SegNet::from_pretrained(&front, seg_net::model::INIT_SEED, &device.clone().autodiff())?;
     let report = seg_net::train::train(&mut net, &cache, &tc, None, |p| {
         if !o.json && p.step == p.steps {
             eprintln!("epoch {} loss {:.4}", p.epoch, p.loss);
