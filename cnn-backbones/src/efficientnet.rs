@@ -73,6 +73,14 @@ impl MbConvBlock {
         }
     }
 
+    /// The block moved to `device` to be fine-tuned there: on an autodiff
+    /// device its parameters are made trainable (a block loaded for
+    /// inference tracks no gradient, so without this nothing in it learns).
+    pub fn for_training(self, device: &Device) -> Self {
+        let block = self.to_device(device);
+        if device.is_autodiff() { block.train() } else { block }
+    }
+
     /// A randomly initialised block of the `index`-th block's geometry
     /// ([`block_geometry`]; He-normal weights, zero biases, BatchNorm folded
     /// away), or `None` past the last block. A skeleton to load trained

@@ -83,13 +83,7 @@ impl DenseCap {
     /// # Errors
     /// [`DetectError::InvalidConfig`].
     pub fn from_pretrained(extractor: &FeatureExtractor, seed: u64, device: &Device) -> Result<Self, DetectError> {
-        // Loaded for inference, the pretrained blocks track no gradient:
-        // `train` restores their trainable state on an autodiff device.
-        let tuned = extractor
-            .pretrained_tuned_blocks()?
-            .into_iter()
-            .map(|b| if device.is_autodiff() { b.to_device(device).train() } else { b.to_device(device) })
-            .collect();
+        let tuned = extractor.pretrained_tuned_blocks()?.into_iter().map(|b| b.for_training(device)).collect();
         Self::build(extractor.config().clone(), seed, tuned, device)
     }
 

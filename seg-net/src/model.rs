@@ -90,13 +90,7 @@ impl SegNet {
     /// # Errors
     /// [`SegError::InvalidConfig`].
     pub fn from_pretrained(front: &FrozenFront, seed: u64, device: &Device) -> Result<Self, SegError> {
-        // Loaded for inference, the pretrained blocks track no gradient:
-        // `train` restores their trainable state on an autodiff device.
-        let tuned = front
-            .pretrained_tuned_blocks()?
-            .into_iter()
-            .map(|b| if device.is_autodiff() { b.to_device(device).train() } else { b.to_device(device) })
-            .collect();
+        let tuned = front.pretrained_tuned_blocks()?.into_iter().map(|b| b.for_training(device)).collect();
         Self::build(front.config().clone(), seed, tuned, device)
     }
 
