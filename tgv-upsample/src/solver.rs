@@ -14,6 +14,9 @@ pub(crate) struct Solver {
     alpha1: f32,
     lambda: f32,
     step_update: bool,
+    /// Bounds of `u` (normalised depth): `[0, 1]` = the data's range
+    /// ([`TgvParams::clamp_to_data_range`]), or unbounded.
+    u_range: (f32, f32),
     t: Tensor,
     /// λ·w per pixel and λ·w·D per pixel.
     lw: Vec<f32>,
@@ -76,6 +79,7 @@ impl Solver {
             alpha1: a1,
             lambda: params.lambda,
             step_update: params.step_update,
+            u_range: if params.clamp_to_data_range { (0.0, 1.0) } else { (f32::NEG_INFINITY, f32::INFINITY) },
             t,
             lw,
             lwd,
@@ -167,7 +171,8 @@ impl Solver {
     /// Primal step; returns the mean absolute change of u.
     fn primal_step(&mut self, tau: f32, theta: f32) -> f32 {
         let (w, h) = (self.w, self.h);
-        let k = PrimalCoef { a1: self.alpha1, a0: self.alpha0, tau, theta };
+        let (lo, hi) = self.u_range;
+        let k = PrimalCoef { a1: self.alpha1, a0: self.alpha0, tau, theta, lo, hi };
         let (tp1, tp2, q1, q2, q3, q4) = (&self.tp1, &self.tp2, &self.q1, &self.q2, &self.q3, &self.q4);
         let (lw, lwd) = (&self.lw, &self.lwd);
         let (ieu, iev1, iev2) = (&self.inv_eta_u, &self.inv_eta_v1, &self.inv_eta_v2);
@@ -358,6 +363,10 @@ struct PrimalCoef {
     a0: f32,
     tau: f32,
     theta: f32,
+    /// Bounds of `u`: the data prox is followed by the projection onto
+    /// `[lo, hi]` (the prox of data term + box indicator, both separable).
+    lo: f32,
+    hi: f32,
 }
 
 /// One row of the primal inputs. `*c` / `*u` are the y-component fields on
@@ -436,6 +445,15 @@ fn primal_px(k: &PrimalCoef, i: &PrimalIn<'_>, o: &mut PrimalOut<'_>, x: usize, 
     let tu = k.tau * i.ieu[x];
     let u_old = o.u[x];
     let un = (u_old + tu * (k.a1 * div_tp + i.lwd[x])) / (1.0 + tu * i.lw[x]);
+    // Plain comparisons (not f32::max/min, whose NaN rules cost extra
+    // instructions in this loop); u is finite here.
+    let un = if un < k.lo {
+        k.lo
+    } else if un > k.hi {
+        k.hi
+    } else {
+        un
+    };
     o.u[x] = un;
     o.ub[x] = un + k.theta * (un - u_old);
     let (v1o, v2o) = (o.v1[x], o.v2[x]);

@@ -19,7 +19,9 @@
 //! initialised from the one below through a joint-bilateral 2× upsampling
 //! on the guide, [`TgvParams::level_guide_sigma`]; the coarsest from a
 //! push-pull fill) instead of from the sparse data, so far fewer
-//! full-resolution iterations reach the same energy. Colour guides
+//! full-resolution iterations reach the same energy. By default `u` is
+//! kept within the range of the data ([`TgvParams::clamp_to_data_range`]),
+//! a box constraint the reference does not have. Colour guides
 //! ([`tgv_upsample_multichannel`]) steer the tensor through the colour
 //! structure tensor. [`TgvReport::energy`] is `E(u, v)`
 //! above, evaluated on the normalised depth.
@@ -79,6 +81,16 @@ pub struct TgvParams {
     /// `τ = σ = 1` with over-relaxation 1 (plain preconditioned
     /// primal–dual, which converges for any weights).
     pub step_update: bool,
+    /// Keep the depth within the range of the known data (`[min, max]` of
+    /// the depth where the weight is positive): the box constraint is
+    /// projected on in every primal step, so the result is the minimiser of
+    /// `E` over depths in that range. TGV's second-order term extrapolates
+    /// slopes into holes; next to steep, noisy data that can overshoot far
+    /// beyond anything measured (negative depth, seen on random input), and
+    /// a depth outside the measured range cannot be checked against
+    /// anything. `false` is Ferstl's unconstrained problem, for
+    /// extrapolating a surface beyond the nearest or farthest measurement.
+    pub clamp_to_data_range: bool,
 }
 
 impl Default for TgvParams {
@@ -98,6 +110,7 @@ impl Default for TgvParams {
             sparse_start: false,
             energy_every: 0,
             step_update: true,
+            clamp_to_data_range: true,
         }
     }
 }

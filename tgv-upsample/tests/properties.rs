@@ -1,6 +1,8 @@
 //! Property tests: guided TGV upsampling and the push–pull fill on random
-//! valid inputs never panic, never return NaN, and (TGV) stay near the
-//! range of the known data.
+//! valid inputs never panic, never return NaN, and stay within the range
+//! of the known data (TGV: its default box constraint; unconstrained, its
+//! second-order term overshoots next to steep random data, by 2 m below
+//! the smallest depth on a case proptest found).
 
 use proptest::prelude::*;
 use tgv_upsample::init::push_pull_fill;
@@ -39,7 +41,8 @@ proptest! {
         prop_assert!(report.iterations <= params.max_iterations);
         let known = data.as_slice().iter().zip(weight.as_slice()).filter(|(_, w)| **w > 0.0).map(|(d, _)| *d);
         let (lo, hi) = known.fold((f32::MAX, f32::MIN), |(lo, hi), d| (lo.min(d), hi.max(d)));
-        let slack = 0.25 * (hi - lo) + 1e-3;
+        // Only the rounding of mapping [0, 1] back to [lo, hi].
+        let slack = 1e-5 * hi.abs().max(1.0);
         for &v in out.as_slice() {
             prop_assert!(v.is_finite() && v >= lo - slack && v <= hi + slack, "{v} outside [{lo}, {hi}] ± {slack}");
         }

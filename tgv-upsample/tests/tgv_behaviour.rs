@@ -41,6 +41,25 @@ fn planar_depth_with_holes_is_filled_exactly() {
 }
 
 #[test]
+fn slopes_extrapolate_past_the_data_only_when_unconstrained() {
+    // A ramp known left of x = 40 only: Ferstl's unconstrained problem
+    // continues it (zero energy), the default stops it at the largest
+    // measured depth.
+    let (w, h) = (64, 48);
+    let truth = Plane::from_fn(w, h, |x, _| 0.8 + 0.004 * x as f32);
+    let weight = Plane::from_fn(w, h, |x, _| if x < 40 { 1.0 } else { 0.0 });
+    let guide = Plane::filled(w, h, 0.5);
+    let free = TgvParams { clamp_to_data_range: false, ..converged() };
+    let (u, _) = tgv_upsample(&truth, &weight, &guide, &free).unwrap();
+    assert!((u.at(60, 24) - 1.04).abs() < 5e-3, "unconstrained: {}", u.at(60, 24));
+    let (u, _) = tgv_upsample(&truth, &weight, &guide, &converged()).unwrap();
+    let top = 0.8 + 0.004 * 39.0;
+    assert!(u.as_slice().iter().all(|&v| (0.8 - 1e-5..=top + 1e-5).contains(&v)), "outside the data range");
+    assert!((u.at(60, 24) - top).abs() < 1e-3, "constrained: {}", u.at(60, 24));
+    assert!((u.at(20, 24) - truth.at(20, 24)).abs() < 1e-3);
+}
+
+#[test]
 fn step_edge_aligned_with_guide_stays_sharp() {
     let (w, h) = (80, 40);
     let edge = 40;
