@@ -1,8 +1,8 @@
 //! Property tests: guided TGV upsampling and the push–pull fill on random
 //! valid inputs never panic, never return NaN, and stay within the range
 //! of the known data (TGV: its default box constraint; unconstrained, its
-//! second-order term overshoots next to steep random data, by 2 m below
-//! the smallest depth on a case proptest found).
+//! second-order term overshoots next to steep random data: −1.96 m,
+//! 2.16 m below the smallest depth, on a case proptest found).
 
 use proptest::prelude::*;
 use tgv_upsample::init::push_pull_fill;
