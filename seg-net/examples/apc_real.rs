@@ -21,7 +21,11 @@
 //! last N front blocks fine-tuned with the head, 0–6; 0), `--lr X`, `--no-fill`
 //! (HHA of the unfilled depth), `--no-flips`, `--seed S`, `--classes FILE`
 //! (default the shared `apc2016-objects.tsv`), `--model-out DIR`, `--draw
-//! DIR`, `--weights FILE`.
+//! DIR`, `--weights FILE`; `--load-model DIR` evaluates a saved segmenter
+//! (its config must equal the one the flags ask for) instead of training
+//! one, and `--detector-model DIR` (implies `--with-detector`) combines with
+//! a saved densecap-net model (colour only, this data set's classes, e.g.
+//! from its `scene_sim_eval --model-out`) instead of training one.
 
 mod common;
 

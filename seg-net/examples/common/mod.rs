@@ -34,6 +34,10 @@ pub struct Options {
     pub lr: Option<f64>,
     pub weights: Option<PathBuf>,
     pub model_out: Option<PathBuf>,
+    /// A trained segmenter to evaluate instead of training one.
+    pub load_model: Option<PathBuf>,
+    /// A trained densecap-net model to combine with instead of training one.
+    pub detector_model: Option<PathBuf>,
     pub draw: Option<PathBuf>,
     pub json: bool,
 }
@@ -54,6 +58,8 @@ impl Options {
             lr: None,
             weights: None,
             model_out: None,
+            load_model: None,
+            detector_model: None,
             draw: None,
             json: false,
         };
@@ -71,6 +77,11 @@ impl Options {
                 "--lr" => o.lr = Some(v()?.parse()?),
                 "--weights" => o.weights = Some(v()?.into()),
                 "--model-out" => o.model_out = Some(v()?.into()),
+                "--load-model" => o.load_model = Some(v()?.into()),
+                "--detector-model" => {
+                    o.detector_model = Some(v()?.into());
+                    o.with_detector = true;
+                }
                 "--draw" => o.draw = Some(v()?.into()),
                 "--with-detector" => o.with_detector = true,
                 "--no-fill" => o.no_fill = true,
@@ -164,10 +175,11 @@ struct FrameDetections {
     summary: Value,
 }
 
-/// densecap-net's informed and uninformed detections per test frame,
-/// trained on the training sources (the detector's own loader and defaults).
+/// densecap-net's informed and uninformed detections per test frame, from
+/// the model of `--detector-model` or trained on the training sources (the
+/// detector's own loader and defaults).
 fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]) -> Result<FrameDetections> {
-    use densecap_net::eval::{Classifier, cache_frames, evaluate, external_proposals};
+    use densecap_net::eval::{Classifier, evaluate, external_proposals};
     let load = |sources: &[Source]| -> Result<Vec<densecap_net::data::LabelledFrame>> {
         let mut out = Vec::new();
         for (dir, range) in sources {
@@ -175,22 +187,38 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
         }
         Ok(out)
     };
-    let (train_set, test_set) = (load(train)?, load(test)?);
+    let test_set = load(test)?;
     let start = Instant::now();
-    let config = densecap_net::DenseCapConfig::fast(classes.to_vec());
     let device = Device::default();
-    let extractor = densecap_net::FeatureExtractor::load(&config, &o.weights(), &device)?;
-    let cache = cache_frames(&extractor, &train_set, o.flips, |_, _| {})?;
-    let mut tc = densecap_net::TrainConfig::short(o.detector_epochs);
-    tc.seed = o.seed;
-    tc.flips = o.flips;
-    let mut model = densecap_net::DenseCap::new(config, &device.clone().autodiff())?;
-    densecap_net::train::train(&mut model, &cache, &tc, None, |p| {
-        if !o.json && p.step == p.steps {
-            eprintln!("detector epoch {} loss {:.4}", p.epoch, p.loss);
+    let (extractor, model, epochs) = match &o.detector_model {
+        Some(dir) => {
+            let model = densecap_net::DenseCap::load(dir, None, &device)
+                .with_context(|| format!("loading the detector model {}", dir.display()))?;
+            if model.config.classes != classes {
+                bail!("the detector model {} was trained for other classes than this data set's", dir.display());
+            }
+            if model.config.depth.needs_hha() {
+                bail!("the detector model {} takes HHA; this example feeds it colour only", dir.display());
+            }
+            let extractor = densecap_net::FeatureExtractor::load(&model.config, &o.weights(), &device)?;
+            (extractor, model, None)
         }
-    })?;
-    let model = model.valid();
+        None => {
+            let config = densecap_net::DenseCapConfig::fast(classes.to_vec());
+            let extractor = densecap_net::FeatureExtractor::load(&config, &o.weights(), &device)?;
+            let cache = densecap_net::eval::cache_frames(&extractor, &load(train)?, o.flips, |_, _| {})?;
+            let mut tc = densecap_net::TrainConfig::short(o.detector_epochs);
+            tc.seed = o.seed;
+            tc.flips = o.flips;
+            let mut model = densecap_net::DenseCap::new(config, &device.clone().autodiff())?;
+            densecap_net::train::train(&mut model, &cache, &tc, None, |p| {
+                if !o.json && p.step == p.steps {
+                    eprintln!("detector epoch {} loss {:.4}", p.epoch, p.loss);
+                }
+            })?;
+            (extractor, model.valid(), Some(o.detector_epochs))
+        }
+    };
     let train_s = start.elapsed().as_secs_f64();
     let r = evaluate(&extractor, &model, &test_set, Classifier::Softmax, external_proposals)?;
     let convert = |dets: &[densecap_net::Detection]| -> Vec<Vec<Detection>> {
@@ -206,7 +234,8 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
         per
     };
     let summary = json!({"informed_map": r.informed_map, "uninformed_map": r.uninformed_map, "f1": r.f1,
-                         "train_s": train_s, "epochs": o.detector_epochs});
+                         "train_s": train_s, "epochs": epochs, "model": o.detector_model,
+                         "tuned_blocks": model.config.tuned_blocks});
     Ok(FrameDetections { informed: convert(&r.informed_detections), uninformed: convert(&r.detections), summary })
 }
 
@@ -215,23 +244,25 @@ fn metrics_json(m: &PixelMetrics, classes: &[String]) -> Value {
     json!({"pixel_f1": m.mean_f1, "per_object": per, "iou": m.mean_iou, "dataset_f1": m.mean_dataset_f1})
 }
 
-/// Trains on `train`, scores on `test`, returns the JSON report.
-pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source]) -> Result<Value> {
-    let config = o.config(classes.clone())?;
+/// What training took.
+struct Trained {
+    report: seg_net::train::TrainReport,
+    train_s: f64,
+    cache_s: f64,
+}
+
+/// Caches the frozen front's features of `train_set` and trains a segmenter on them.
+fn train_net(
+    o: &Options,
+    front: &FrozenFront,
+    config: &SegNetConfig,
+    train_set: &[Frame],
+) -> Result<(SegNet, Trained)> {
     let device = Device::default();
-    let start = Instant::now();
-    let front = FrozenFront::load(&config, &o.weights(), &device)
-        .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", o.weights().display()))?;
-    let train_set = load(o, train, &classes, &config)?;
-    let test_set = load(o, test, &classes, &config)?;
-    if train_set.is_empty() || test_set.is_empty() {
-        bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
-    }
-    let load_s = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let mut cache = FeatureCache::new(config.planes(), 2);
     for (i, f) in train_set.iter().enumerate() {
-        cache.add(&front, &f.seg.rgb, f.depth_image.as_ref(), &f.seg.labels, o.flips)?;
+        cache.add(front, &f.seg.rgb, f.depth_image.as_ref(), &f.seg.labels, o.flips)?;
         if !o.json && i % 50 == 0 {
             eprintln!("features {i}/{}", train_set.len());
         }
@@ -243,18 +274,44 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     if let Some(lr) = o.lr {
         tc.lr = lr;
     }
-    let mut net = SegNet::from_pretrained(&front, seg_net::model::INIT_SEED, &device.clone().autodiff())?;
+    let mut net = SegNet::from_pretrained(front, seg_net::model::INIT_SEED, &device.clone().autodiff())?;
     let report = seg_net::train::train(&mut net, &cache, &tc, None, |p| {
         if !o.json && p.step == p.steps {
             eprintln!("epoch {} loss {:.4}", p.epoch, p.loss);
         }
     })?;
     let train_s = start.elapsed().as_secs_f64();
-    let net = net.valid();
+    Ok((net.valid(), Trained { report, train_s, cache_s }))
+}
+
+/// Trains on `train`, scores on `test`, returns the JSON report.
+pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source]) -> Result<Value> {
+    let config = o.config(classes.clone())?;
+    let device = Device::default();
+    let start = Instant::now();
+    let front = FrozenFront::load(&config, &o.weights(), &device)
+        .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", o.weights().display()))?;
+    // A loaded model needs no training frames.
+    let train_set = if o.load_model.is_none() { load(o, train, &classes, &config)? } else { Vec::new() };
+    let test_set = load(o, test, &classes, &config)?;
+    if (o.load_model.is_none() && train_set.is_empty()) || test_set.is_empty() {
+        bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
+    }
+    let load_s = start.elapsed().as_secs_f64();
+    let (net, trained) = match &o.load_model {
+        Some(dir) => {
+            let net = SegNet::load(dir, Some(&config), &device)
+                .with_context(|| format!("loading the segmenter model {}", dir.display()))?;
+            (net, None)
+        }
+        None => {
+            let (net, trained) = train_net(o, &front, &config, &train_set)?;
+            (net, Some(trained))
+        }
+    };
     if let Some(dir) = &o.model_out {
         net.save(dir)?;
     }
-    drop(cache);
     let dets = if o.with_detector { Some(detections(o, &classes, train, test)?) } else { None };
     let rules =
         [("paper", CombineRule::PAPER), ("released", CombineRule::Released), ("competition", CombineRule::COMPETITION)];
@@ -286,15 +343,21 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     times.sort_by(f64::total_cmp);
     let seg_informed = informed.finish();
     let mut out = metrics_json(&seg_informed, &classes);
-    out["train_frames"] = json!(train_set.len());
+    out["train_frames"] = if trained.is_some() { json!(train_set.len()) } else { Value::Null };
     out["test_frames"] = json!(test_set.len());
-    out["train_s"] = json!(train_s);
     out["ms_per_image"] = json!(times[times.len() / 2]);
     out["uninformed"] = metrics_json(&uninformed.finish(), &classes);
-    out["epochs"] = json!(o.epochs);
-    out["epoch_s"] = json!(report.epoch_seconds.iter().sum::<f64>() / report.epoch_seconds.len().max(1) as f64);
-    out["final_loss"] = json!(report.epoch_loss.last());
-    out["feature_cache_s"] = json!(cache_s);
+    match &trained {
+        Some(t) => {
+            out["train_s"] = json!(t.train_s);
+            out["epochs"] = json!(o.epochs);
+            out["epoch_s"] =
+                json!(t.report.epoch_seconds.iter().sum::<f64>() / t.report.epoch_seconds.len().max(1) as f64);
+            out["final_loss"] = json!(t.report.epoch_loss.last());
+            out["feature_cache_s"] = json!(t.cache_s);
+        }
+        None => out["model"] = json!(o.load_model),
+    }
     out["load_s"] = json!(load_s);
     out["config"] = serde_json::to_value(&config)?;
     out["config"]["classes"] = json!(config.classes.len());
