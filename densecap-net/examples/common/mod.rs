@@ -231,6 +231,7 @@ pub fn run(
         "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
+    out["diagnosis"] = diagnose(test_set, &softmax, &classes);
     if o.all_rows {
         let mut rows = vec![row("softmax", &softmax)];
         let params = SvmParams::default();
@@ -256,6 +257,34 @@ pub fn run(
         out["svm_samples"] = json!(samples.len());
     }
     Ok(out)
+}
+
+/// Where the uninformed detections go wrong: of the test objects, the share
+/// that some detection of any class covers at IoU >= 0.5 (`found_any_class`),
+/// and of those, the share whose best-scoring covering detection has the
+/// right class (`right_class_of_found`); plus the informed AP per class.
+fn diagnose(test_set: &[LabelledFrame], r: &EvalResult, classes: &[String]) -> Value {
+    let (mut objects, mut found, mut right) = (0usize, 0usize, 0usize);
+    for f in test_set {
+        let dets: Vec<_> = r.detections.iter().filter(|d| d.image_id == f.image_id).collect();
+        for g in f.ground_truth() {
+            objects += 1;
+            let best = dets.iter().filter(|d| d.bbox.iou(&g.bbox) >= 0.5).max_by(|a, b| a.score.total_cmp(&b.score));
+            if let Some(d) = best {
+                found += 1;
+                right += usize::from(d.class == g.class);
+            }
+        }
+    }
+    let share = |a: usize, b: usize| if b == 0 { None } else { Some(a as f64 / b as f64) };
+    let per_class: serde_json::Map<String, Value> = r
+        .informed_ap_per_class
+        .iter()
+        .enumerate()
+        .filter_map(|(k, ap)| ap.map(|ap| (classes[k].clone(), json!(ap))))
+        .collect();
+    json!({"test_objects": objects, "found_any_class": share(found, objects),
+           "right_class_of_found": share(right, found), "informed_ap_per_class": per_class})
 }
 
 fn write_coco(dir: &Path, test_set: &[LabelledFrame], classes: &[String], r: &EvalResult) -> Result<()> {
