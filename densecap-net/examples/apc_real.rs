@@ -9,9 +9,11 @@
 //! ```
 //! Prints `{"train_frames", "test_frames", "informed_map", "uninformed_map",
 //! "f1", "coco_ap50", "train_s", "ms_per_image", "diagnosis", …}`
-//! (`diagnosis`: the share of test objects some detection of any class covers
-//! at IoU ≥ 0.5, the share of those whose best-scoring covering detection has
-//! the right class, the informed AP per class). Options: `--epochs N` (30),
+//! (`diagnosis`: the share of test objects some box the head saw, RPN plus
+//! external proposals, overlaps at IoU ≥ 0.5 and ≥ 0.7 (`proposal_recall_50`,
+//! `_70`), the share some detection of any class covers at IoU ≥ 0.5, the
+//! share of those whose best-scoring covering detection has the right class,
+//! the informed AP per class). Options: `--epochs N` (30),
 //! `--classes FILE` (default the shared `apc2016-objects.tsv`), `--coco-out
 //! DIR` (`gt.json`, `dets.json` for pycocotools), `--model-out DIR`,
 //! `--load-model DIR` (evaluate a saved model; the flags must ask for its

@@ -92,6 +92,10 @@ fn overfits_a_few_frames_and_round_trips_the_model() {
     let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
     assert!(r.uninformed_map > 0.95, "overfit mAP {} (informed {})", r.uninformed_map, r.informed_map);
     assert!(r.f1 > 0.8, "overfit F1 {}", r.f1);
+    // The boxes the head saw cover every object (in image pixels, as the ground truth).
+    let [recall_50, recall_70] = r.proposal_recall.unwrap();
+    assert_eq!(recall_50, 1.0, "proposal recall {:?}", r.proposal_recall);
+    assert!(recall_70 <= recall_50 && recall_70 > 0.5, "proposal recall {:?}", r.proposal_recall);
 
     // The model directory round trip gives the same detections.
     let dir = std::env::temp_dir().join(format!("densecap-test-{}", std::process::id()));

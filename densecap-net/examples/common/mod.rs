@@ -283,7 +283,9 @@ fn diagnose(test_set: &[LabelledFrame], r: &EvalResult, classes: &[String]) -> V
         .enumerate()
         .filter_map(|(k, ap)| ap.map(|ap| (classes[k].clone(), json!(ap))))
         .collect();
-    json!({"test_objects": objects, "found_any_class": share(found, objects),
+    let recall = |i: usize| r.proposal_recall.map(|p| p[i]);
+    json!({"test_objects": objects, "proposal_recall_50": recall(0), "proposal_recall_70": recall(1),
+           "found_any_class": share(found, objects),
            "right_class_of_found": share(right, found), "informed_ap_per_class": per_class})
 }
 
