@@ -19,7 +19,9 @@
 //! `--load-model DIR` (evaluate a saved model; the flags must ask for its
 //! configuration), `--tune-blocks N`, `--weights FILE`, `--hha-concat`,
 //! `--hha-cnn`, `--external-proposals`, `--all-rows` (also plain / tailored
-//! SVM and external proposals), `--no-flips`, `--seed S`.
+//! SVM and external proposals), `--no-flips`, `--seed S`, `--kmeans-anchors`
+//! (anchors fitted to the training boxes), `--tied-positives`
+//! (`TrainConfig::rpn_tied_positives`).
 
 mod common;
 

@@ -6,7 +6,8 @@
 //!
 //! Per image and step (one image per batch, as DenseCap):
 //! - **RPN**: anchors with IoU > 0.7 to a ground-truth box (and each
-//!   box's best anchor) are positive, below 0.3 negative; 256 are sampled,
+//!   box's best anchor, or with [`TrainConfig::rpn_tied_positives`] every
+//!   anchor tied with it) are positive, below 0.3 negative; 256 are sampled,
 //!   at most half positive. Losses: logistic objectness (weight 0.1, "mid
 //!   objectness") and smooth-L1 box regression on the positives (0.05).
 //! - **Recognition**: the RPN's current proposals (NMS 0.7, best 300) plus
@@ -93,6 +94,12 @@ pub struct TrainConfig {
     pub rpn_positive_iou: f32,
     /// Anchor IoU below which an anchor is negative (0.3).
     pub rpn_negative_iou: f32,
+    /// Each ground truth's best anchor is positive whatever its IoU;
+    /// `true` makes every anchor tied with it positive too (Faster R-CNN's
+    /// rule: a box smaller than the anchors lies inside several of one
+    /// shape, all with the same IoU), `false` only one (DenseCap's).
+    #[serde(default)]
+    pub rpn_tied_positives: bool,
     /// Regions sampled for the recognition head per image.
     pub head_samples: usize,
     /// Largest positive share of them.
@@ -120,6 +127,7 @@ impl TrainConfig {
             rpn_positive_fraction: 0.5,
             rpn_positive_iou: 0.7,
             rpn_negative_iou: 0.3,
+            rpn_tied_positives: false,
             head_samples: 64,
             head_positive_fraction: 0.25,
             head_positive_iou: 0.5,
@@ -370,6 +378,27 @@ fn best_match(boxes: &[BoxXyxy], gt: &[BoxXyxy]) -> Vec<(usize, f32)> {
         .collect()
 }
 
+/// The RPN's anchor labels: each anchor's ground truth and IoU, the
+/// positive anchors (IoU above `rpn_positive_iou`, and each ground truth's
+/// best anchor, or all anchors tied with it), the negative ones.
+fn rpn_labels(anchors: &[BoxXyxy], gt: &[BoxXyxy], tc: &TrainConfig) -> (Vec<(usize, f32)>, Vec<usize>, Vec<usize>) {
+    let mut matches = best_match(anchors, gt);
+    let mut forced = vec![false; anchors.len()];
+    for (g, gb) in gt.iter().enumerate() {
+        let ious: Vec<f32> = anchors.iter().map(|a| a.iou(gb)).collect();
+        let Some(best) = (0..anchors.len()).max_by(|&a, &b| ious[a].total_cmp(&ious[b])) else { continue };
+        let tied =
+            |a: usize| a == best || (tc.rpn_tied_positives && ious[a] > 0.0 && ious[a] >= ious[best] * (1.0 - 1e-5));
+        for a in (0..anchors.len()).filter(|&a| tied(a)) {
+            forced[a] = true;
+            matches[a] = (g, ious[a]);
+        }
+    }
+    let pos = (0..anchors.len()).filter(|&a| forced[a] || matches[a].1 > tc.rpn_positive_iou).collect();
+    let neg = (0..anchors.len()).filter(|&a| !forced[a] && matches[a].1 < tc.rpn_negative_iou).collect();
+    (matches, pos, neg)
+}
+
 /// Up to `n` indices: at most `n · fraction` from `pos`, the rest from `neg`.
 fn sample(
     mut pos: Vec<usize>,
@@ -436,18 +465,7 @@ fn image_loss(
     let anchors = model.anchor_grid(fw, fh).boxes();
     let trunk = model.heads.trunk(features.tensor.clone());
     let out = model.heads.rpn.forward(trunk.clone());
-    let mut matches = best_match(&anchors, &gt);
-    let mut forced = vec![false; anchors.len()];
-    // Each ground truth's best anchor is positive for it, whatever its IoU.
-    for (g, gb) in gt.iter().enumerate() {
-        let best = (0..anchors.len()).max_by(|&a, &b| anchors[a].iou(gb).total_cmp(&anchors[b].iou(gb)));
-        if let Some(a) = best {
-            forced[a] = true;
-            matches[a] = (g, anchors[a].iou(gb));
-        }
-    }
-    let pos: Vec<usize> = (0..anchors.len()).filter(|&a| forced[a] || matches[a].1 > tc.rpn_positive_iou).collect();
-    let neg: Vec<usize> = (0..anchors.len()).filter(|&a| !forced[a] && matches[a].1 < tc.rpn_negative_iou).collect();
+    let (matches, pos, neg) = rpn_labels(&anchors, &gt, tc);
     let (pos, neg) = sample(pos, neg, tc.rpn_samples, tc.rpn_positive_fraction, rng);
     let sampled: Vec<usize> = pos.iter().chain(&neg).copied().collect();
     let labels: Vec<f32> = pos.iter().map(|_| 1.0).chain(neg.iter().map(|_| 0.0)).collect();
@@ -522,5 +540,27 @@ mod tests {
         assert_eq!(sub.bytes(), 16);
         let e = cache.subset(&[1, 5]).unwrap_err();
         assert!(e.to_string().contains("image 5 of a cache of 3 images"), "{e}");
+    }
+
+    #[test]
+    fn a_small_box_inside_several_anchors_is_positive_for_the_tied_ones() {
+        let b = |x0: f32, y0: f32, x1: f32, y1: f32| BoxXyxy { x0, y0, x1, y1 };
+        // Three 64 × 64 anchors contain the 20 × 20 box (IoU 400 / 4096 each),
+        // the fourth misses it, the fifth overlaps it at IoU 0.8.
+        let anchors = [b(0., 0., 64., 64.), b(16., 0., 80., 64.), b(32., 0., 96., 64.), b(100., 0., 164., 64.)];
+        let gt = [b(40., 10., 60., 30.), b(200., 0., 260., 60.)];
+        let far = b(200., 0., 260., 48.);
+        let anchors: Vec<BoxXyxy> = anchors.into_iter().chain([far]).collect();
+        let mut tc = TrainConfig::short(1);
+        let (matches, pos, neg) = rpn_labels(&anchors, &gt, &tc);
+        assert_eq!(pos.len(), 2, "one best anchor for the small box, the IoU-0.8 one: {pos:?}");
+        assert!(pos.contains(&4) && pos.iter().any(|&a| a < 3));
+        assert_eq!(neg, [0, 1, 2, 3].into_iter().filter(|a| !pos.contains(a)).collect::<Vec<_>>());
+        assert_eq!(matches[4].0, 1);
+        tc.rpn_tied_positives = true;
+        let (matches, pos, neg) = rpn_labels(&anchors, &gt, &tc);
+        assert_eq!(pos, [0, 1, 2, 4]);
+        assert_eq!(neg, [3]);
+        assert!(matches[..3].iter().all(|&(g, iou)| g == 0 && (iou - 400.0 / 4096.0).abs() < 1e-6));
     }
 }

@@ -27,6 +27,8 @@ pub struct Options {
     pub all_rows: bool,
     /// Anchors by k-means on the training boxes instead of DenseCap's.
     pub kmeans_anchors: bool,
+    /// Every anchor tied with a box's best one is positive (`TrainConfig::rpn_tied_positives`).
+    pub tied_positives: bool,
     pub external: bool,
     /// HHA CNN distilled from the RGB backbone (implies `hha_cnn`).
     pub distill: Option<densecap_net::distill::DistillConfig>,
@@ -52,6 +54,7 @@ impl Options {
             tuned_blocks: 0,
             all_rows: false,
             kmeans_anchors: false,
+            tied_positives: false,
             external: false,
             distill: None,
             weights: None,
@@ -80,6 +83,7 @@ impl Options {
                 "--hha-cnn" => o.hha_cnn = true,
                 "--all-rows" => o.all_rows = true,
                 "--kmeans-anchors" => o.kmeans_anchors = true,
+                "--tied-positives" => o.tied_positives = true,
                 "--external-proposals" => o.external = true,
                 "--distill-epochs" => {
                     o.hha_cnn = true;
@@ -193,6 +197,7 @@ pub fn run(
     let cache_s = start.elapsed().as_secs_f64();
     let mut tc = TrainConfig::short(o.epochs);
     tc.flips = o.flips;
+    tc.rpn_tied_positives = o.tied_positives;
     tc.seed = o.seed;
     let (model, report) = match &o.load_model {
         Some(dir) => (DenseCap::load(dir, Some(&config), &device)?, None),
@@ -228,7 +233,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips, "tied_positives": o.tied_positives,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
