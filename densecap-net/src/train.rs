@@ -372,9 +372,19 @@ fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), DetectError> {
 
 /// Index of the best ground truth and its IoU for every box.
 fn best_match(boxes: &[BoxXyxy], gt: &[BoxXyxy]) -> Vec<(usize, f32)> {
-    boxes
-        .iter()
-        .map(|b| gt.iter().enumerate().map(|(g, t)| (g, b.iou(t))).fold((0, 0.0), |a, x| if x.1 > a.1 { x } else { a }))
+    best_of(&iou_rows(gt, boxes), boxes.len())
+}
+
+/// `rows[g][b]`: the IoU of ground truth `g` and box `b`.
+fn iou_rows(gt: &[BoxXyxy], boxes: &[BoxXyxy]) -> Vec<Vec<f32>> {
+    gt.iter().map(|t| boxes.iter().map(|b| b.iou(t)).collect()).collect()
+}
+
+/// For each of `n` boxes, the first ground truth of highest IoU in `rows`
+/// (as [`iou_rows`]) and that IoU; `(0, 0.0)` where none overlaps.
+fn best_of(rows: &[Vec<f32>], n: usize) -> Vec<(usize, f32)> {
+    (0..n)
+        .map(|b| rows.iter().enumerate().map(|(g, r)| (g, r[b])).fold((0, 0.0), |a, x| if x.1 > a.1 { x } else { a }))
         .collect()
 }
 
@@ -382,10 +392,10 @@ fn best_match(boxes: &[BoxXyxy], gt: &[BoxXyxy]) -> Vec<(usize, f32)> {
 /// positive anchors (IoU above `rpn_positive_iou`, and each ground truth's
 /// best anchor, or all anchors tied with it), the negative ones.
 fn rpn_labels(anchors: &[BoxXyxy], gt: &[BoxXyxy], tc: &TrainConfig) -> (Vec<(usize, f32)>, Vec<usize>, Vec<usize>) {
-    let mut matches = best_match(anchors, gt);
+    let rows = iou_rows(gt, anchors);
+    let mut matches = best_of(&rows, anchors.len());
     let mut forced = vec![false; anchors.len()];
-    for (g, gb) in gt.iter().enumerate() {
-        let ious: Vec<f32> = anchors.iter().map(|a| a.iou(gb)).collect();
+    for (g, ious) in rows.iter().enumerate() {
         let Some(best) = (0..anchors.len()).max_by(|&a, &b| ious[a].total_cmp(&ious[b])) else { continue };
         let tied =
             |a: usize| a == best || (tc.rpn_tied_positives && ious[a] > 0.0 && ious[a] >= ious[best] * (1.0 - 1e-5));
@@ -547,10 +557,14 @@ mod tests {
         let b = |x0: f32, y0: f32, x1: f32, y1: f32| BoxXyxy { x0, y0, x1, y1 };
         // Three 64 × 64 anchors contain the 20 × 20 box (IoU 400 / 4096 each),
         // the fourth misses it, the fifth overlaps it at IoU 0.8.
-        let anchors = [b(0., 0., 64., 64.), b(16., 0., 80., 64.), b(32., 0., 96., 64.), b(100., 0., 164., 64.)];
+        let anchors = [
+            b(0., 0., 64., 64.),
+            b(16., 0., 80., 64.),
+            b(32., 0., 96., 64.),
+            b(100., 0., 164., 64.),
+            b(200., 0., 260., 48.),
+        ];
         let gt = [b(40., 10., 60., 30.), b(200., 0., 260., 60.)];
-        let far = b(200., 0., 260., 48.);
-        let anchors: Vec<BoxXyxy> = anchors.into_iter().chain([far]).collect();
         let mut tc = TrainConfig::short(1);
         let (matches, pos, neg) = rpn_labels(&anchors, &gt, &tc);
         assert_eq!(pos.len(), 2, "one best anchor for the small box, the IoU-0.8 one: {pos:?}");

@@ -265,6 +265,8 @@ pub fn run(
 }
 
 /// Where the uninformed detections go wrong: of the test objects, the share
+/// that some box the head saw overlaps at IoU >= 0.5 / 0.7
+/// (`proposal_recall_50` / `_70`), the share
 /// that some detection of any class covers at IoU >= 0.5 (`found_any_class`),
 /// and of those, the share whose best-scoring covering detection has the
 /// right class (`right_class_of_found`); plus the informed AP per class.
