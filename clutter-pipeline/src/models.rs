@@ -485,6 +485,8 @@ impl Models {
                 (m.detector.longest_side_px != s.detector.longest_side_px, "detector input size"),
                 (m.detector.hha_concat != s.detector.hha_concat, "detector depth input"),
                 (m.detector.tuned_blocks != s.detector.tuned_blocks, "detector fine-tuned blocks"),
+                (m.detector.feature_stride != s.detector.feature_stride, "detector feature stride"),
+                (m.detector.small_anchors != s.detector.small_anchors, "detector anchors"),
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),
                 (m.segmenter.tuned_blocks != s.segmenter.tuned_blocks, "segmenter fine-tuned blocks"),
             ]

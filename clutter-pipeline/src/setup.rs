@@ -65,10 +65,22 @@ pub struct DetectorSetup {
     /// the default when the field is absent).
     #[serde(default)]
     pub tuned_blocks: usize,
+    /// Stride of the RPN's and RoI sampler's features, 16 or 8
+    /// (`densecap_net::DenseCapConfig::feature_stride`; 16 when absent).
+    #[serde(default = "default_feature_stride")]
+    pub feature_stride: usize,
+    /// One anchor octave below DenseCap's 12
+    /// (`densecap_net::anchors::scaled_anchors_with_small`; off when absent).
+    #[serde(default)]
+    pub small_anchors: bool,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
     pub demo_epochs: usize,
+}
+
+fn default_feature_stride() -> usize {
+    densecap_net::config::FEATURE_STRIDE
 }
 
 /// The segmenter's part of a setup.
@@ -247,6 +259,10 @@ impl Setup {
         c.depth.hha_concat = self.detector.hha_concat;
         c.depth.external_proposals = self.detector.rgbd_proposals;
         c.tuned_blocks = self.detector.tuned_blocks;
+        c.feature_stride = self.detector.feature_stride;
+        if self.detector.small_anchors {
+            c.anchors = densecap_net::anchors::scaled_anchors_with_small(c.longest_side_px);
+        }
         c
     }
 }
@@ -285,6 +301,21 @@ mod tests {
         let bad = PICKING_JSON.replace("\"longest_side_px\": 720", "\"longest_side_px\": 7");
         let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
         assert!(e.contains("detector.longest_side_px"), "{e}");
+    }
+
+    #[test]
+    fn feature_stride_and_small_anchors_are_optional_and_checked() {
+        let plain = Setup::named("picking").unwrap().detector_config();
+        assert_eq!((plain.feature_stride, plain.anchors.len()), (16, 12));
+        let with = |extra: &str| {
+            PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {extra}"))
+        };
+        let fine =
+            Setup::parse(&with("\"feature_stride\": 8, \"small_anchors\": true"), "x.json").unwrap().detector_config();
+        assert_eq!((fine.feature_stride, fine.anchors.len()), (8, 15));
+        assert_eq!(fine.anchors[2], (32.0, 32.0));
+        let e = format!("{:#}", Setup::parse(&with("\"feature_stride\": 4"), "x.json").unwrap_err());
+        assert!(e.contains("detector.feature_stride") && e.contains("x.json"), "{e}");
     }
 
     #[test]

@@ -21,7 +21,9 @@
 //! `--hha-cnn`, `--external-proposals`, `--all-rows` (also plain / tailored
 //! SVM and external proposals), `--no-flips`, `--seed S`, `--kmeans-anchors`
 //! (anchors fitted to the training boxes), `--tied-positives`
-//! (`TrainConfig::rpn_tied_positives`).
+//! (`TrainConfig::rpn_tied_positives`), `--stride 8` (RPN and RoI sampling
+//! on stride-8 features, `DenseCapConfig::feature_stride`),
+//! `--small-anchors` (one anchor octave below DenseCap's, 15 anchors).
 
 mod common;
 

@@ -3,11 +3,14 @@
 //!
 //! ```text
 //! scripts/fetch-weights.sh
-//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N]
+//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N] [--stride 8] [--small-anchors]
 //! ```
 //! With `--tune-blocks N` the last N backbone blocks belong to the trained
 //! part (`DenseCapConfig::tuned_blocks`): "backbone" is then the frozen part
 //! below them and the tuned blocks count in the RPN's and the head's time.
+//! `--stride 8` runs RPN and RoI sampling on stride-8 features
+//! (`DenseCapConfig::feature_stride`), `--small-anchors` adds one anchor
+//! octave below DenseCap's.
 //! The heads are freshly initialised (the cost does not depend on the
 //! weights); a textured synthetic image stands in for a frame.
 
@@ -40,6 +43,10 @@ fn main() -> Result<()> {
     let mut config = DenseCapConfig::fast((0..classes).map(|i| format!("class{i}")).collect());
     config.inference.proposals = arg(&args, "--proposals", config.inference.proposals)?;
     config.tuned_blocks = arg(&args, "--tune-blocks", 0)?;
+    config.feature_stride = arg(&args, "--stride", config.feature_stride)?;
+    if args.iter().any(|a| a == "--small-anchors") {
+        config.anchors = densecap_net::anchors::scaled_anchors_with_small(config.longest_side_px);
+    }
     let device = Device::default();
     let weights = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);
     let extractor = FeatureExtractor::load(&config, &weights, &device)
@@ -74,6 +81,7 @@ fn main() -> Result<()> {
     let out = serde_json::json!({
         "ms_720x405": median(total), "backbone_ms": median(backbone), "rpn_ms": median(rpn), "head_ms": median(head),
         "runs": runs, "threads": threads, "tuned_blocks": model.config.tuned_blocks,
+        "feature_stride": model.config.feature_stride, "anchors": model.config.anchors.len(),
     });
     if args.iter().any(|a| a == "--json") {
         println!("{out}");

@@ -38,6 +38,20 @@ pub fn scaled_anchors(longest_side_px: usize) -> Vec<(f32, f32)> {
     DENSECAP_ANCHORS_720.iter().map(|&(w, h)| (w * s, h * s)).collect()
 }
 
+/// One octave below DenseCap's smallest anchors, at a 720 px longest side:
+/// half of `(45, 90)`, `(90, 45)` and `(64, 64)`, for boxes of 20–45 px
+/// whose best DenseCap anchor overlaps them at IoU < 0.3.
+pub const SMALL_ANCHORS_720: [(f32, f32); 3] = [(22.5, 45.0), (45.0, 22.5), (32.0, 32.0)];
+
+/// [`SMALL_ANCHORS_720`] followed by [`DENSECAP_ANCHORS_720`], both scaled
+/// to `longest_side_px` (15 anchors; worth it with
+/// [`crate::DenseCapConfig::feature_stride`] 8, whose 8 px cells place
+/// them finely enough).
+pub fn scaled_anchors_with_small(longest_side_px: usize) -> Vec<(f32, f32)> {
+    let s = longest_side_px as f32 / DENSECAP_REFERENCE_SIDE_PX;
+    SMALL_ANCHORS_720.iter().map(|&(w, h)| (w * s, h * s)).chain(scaled_anchors(longest_side_px)).collect()
+}
+
 /// Anchors laid on a feature map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnchorGrid {
@@ -132,6 +146,14 @@ mod tests {
         let a = scaled_anchors(1440);
         assert_eq!(a[0], (90.0, 180.0));
         assert_eq!(a[11], (1024.0, 1024.0));
+        // The small octave halves the three smallest DenseCap anchors, then DenseCap's follow.
+        let small = scaled_anchors_with_small(1440);
+        assert_eq!(small[..3], [(45.0, 90.0), (90.0, 45.0), (64.0, 64.0)]);
+        assert_eq!(small[3..], a[..]);
+        // A 20 × 20 box centred in a 32 × 32 anchor: IoU 400 / 1024 ≥ 0.3, where the 64 × 64 one gives 0.1.
+        let b = BoxXyxy::from_center_size(0.0, 0.0, 20.0, 20.0);
+        assert!(b.iou(&BoxXyxy::from_center_size(0.0, 0.0, 32.0, 32.0)) > 0.3);
+        assert!(b.iou(&BoxXyxy::from_center_size(0.0, 0.0, 64.0, 64.0)) < 0.1);
         assert_eq!(scaled_anchors(720)[4], (180.0, 90.0));
     }
 

@@ -26,6 +26,16 @@ impl BackboneKind {
             Self::Vgg16 => 512,
         }
     }
+
+    /// Channels of the deepest stride-8 feature map (EfficientNet-Lite0's
+    /// stage 3, VGG-16's `conv4_3`), the fine level of
+    /// [`DenseCapConfig::feature_stride`] 8.
+    pub fn stride8_channels(self) -> usize {
+        match self {
+            Self::EfficientNetLite0 => 40,
+            Self::Vgg16 => 512,
+        }
+    }
 }
 
 /// How depth enters the detector (paper Fig. 4–5). The options combine.
@@ -110,6 +120,19 @@ pub struct DenseCapConfig {
     /// Models saved before this field existed read as 0.
     #[serde(default)]
     pub tuned_blocks: usize,
+    /// Stride of the map the RPN and the RoI sampler work on:
+    /// [`FEATURE_STRIDE`] (16, DenseCap's) or [`FINE_STRIDE`] (8: the
+    /// backbone's deepest stride-8 RGB features with the stride-16 ones,
+    /// HHA parts included, upsampled bilinearly and concatenated behind
+    /// them — a one-step feature pyramid for objects a stride-16 cell
+    /// cannot resolve; four times the anchors, a larger head input). Models
+    /// saved before this field existed read as 16.
+    #[serde(default = "default_feature_stride")]
+    pub feature_stride: usize,
+}
+
+fn default_feature_stride() -> usize {
+    FEATURE_STRIDE
 }
 
 /// Most blocks [`DenseCapConfig::tuned_blocks`] may fine-tune: the
@@ -119,8 +142,15 @@ pub const MAX_TUNED_BLOCKS: usize = 5;
 /// EfficientNet-Lite0 blocks up to and including the last stride-16 one.
 pub const STRIDE16_BLOCKS: usize = 11;
 
-/// Feature stride of both backbones.
+/// EfficientNet-Lite0 blocks up to and including the last stride-8 one.
+pub const STRIDE8_BLOCKS: usize = 5;
+// Every tunable block lies above the stride-8 level, so the frozen part still computes it.
+const _: () = assert!(STRIDE16_BLOCKS - MAX_TUNED_BLOCKS >= STRIDE8_BLOCKS);
+
+/// Feature stride of both backbones (DenseCap's).
 pub const FEATURE_STRIDE: usize = 16;
+/// The finer stride [`DenseCapConfig::feature_stride`] may take.
+pub const FINE_STRIDE: usize = 8;
 /// The paper's input size (longest side, px).
 pub const PAPER_LONGEST_SIDE_PX: usize = 720;
 
@@ -139,6 +169,7 @@ impl DenseCapConfig {
             depth: DepthOptions::default(),
             inference: InferenceParams { proposals: 300, ..InferenceParams::default() },
             tuned_blocks: 0,
+            feature_stride: FEATURE_STRIDE,
         }
     }
 
@@ -157,17 +188,31 @@ impl DenseCapConfig {
         self
     }
 
-    /// Channels of the features the RPN and the RoI sampler see.
+    /// Channels of the features the RPN and the RoI sampler see: the
+    /// fine level's ([`DenseCapConfig::fine_channels`]) and the stride-16
+    /// ones (RGB, HHA CNN, pooled HHA).
     pub fn feature_channels(&self) -> usize {
+        self.fine_channels() + self.coarse_channels()
+    }
+
+    /// Channels of the stride-16 features after the tuned blocks.
+    fn coarse_channels(&self) -> usize {
         let c = self.backbone.channels();
         c + if self.depth.hha_cnn { c } else { 0 } + if self.depth.hha_concat { 3 } else { 0 }
     }
 
-    /// Channels of what the frozen part gives ([`crate::Features`], the
-    /// training cache): [`DenseCapConfig::feature_channels`], with the RGB
-    /// part taken below the tuned blocks when some are tuned.
+    /// Channels of the stride-8 RGB features ([`crate::Features::fine`]):
+    /// 0 unless [`DenseCapConfig::feature_stride`] is 8.
+    pub fn fine_channels(&self) -> usize {
+        if self.feature_stride == FINE_STRIDE { self.backbone.stride8_channels() } else { 0 }
+    }
+
+    /// Channels of what the frozen part gives at stride 16
+    /// ([`crate::Features::tensor`], the training cache): the stride-16
+    /// part of [`DenseCapConfig::feature_channels`], with the RGB part
+    /// taken below the tuned blocks when some are tuned.
     pub fn frozen_channels(&self) -> usize {
-        self.feature_channels() - self.backbone.channels() + self.tuned_input_channels()
+        self.coarse_channels() - self.backbone.channels() + self.tuned_input_channels()
     }
 
     /// Channels of the RGB part where the frozen part stops: the first
@@ -199,6 +244,12 @@ impl DenseCapConfig {
             || self.anchors.iter().any(|&(w, h)| !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0))
         {
             return bad("anchors", "need at least one anchor with finite positive sizes".into());
+        }
+        if ![FEATURE_STRIDE, FINE_STRIDE].contains(&self.feature_stride) {
+            return bad(
+                "feature_stride",
+                format!("{} is neither {FEATURE_STRIDE} nor {FINE_STRIDE}", self.feature_stride),
+            );
         }
         if self.roi_size == 0 {
             return bad("roi_size", "must be ≥ 1".into());
@@ -277,5 +328,32 @@ mod tests {
         let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
         json.as_object_mut().unwrap().remove("tuned_blocks");
         assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().tuned_blocks, 0);
+    }
+
+    #[test]
+    fn stride8_adds_the_fine_channels_and_is_checked() {
+        let mut c = DenseCapConfig::fast(vec!["a".into()]);
+        assert_eq!(c.fine_channels(), 0);
+        c.feature_stride = FINE_STRIDE;
+        c.depth.hha_concat = true;
+        // 40 stride-8 channels before the 112 + 3 stride-16 ones; the cache keeps its stride-16 part apart.
+        assert_eq!((c.fine_channels(), c.feature_channels(), c.frozen_channels()), (40, 155, 115));
+        c.tuned_blocks = 3;
+        assert_eq!((c.feature_channels(), c.frozen_channels()), (155, 83));
+        assert!(c.validate().is_ok());
+        assert_eq!(
+            DenseCapConfig { feature_stride: 8, ..DenseCapConfig::paper(vec!["a".into()]) }.feature_channels(),
+            1024
+        );
+        // The stride-8 level is the output of block STRIDE8_BLOCKS − 1; the next block halves it.
+        assert_eq!(cnn_backbones::block_geometry(STRIDE8_BLOCKS - 1).unwrap().out_stride, 8);
+        assert_eq!(cnn_backbones::block_geometry(STRIDE8_BLOCKS - 1).unwrap().c_out, 40);
+        assert_eq!(cnn_backbones::block_geometry(STRIDE8_BLOCKS).unwrap().out_stride, 16);
+        c.feature_stride = 4;
+        assert!(matches!(c.validate(), Err(DetectError::InvalidConfig { field: "feature_stride", .. })));
+        // A config written before the field existed reads as stride 16.
+        let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
+        json.as_object_mut().unwrap().remove("feature_stride");
+        assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().feature_stride, FEATURE_STRIDE);
     }
 }

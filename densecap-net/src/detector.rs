@@ -1,4 +1,4 @@
-//! [`DenseCap`]: the trainable detector on stride-16 features — proposals,
+//! [`DenseCap`]: the trainable detector on the backbone's features — proposals,
 //! RoI sampling, recognition and the final per-class NMS — and its model
 //! directory (`config.json` + `heads.bpk`).
 
@@ -13,7 +13,7 @@ use cnn_backbones::MbConvBlock;
 
 use crate::anchors::AnchorGrid;
 use crate::boxes::{BoxXyxy, nms};
-use crate::config::{DenseCapConfig, FEATURE_STRIDE, STRIDE16_BLOCKS};
+use crate::config::{DenseCapConfig, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 use crate::features::{FeatureExtractor, Features};
 use crate::metrics::Detection;
@@ -115,12 +115,13 @@ impl DenseCap {
 
     /// The RoI sampler of this config.
     pub fn roi_sampler(&self) -> RoiSampler {
-        RoiSampler { output_size: self.config.roi_size, stride: FEATURE_STRIDE }
+        RoiSampler { output_size: self.config.roi_size, stride: self.config.feature_stride }
     }
 
-    /// The anchors on a feature map of `width × height` cells.
+    /// The anchors on a feature map of `width × height` cells (of
+    /// [`DenseCapConfig::feature_stride`] pixels).
     pub fn anchor_grid(&self, width: usize, height: usize) -> AnchorGrid {
-        AnchorGrid { sizes: self.config.anchors.clone(), width, height, stride: FEATURE_STRIDE }
+        AnchorGrid { sizes: self.config.anchors.clone(), width, height, stride: self.config.feature_stride }
     }
 
     /// Checks that `features` fit this detector.
@@ -132,7 +133,20 @@ impl DenseCap {
                 "features are [{n}, {c}, {h}, {w}]; this detector needs [1, {want}, h, w]"
             )));
         }
-        Ok(())
+        let want = self.config.fine_channels();
+        match features.fine.as_ref().map(Tensor::dims) {
+            None if want == 0 => Ok(()),
+            // The stride-8 map halves to the stride-16 one (rounded up or down by the backbone).
+            Some([1, fc, fh, fw])
+                if fc == want && [fh.div_ceil(2), fh / 2].contains(&h) && [fw.div_ceil(2), fw / 2].contains(&w) =>
+            {
+                Ok(())
+            }
+            got => Err(DetectError::InvalidInput(format!(
+                "stride-8 features are {got:?}; this detector needs {}",
+                if want == 0 { "none".to_owned() } else { format!("[1, {want}, ≈{}, ≈{}]", 2 * h, 2 * w) }
+            ))),
+        }
     }
 
     /// RPN proposals in network-input pixels: decoded, clipped, small ones
@@ -142,7 +156,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn proposals(&self, features: &Features) -> Result<Vec<Proposal>, DetectError> {
         self.check_features(features)?;
-        self.proposals_on(&self.heads.trunk(features.tensor.clone()), features)
+        self.proposals_on(&self.heads.trunk(features.tensor.clone(), features.fine.clone()), features)
     }
 
     /// [`DenseCap::proposals`] on `trunk` = the trunk of `features`.
@@ -170,7 +184,7 @@ impl DenseCap {
     /// Features that do not fit; non-finite external boxes.
     pub fn regions(&self, features: &Features, external: &[BoxXyxy]) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        let trunk = self.heads.trunk(features.tensor.clone());
+        let trunk = self.heads.trunk(features.tensor.clone(), features.fine.clone());
         let mut props: Vec<BoxXyxy> = self.proposals_on(&trunk, features)?.into_iter().map(|p| p.bbox).collect();
         let (sx, sy) = features.scale_to_image();
         let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
@@ -198,7 +212,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn regions_of(&self, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        self.regions_on(self.heads.trunk(features.tensor.clone()), features, boxes)
+        self.regions_on(self.heads.trunk(features.tensor.clone(), features.fine.clone()), features, boxes)
     }
 
     /// [`DenseCap::regions_of`] on `trunk` = the trunk of `features`.
@@ -338,6 +352,7 @@ impl DenseCap {
                 (e.roi_size != config.roi_size, "RoI size"),
                 (e.depth != config.depth, "depth options"),
                 (e.tuned_blocks != config.tuned_blocks, "tuned blocks"),
+                (e.feature_stride != config.feature_stride, "feature stride"),
             ];
             let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
             if !differ.is_empty() {

@@ -16,10 +16,12 @@ use std::path::Path;
 use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
 use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, MbConvBlock, Vgg16, Vgg16Config};
+use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, FeatureMap, MbConvBlock, Vgg16, Vgg16Config};
 use rgbd_fusion::RgbImage;
 
-use crate::config::{BackboneKind, DenseCapConfig, FEATURE_STRIDE, MAX_TUNED_BLOCKS, STRIDE16_BLOCKS};
+use crate::config::{
+    BackboneKind, DenseCapConfig, FEATURE_STRIDE, FINE_STRIDE, MAX_TUNED_BLOCKS, STRIDE8_BLOCKS, STRIDE16_BLOCKS,
+};
 use crate::error::DetectError;
 
 /// A pretrained stride-16 feature extractor.
@@ -64,11 +66,22 @@ impl BackboneNet {
 
     /// The deepest stride-16 features of a normalised `[1, 3, h, w]` input,
     /// or, with `tuned` > 0 blocks fine-tuned elsewhere, the input of the
-    /// first of them.
-    fn stride16(&self, x: Tensor<4>, tuned: usize) -> Result<Tensor<4>, DetectError> {
-        match tuned {
-            0 => stride16_of(self.backbone(), x),
-            t => Ok(self.tunable(t)?.forward_blocks(x, STRIDE16_BLOCKS - t)?),
+    /// first of them; with `fine`, also the deepest stride-8 features.
+    fn levels(&self, x: Tensor<4>, tuned: usize, fine: bool) -> Result<(Option<Tensor<4>>, Tensor<4>), DetectError> {
+        match (tuned, fine) {
+            (0, false) => Ok((None, stride16_of(self.backbone(), x)?)),
+            (0, true) => {
+                let feats = self.backbone().forward_features(x, FEATURE_STRIDE)?;
+                Ok((Some(deepest(&feats, FINE_STRIDE)?), deepest(&feats, FEATURE_STRIDE)?))
+            }
+            (t, false) => Ok((None, self.tunable(t)?.forward_blocks(x, STRIDE16_BLOCKS - t)?)),
+            (t, true) => {
+                let net = self.tunable(t)?;
+                let s8 = net.forward_blocks(x, STRIDE8_BLOCKS)?; // tuned ≤ MAX_TUNED_BLOCKS: all above stride 8
+                let below =
+                    net.blocks[STRIDE8_BLOCKS..STRIDE16_BLOCKS - t].iter().fold(s8.clone(), |x, b| b.forward(x));
+                Ok((Some(s8), below))
+            }
         }
     }
 
@@ -92,13 +105,17 @@ impl BackboneNet {
 
 /// The deepest stride-16 features of `net` on a normalised `[1, 3, h, w]` input.
 pub(crate) fn stride16_of(net: &dyn Backbone, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
-    let feats = net.forward_features(x, FEATURE_STRIDE)?;
+    deepest(&net.forward_features(x, FEATURE_STRIDE)?, FEATURE_STRIDE)
+}
+
+/// The deepest of `feats` at `stride`.
+fn deepest(feats: &[FeatureMap], stride: usize) -> Result<Tensor<4>, DetectError> {
     feats
-        .into_iter()
+        .iter()
         .rev()
-        .find(|f| f.level.stride == FEATURE_STRIDE)
-        .map(|f| f.tensor)
-        .ok_or_else(|| DetectError::InvalidInput("backbone has no stride-16 level".into()))
+        .find(|f| f.level.stride == stride)
+        .map(|f| f.tensor.clone())
+        .ok_or_else(|| DetectError::InvalidInput(format!("backbone has no stride-{stride} level")))
 }
 
 /// `img` normalised for `net` and resized (bilinear) to `(w, h)`: `[1, 3, h, w]`.
@@ -116,11 +133,15 @@ pub(crate) fn network_input(
     })
 }
 
-/// Stride-16 features of one image.
+/// Frozen backbone features of one image.
 #[derive(Debug, Clone)]
 pub struct Features {
     /// `[1, c, ⌈h/16⌉, ⌈w/16⌉]` (c = [`DenseCapConfig::frozen_channels`]).
     pub tensor: Tensor<4>,
+    /// With [`DenseCapConfig::feature_stride`] 8: the RGB backbone's
+    /// deepest stride-8 features, `[1, c, ⌈h/8⌉, ⌈w/8⌉]` (c =
+    /// [`DenseCapConfig::fine_channels`]); `None` at stride 16.
+    pub fine: Option<Tensor<4>>,
     /// Network input size `(w, h)` in pixels.
     pub input_size: (usize, usize),
     /// Original image size `(w, h)`.
@@ -235,10 +256,12 @@ impl FeatureExtractor {
         };
         let input_size = self.config.input_size(rgb.width(), rgb.height());
         let tuned = self.config.tuned_blocks;
-        let mut parts = vec![self.rgb.stride16(self.input(&self.rgb, rgb, flip)?, tuned)?]; // [1, c, h/16, w/16]
+        let fine = self.config.feature_stride == FINE_STRIDE;
+        let (fine, rgb16) = self.rgb.levels(self.input(&self.rgb, rgb, flip)?, tuned, fine)?;
+        let mut parts = vec![rgb16]; // [1, c, h/16, w/16]
         let [_, _, fh, fw] = parts[0].dims();
         if let (Some(net), Some(h)) = (&self.hha, hha) {
-            parts.push(net.stride16(self.input(net, h, flip)?, 0)?);
+            parts.push(net.levels(self.input(net, h, flip)?, 0, false)?.1);
         }
         if let (true, Some(h)) = (depth.hha_concat, hha) {
             // HHA in [−1, 1], averaged over each feature cell: [1, 3, h/16, w/16].
@@ -247,6 +270,6 @@ impl FeatureExtractor {
             parts.push(x);
         }
         let tensor = if parts.len() == 1 { parts.pop().expect("one part") } else { Tensor::cat(parts, 1) };
-        Ok(Features { tensor, input_size, image_size: (rgb.width(), rgb.height()), flipped: flip })
+        Ok(Features { tensor, fine, input_size, image_size: (rgb.width(), rgb.height()), flipped: flip })
     }
 }

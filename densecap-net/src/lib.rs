@@ -3,7 +3,8 @@
 //! The object detector of Schwarz et al. (IJRR 2017), after DenseCap
 //! (Johnson et al., CVPR 2016): a frozen pretrained backbone to stride 16
 //! ([`features`]; optionally its last blocks fine-tuned,
-//! [`DenseCapConfig::tuned_blocks`]), a region proposal network and a recognition head
+//! [`DenseCapConfig::tuned_blocks`]; its stride-8 level joined in with
+//! [`DenseCapConfig::feature_stride`]), a region proposal network and a recognition head
 //! ([`net`]) joined by differentiable bilinear RoI sampling ([`roi`]),
 //! trained on cached backbone features ([`train`]), with the paper's
 //! detection metrics ([`metrics`], usable without the network).

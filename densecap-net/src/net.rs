@@ -6,6 +6,8 @@ use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Dropout, DropoutConfig, Initializer, Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{leaky_relu, relu};
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
 use cnn_backbones::MbConvBlock;
 
@@ -164,9 +166,29 @@ pub struct DetectorHeads {
 
 impl DetectorHeads {
     /// The features the RPN and the RoI sampler see: `frozen` (`[1, c, h,
-    /// w]` from [`crate::FeatureExtractor`]) with its RGB part passed
-    /// through the tuned blocks, the rest (HHA parts) unchanged.
-    pub fn trunk(&self, frozen: Tensor<4>) -> Tensor<4> {
+    /// w]`, [`crate::Features::tensor`]) with its RGB part passed through
+    /// the tuned blocks, the rest (HHA parts) unchanged; with `fine`
+    /// ([`crate::Features::fine`], `[1, c', h', w']` at stride 8) that
+    /// result upsampled bilinearly to `h' × w'` and concatenated behind it.
+    pub fn trunk(&self, frozen: Tensor<4>, fine: Option<Tensor<4>>) -> Tensor<4> {
+        let coarse = self.coarse(frozen);
+        match fine {
+            None => coarse,
+            Some(fine) => {
+                let [_, _, h, w] = fine.dims();
+                let up = interpolate(
+                    coarse,
+                    InterpolateOptions::new(InterpolateMode::Bilinear)
+                        .with_align_corners(false)
+                        .with_output_size([h, w]),
+                );
+                Tensor::cat(vec![fine, up], 1)
+            }
+        }
+    }
+
+    /// The stride-16 part of [`DetectorHeads::trunk`].
+    fn coarse(&self, frozen: Tensor<4>) -> Tensor<4> {
         if self.tuned.is_empty() {
             return frozen;
         }

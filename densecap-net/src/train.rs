@@ -152,6 +152,7 @@ pub struct TrainTarget {
 pub struct CachedFeatures {
     data: Arc<[f32]>,
     dims: [usize; 4],
+    fine: Option<(Arc<[f32]>, [usize; 4])>,
     input_size: (usize, usize),
     image_size: (u32, u32),
     flipped: bool,
@@ -166,6 +167,7 @@ impl CachedFeatures {
         Ok(Self {
             data: to_host(&f.tensor)?.into(),
             dims: f.tensor.dims(),
+            fine: f.fine.as_ref().map(|t| Ok::<_, DetectError>((to_host(t)?.into(), t.dims()))).transpose()?,
             input_size: f.input_size,
             image_size: f.image_size,
             flipped: f.flipped,
@@ -174,8 +176,10 @@ impl CachedFeatures {
 
     /// Back on `device`.
     pub fn to_features(&self, device: &Device) -> Features {
+        let on_device = |data: &[f32], dims| Tensor::from_data(TensorData::new(data.to_vec(), dims), device);
         Features {
-            tensor: Tensor::from_data(TensorData::new(self.data.to_vec(), self.dims), device),
+            tensor: on_device(&self.data, self.dims),
+            fine: self.fine.as_ref().map(|(data, dims)| on_device(data, *dims)),
             input_size: self.input_size,
             image_size: self.image_size,
             flipped: self.flipped,
@@ -184,7 +188,7 @@ impl CachedFeatures {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.data.len() * 4
+        (self.data.len() + self.fine.as_ref().map_or(0, |f| f.0.len())) * 4
     }
 
     /// Whether these are the mirrored image's features.
@@ -457,7 +461,6 @@ fn image_loss(
     rng: &mut StdRng,
 ) -> Result<Tensor<1>, DetectError> {
     let device = features.tensor.device();
-    let [_, _, fh, fw] = features.tensor.dims();
     let (sx, sy) = features.scale_to_image();
     let iw = features.input_size.0 as u32;
     let gt: Vec<BoxXyxy> = target
@@ -472,8 +475,9 @@ fn image_loss(
     let w = tc.weights;
 
     // --- RPN ---
+    let trunk = model.heads.trunk(features.tensor.clone(), features.fine.clone());
+    let [_, _, fh, fw] = trunk.dims();
     let anchors = model.anchor_grid(fw, fh).boxes();
-    let trunk = model.heads.trunk(features.tensor.clone());
     let out = model.heads.rpn.forward(trunk.clone());
     let (matches, pos, neg) = rpn_labels(&anchors, &gt, tc);
     let (pos, neg) = sample(pos, neg, tc.rpn_samples, tc.rpn_positive_fraction, rng);
@@ -533,6 +537,7 @@ mod tests {
         let view = |v: f32| {
             CachedFeatures::new(&Features {
                 tensor: Tensor::from_data(TensorData::new(vec![v; 2], [1, 2, 1, 1]), &device),
+                fine: None,
                 input_size: (16, 16),
                 image_size: (16, 16),
                 flipped: false,

@@ -8,7 +8,7 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use burn::tensor::Device;
-use densecap_net::anchors::scaled_anchors;
+use densecap_net::anchors::{scaled_anchors, scaled_anchors_with_small};
 use densecap_net::data::LabelledFrame;
 use densecap_net::eval::{Classifier, cache_frames, evaluate};
 use densecap_net::train::{TrainConfig, train};
@@ -243,7 +243,7 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     // Before training the trunk is the frozen backbone's stride-16 output.
     let model = DenseCap::from_pretrained(&extractor, 1, &device.clone().autodiff()).unwrap();
     let whole: Vec<f32> = frozen.extract(&frames[0].rgb, None, false).unwrap().tensor.into_data().try_to_vec().unwrap();
-    let trunk: Vec<f32> = model.valid().heads.trunk(below.tensor.clone()).into_data().try_to_vec().unwrap();
+    let trunk: Vec<f32> = model.valid().heads.trunk(below.tensor.clone(), None).into_data().try_to_vec().unwrap();
     assert_eq!(whole.len(), trunk.len());
     assert!(whole.iter().zip(&trunk).all(|(a, b)| (a - b).abs() <= 1e-4 * a.abs().max(1.0)));
     // Inside stage 4 (two blocks tuned) the frozen part stops at 112 channels; the trunk still equals the backbone.
@@ -254,7 +254,7 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     let trunk2: Vec<f32> = DenseCap::from_pretrained(&ex2, 1, &device)
         .unwrap()
         .heads
-        .trunk(below2.tensor.clone())
+        .trunk(below2.tensor.clone(), None)
         .into_data()
         .try_to_vec()
         .unwrap();
@@ -284,5 +284,54 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.score - y.score).abs() < 1e-5));
     // A fine-tuned model is not the frozen one asked for.
     assert!(matches!(DenseCap::load(&dir, Some(&frozen_cfg), &device), Err(DetectError::ModelMismatch { .. })));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn stride8_features_train_detect_and_are_checked() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let mut cfg = config();
+    cfg.feature_stride = 8;
+    cfg.anchors = scaled_anchors_with_small(SIDE);
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let frames = frames();
+    let f = extractor.extract(&frames[0].rgb, None, false).unwrap();
+    // 320 × 240: stride 16 gives 20 × 15 cells, stride 8 (40 channels) 40 × 30.
+    assert_eq!(f.tensor.dims(), [1, 112, 15, 20]);
+    assert_eq!(f.fine.as_ref().map(|t| t.dims()), Some([1, 40, 30, 40]));
+    // With stage 4 fine-tuned the stride-8 level is the same backbone output.
+    let tuned = FeatureExtractor::load(&DenseCapConfig { tuned_blocks: 3, ..cfg.clone() }, &w, &device).unwrap();
+    let ft = tuned.extract(&frames[0].rgb, None, false).unwrap();
+    let host = |t: &burn::tensor::Tensor<4>| -> Vec<f32> { t.clone().into_data().try_to_vec().unwrap() };
+    assert_eq!(host(f.fine.as_ref().unwrap()), host(ft.fine.as_ref().unwrap()));
+    // Stride-8 features do not fit a stride-16 detector, nor the other way round.
+    let coarse = DenseCap::new(config(), &device).unwrap();
+    assert!(matches!(coarse.detect(&f, &[], None, 0), Err(DetectError::InvalidInput(_))));
+    let plain = FeatureExtractor::load(&config(), &w, &device).unwrap().extract(&frames[0].rgb, None, false).unwrap();
+    let fine = DenseCap::new(cfg.clone(), &device).unwrap();
+    assert!(matches!(fine.detect(&plain, &[], None, 0), Err(DetectError::InvalidInput(_))));
+
+    let cache = cache_frames(&extractor, &frames, true, |_, _| {}).unwrap();
+    let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let mut tc = TrainConfig::short(25);
+    tc.lr.base = 2e-4;
+    let report = train(&mut model, &cache, &tc, None, |_| {}).unwrap();
+    assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
+    let model = model.valid();
+    let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
+    assert!(r.uninformed_map > 0.95, "overfit mAP {} (informed {})", r.uninformed_map, r.informed_map);
+    assert_eq!(r.proposal_recall.unwrap()[0], 1.0, "proposal recall {:?}", r.proposal_recall);
+
+    // The stride is part of the model: a stride-16 config does not load it.
+    let dir = std::env::temp_dir().join(format!("densecap-stride8-{}", std::process::id()));
+    model.save(&dir).unwrap();
+    let a = model.detect(&f, &[], None, 0).unwrap();
+    let b = DenseCap::load(&dir, Some(&cfg), &device).unwrap().detect(&f, &[], None, 0).unwrap();
+    assert!(!a.is_empty() && a.len() == b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.score - y.score).abs() < 1e-5));
+    let other = DenseCapConfig { feature_stride: 16, ..cfg.clone() };
+    let e = DenseCap::load(&dir, Some(&other), &device).unwrap_err();
+    assert!(e.to_string().contains("feature stride"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

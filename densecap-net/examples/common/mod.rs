@@ -29,6 +29,10 @@ pub struct Options {
     pub kmeans_anchors: bool,
     /// Every anchor tied with a box's best one is positive (`TrainConfig::rpn_tied_positives`).
     pub tied_positives: bool,
+    /// RPN and RoI sampling on stride 8 (`--stride 8`) or 16.
+    pub feature_stride: usize,
+    /// One anchor octave below DenseCap's (`--small-anchors`, 15 anchors).
+    pub small_anchors: bool,
     pub external: bool,
     /// HHA CNN distilled from the RGB backbone (implies `hha_cnn`).
     pub distill: Option<densecap_net::distill::DistillConfig>,
@@ -55,6 +59,8 @@ impl Options {
             all_rows: false,
             kmeans_anchors: false,
             tied_positives: false,
+            feature_stride: densecap_net::config::FEATURE_STRIDE,
+            small_anchors: false,
             external: false,
             distill: None,
             weights: None,
@@ -72,6 +78,7 @@ impl Options {
                 "--epochs" => o.epochs = v()?.parse()?,
                 "--seed" => o.seed = v()?.parse()?,
                 "--tune-blocks" => o.tuned_blocks = v()?.parse()?,
+                "--stride" => o.feature_stride = v()?.parse()?,
                 "--weights" => o.weights = Some(v()?.into()),
                 "--coco-out" => o.coco_out = Some(v()?.into()),
                 "--model-out" => o.model_out = Some(v()?.into()),
@@ -84,6 +91,7 @@ impl Options {
                 "--all-rows" => o.all_rows = true,
                 "--kmeans-anchors" => o.kmeans_anchors = true,
                 "--tied-positives" => o.tied_positives = true,
+                "--small-anchors" => o.small_anchors = true,
                 "--external-proposals" => o.external = true,
                 "--distill-epochs" => {
                     o.hha_cnn = true;
@@ -104,6 +112,10 @@ impl Options {
         c.depth.hha_cnn = self.hha_cnn;
         c.depth.external_proposals = self.external;
         c.tuned_blocks = self.tuned_blocks;
+        c.feature_stride = self.feature_stride;
+        if self.small_anchors {
+            c.anchors = densecap_net::anchors::scaled_anchors_with_small(c.longest_side_px);
+        }
         c
     }
 }
@@ -233,7 +245,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips, "tied_positives": o.tied_positives,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
