@@ -124,6 +124,11 @@ impl DenseCap {
         AnchorGrid { sizes: self.config.anchors.clone(), width, height, stride: self.config.feature_stride }
     }
 
+    /// What the RPN and the RoI sampler see for `features` ([`crate::net::DetectorHeads::trunk`]).
+    pub(crate) fn trunk(&self, features: &Features) -> Tensor<4> {
+        self.heads.trunk(features.tensor.clone(), features.fine.clone())
+    }
+
     /// Checks that `features` fit this detector.
     pub(crate) fn check_features(&self, features: &Features) -> Result<(), DetectError> {
         let [n, c, h, w] = features.tensor.dims();
@@ -156,7 +161,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn proposals(&self, features: &Features) -> Result<Vec<Proposal>, DetectError> {
         self.check_features(features)?;
-        self.proposals_on(&self.heads.trunk(features.tensor.clone(), features.fine.clone()), features)
+        self.proposals_on(&self.trunk(features), features)
     }
 
     /// [`DenseCap::proposals`] on `trunk` = the trunk of `features`.
@@ -184,7 +189,7 @@ impl DenseCap {
     /// Features that do not fit; non-finite external boxes.
     pub fn regions(&self, features: &Features, external: &[BoxXyxy]) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        let trunk = self.heads.trunk(features.tensor.clone(), features.fine.clone());
+        let trunk = self.trunk(features);
         let mut props: Vec<BoxXyxy> = self.proposals_on(&trunk, features)?.into_iter().map(|p| p.bbox).collect();
         let (sx, sy) = features.scale_to_image();
         let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
@@ -212,7 +217,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn regions_of(&self, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        self.regions_on(self.heads.trunk(features.tensor.clone(), features.fine.clone()), features, boxes)
+        self.regions_on(self.trunk(features), features, boxes)
     }
 
     /// [`DenseCap::regions_of`] on `trunk` = the trunk of `features`.
