@@ -34,8 +34,13 @@ pub const DENSECAP_REFERENCE_SIDE_PX: f32 = 720.0;
 
 /// The DenseCap anchors for an input whose longest side is `longest_side_px`.
 pub fn scaled_anchors(longest_side_px: usize) -> Vec<(f32, f32)> {
+    scaled_from_720(&DENSECAP_ANCHORS_720, longest_side_px).collect()
+}
+
+/// `sizes` given at a 720 px longest side, scaled to `longest_side_px`.
+fn scaled_from_720(sizes: &[(f32, f32)], longest_side_px: usize) -> impl Iterator<Item = (f32, f32)> + '_ {
     let s = longest_side_px as f32 / DENSECAP_REFERENCE_SIDE_PX;
-    DENSECAP_ANCHORS_720.iter().map(|&(w, h)| (w * s, h * s)).collect()
+    sizes.iter().map(move |&(w, h)| (w * s, h * s))
 }
 
 /// One octave below DenseCap's smallest anchors, at a 720 px longest side:
@@ -48,8 +53,7 @@ pub const SMALL_ANCHORS_720: [(f32, f32); 3] = [(22.5, 45.0), (45.0, 22.5), (32.
 /// [`crate::DenseCapConfig::feature_stride`] 8, whose 8 px cells place
 /// them finely enough).
 pub fn scaled_anchors_with_small(longest_side_px: usize) -> Vec<(f32, f32)> {
-    let s = longest_side_px as f32 / DENSECAP_REFERENCE_SIDE_PX;
-    SMALL_ANCHORS_720.iter().map(|&(w, h)| (w * s, h * s)).chain(scaled_anchors(longest_side_px)).collect()
+    scaled_from_720(&SMALL_ANCHORS_720, longest_side_px).chain(scaled_anchors(longest_side_px)).collect()
 }
 
 /// Anchors laid on a feature map.
