@@ -260,10 +260,7 @@ impl Setup {
         c.depth.external_proposals = self.detector.rgbd_proposals;
         c.tuned_blocks = self.detector.tuned_blocks;
         c.feature_stride = self.detector.feature_stride;
-        if self.detector.small_anchors {
-            c.anchors = densecap_net::anchors::scaled_anchors_with_small(c.longest_side_px);
-        }
-        c
+        if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
 }
 

@@ -45,7 +45,7 @@ fn main() -> Result<()> {
     config.tuned_blocks = arg(&args, "--tune-blocks", 0)?;
     config.feature_stride = arg(&args, "--stride", config.feature_stride)?;
     if args.iter().any(|a| a == "--small-anchors") {
-        config.anchors = densecap_net::anchors::scaled_anchors_with_small(config.longest_side_px);
+        config = config.with_small_anchors();
     }
     let device = Device::default();
     let weights = cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE);

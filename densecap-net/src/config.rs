@@ -188,6 +188,14 @@ impl DenseCapConfig {
         self
     }
 
+    /// The same detector with one anchor octave below DenseCap's
+    /// ([`crate::anchors::scaled_anchors_with_small`], 15 anchors) at its
+    /// input size, in place of its anchors.
+    pub fn with_small_anchors(mut self) -> Self {
+        self.anchors = crate::anchors::scaled_anchors_with_small(self.longest_side_px);
+        self
+    }
+
     /// Channels of the features the RPN and the RoI sampler see: the
     /// fine level's ([`DenseCapConfig::fine_channels`]) and the stride-16
     /// ones (RGB, HHA CNN, pooled HHA).

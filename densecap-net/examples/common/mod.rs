@@ -113,10 +113,7 @@ impl Options {
         c.depth.external_proposals = self.external;
         c.tuned_blocks = self.tuned_blocks;
         c.feature_stride = self.feature_stride;
-        if self.small_anchors {
-            c.anchors = densecap_net::anchors::scaled_anchors_with_small(c.longest_side_px);
-        }
-        c
+        if self.small_anchors { c.with_small_anchors() } else { c }
     }
 }
 
