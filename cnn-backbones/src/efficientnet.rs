@@ -30,6 +30,29 @@ pub const STAGES: [(usize, usize, usize, usize, usize, usize); 7] = [
     (1, 3, 1, 6, 192, 320),
 ];
 
+/// How many MBConv blocks run before the output stride first exceeds
+/// `stride` (the stem is stride 2): the block count up to and including the
+/// deepest level at that stride, e.g. 5 for 8 (stage 2's output, 40
+/// channels) and 11 for 16 (stage 4's, 112 channels).
+pub const fn blocks_through_stride(stride: usize) -> usize {
+    let (mut out_stride, mut blocks, mut s) = (2, 0, 0);
+    while s < STAGES.len() {
+        let (repeats, _, stage_stride, _, _, _) = STAGES[s];
+        out_stride *= stage_stride;
+        if out_stride > stride {
+            break;
+        }
+        blocks += repeats;
+        s += 1;
+    }
+    blocks
+}
+
+/// Blocks up to and including the deepest stride-8 one ([`blocks_through_stride`]`(8)`).
+pub const STRIDE8_BLOCKS: usize = blocks_through_stride(8);
+/// Blocks up to and including the deepest stride-16 one ([`blocks_through_stride`]`(16)`).
+pub const STRIDE16_BLOCKS: usize = blocks_through_stride(16);
+
 const STEM_CHANNELS: usize = 32;
 const HEAD_CHANNELS: usize = 1280;
 /// ImageNet classes of the classifier.
@@ -306,6 +329,38 @@ impl EfficientNetLite0 {
         Ok(self.blocks[..blocks].iter().fold(relu6(self.stem.forward(input)), |x, b| b.forward(x)))
     }
 
+    /// The activations after each of `taps` blocks (non-decreasing block
+    /// counts, as [`EfficientNetLite0::forward_blocks`] takes one) in one
+    /// pass: e.g. `[STRIDE8_BLOCKS, STRIDE16_BLOCKS]` gives the deepest
+    /// stride-8 and stride-16 features.
+    ///
+    /// # Errors
+    /// [`BackboneError::InvalidInput`] for a bad input, decreasing taps or
+    /// more blocks than the net has.
+    pub fn forward_taps<const N: usize>(
+        &self,
+        input: Tensor<4>,
+        taps: [usize; N],
+    ) -> Result<[Tensor<4>; N], BackboneError> {
+        if taps.windows(2).any(|w| w[1] < w[0]) {
+            return Err(BackboneError::InvalidInput(format!("taps {taps:?} decrease")));
+        }
+        let first = taps.first().copied().unwrap_or(0);
+        let last = taps.last().copied().unwrap_or(0);
+        if last > self.blocks.len() {
+            return Err(BackboneError::InvalidInput(format!(
+                "{last} blocks asked for; the net has {}",
+                self.blocks.len()
+            )));
+        }
+        let (mut x, mut done) = (self.forward_blocks(input, first)?, first);
+        Ok(std::array::from_fn(|i| {
+            x = self.blocks[done..taps[i]].iter().fold(x.clone(), |x, b| b.forward(x));
+            done = taps[i];
+            x.clone()
+        }))
+    }
+
     /// ImageNet logits `[n, 1000]`.
     ///
     /// # Errors
@@ -406,6 +461,44 @@ mod tests {
         assert_eq!(g(0), BlockGeometry { c_in: 32, c_out: 16, kernel: 3, stride: 1, expand: 1, out_stride: 2 });
         assert_eq!(g(15).out_stride, 32);
         assert_eq!(block_geometry(16), None);
+    }
+
+    #[test]
+    fn block_counts_per_stride_end_where_the_geometry_changes_stride() {
+        for stride in [2, 4, 8, 16, 32] {
+            let n = blocks_through_stride(stride);
+            assert_eq!(block_geometry(n - 1).unwrap().out_stride, stride, "last block at stride {stride}");
+            if let Some(next) = block_geometry(n) {
+                assert_eq!(next.out_stride, 2 * stride, "first block past stride {stride}");
+            }
+        }
+        assert_eq!((STRIDE8_BLOCKS, STRIDE16_BLOCKS), (5, 11));
+        assert_eq!(block_geometry(STRIDE8_BLOCKS - 1).unwrap().c_out, 40);
+        assert_eq!(block_geometry(STRIDE16_BLOCKS - 1).unwrap().c_out, 112);
+        assert_eq!(blocks_through_stride(1), 0);
+    }
+
+    #[test]
+    fn taps_equal_separate_partial_passes() {
+        let device = Device::default();
+        let net = EfficientNetLite0 {
+            stem: ConvBn { conv: random_conv(same_spec(3, STEM_CHANNELS, 3, 2, 1), 5, &device), bn: None },
+            blocks: (0..STRIDE16_BLOCKS).map(|i| MbConvBlock::random(i, 7, &device).unwrap()).collect(),
+            head: ConvBn { conv: random_conv(same_spec(320, 8, 1, 1, 1), 6, &device), bn: None },
+            fc: None,
+            frozen_units: 0,
+        };
+        let x = Tensor::<4>::random([1, 3, 32, 48], burn::tensor::Distribution::Uniform(-1.0, 1.0), &device);
+        let taps = net.forward_taps(x.clone(), [STRIDE8_BLOCKS, 9, STRIDE16_BLOCKS]).unwrap();
+        for (t, got) in [STRIDE8_BLOCKS, 9, STRIDE16_BLOCKS].into_iter().zip(&taps) {
+            let want: Vec<f32> = net.forward_blocks(x.clone(), t).unwrap().into_data().try_to_vec().unwrap();
+            let got: Vec<f32> = got.clone().into_data().try_to_vec().unwrap();
+            assert_eq!(got, want, "tap after {t} blocks");
+        }
+        assert_eq!(taps[0].dims(), [1, 40, 4, 6]);
+        assert_eq!(taps[2].dims(), [1, 112, 2, 3]);
+        assert!(net.forward_taps(x.clone(), [9, 5]).is_err(), "decreasing taps");
+        assert!(net.forward_taps(x, [5, 12]).is_err(), "past the last block");
     }
 
     #[test]

@@ -17,6 +17,12 @@
 //!
 //! Every network implements [`Backbone`]: input normalisation, feature
 //! levels with stride, channels and receptive field, and which are frozen.
+//! Around it, what the nets built on these features share: the network
+//! input at a fixed longest side ([`size_with_longest_side`],
+//! [`InputNormalization::image_to_tensor_resized`]), the deepest map of a
+//! stride ([`deepest_at_stride`]), activations after given block counts
+//! ([`EfficientNetLite0::forward_taps`], [`blocks_through_stride`]) and a
+//! one-level feature pyramid ([`concat_upsampled`]).
 //!
 //! ```
 //! use burn::tensor::Device;
@@ -52,8 +58,13 @@ pub mod layers;
 pub mod vgg;
 pub mod weights;
 
-pub use backbone::{Backbone, FeatureLevel, FeatureMap, InputNormalization};
-pub use efficientnet::{BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, block_geometry};
+pub use backbone::{
+    Backbone, FeatureLevel, FeatureMap, InputNormalization, concat_upsampled, deepest_at_stride, size_with_longest_side,
+};
+pub use efficientnet::{
+    BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, STRIDE8_BLOCKS, STRIDE16_BLOCKS, block_geometry,
+    blocks_through_stride,
+};
 pub use error::{BackboneError, KeyMismatch, WeightsError};
 pub use layers::BatchNormMode;
 pub use vgg::{OverFeatFront, Vgg16, Vgg16Config};

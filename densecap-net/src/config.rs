@@ -139,11 +139,9 @@ fn default_feature_stride() -> usize {
 /// EfficientNet-Lite0 blocks after the last stride change below stride 16
 /// (stage 3's last two and stage 4's three).
 pub const MAX_TUNED_BLOCKS: usize = 5;
-/// EfficientNet-Lite0 blocks up to and including the last stride-16 one.
-pub const STRIDE16_BLOCKS: usize = 11;
-
-/// EfficientNet-Lite0 blocks up to and including the last stride-8 one.
-pub const STRIDE8_BLOCKS: usize = 5;
+/// EfficientNet-Lite0 blocks up to and including the last stride-16 and the
+/// last stride-8 one (11 and 5; [`cnn_backbones::blocks_through_stride`]).
+pub use cnn_backbones::{STRIDE8_BLOCKS, STRIDE16_BLOCKS};
 // Every tunable block lies above the stride-8 level, so the frozen part still computes it.
 const _: () = assert!(STRIDE16_BLOCKS - MAX_TUNED_BLOCKS >= STRIDE8_BLOCKS);
 
@@ -291,8 +289,7 @@ impl DenseCapConfig {
 
     /// The network input size `(w, h)` for an image of `width × height`.
     pub fn input_size(&self, width: u32, height: u32) -> (usize, usize) {
-        let s = self.longest_side_px as f64 / width.max(height).max(1) as f64;
-        (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
+        cnn_backbones::size_with_longest_side(width, height, self.longest_side_px)
     }
 }
 

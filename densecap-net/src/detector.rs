@@ -125,7 +125,7 @@ impl DenseCap {
     }
 
     /// What the RPN and the RoI sampler see for `features` ([`crate::net::DetectorHeads::trunk`]).
-    pub(crate) fn trunk(&self, features: &Features) -> Tensor<4> {
+    pub(crate) fn trunk(&self, features: &Features) -> Result<Tensor<4>, DetectError> {
         self.heads.trunk(features.tensor.clone(), features.fine.clone())
     }
 
@@ -161,7 +161,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn proposals(&self, features: &Features) -> Result<Vec<Proposal>, DetectError> {
         self.check_features(features)?;
-        self.proposals_on(&self.trunk(features), features)
+        self.proposals_on(&self.trunk(features)?, features)
     }
 
     /// [`DenseCap::proposals`] on `trunk` = the trunk of `features`.
@@ -189,7 +189,7 @@ impl DenseCap {
     /// Features that do not fit; non-finite external boxes.
     pub fn regions(&self, features: &Features, external: &[BoxXyxy]) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        let trunk = self.trunk(features);
+        let trunk = self.trunk(features)?;
         let mut props: Vec<BoxXyxy> = self.proposals_on(&trunk, features)?.into_iter().map(|p| p.bbox).collect();
         let (sx, sy) = features.scale_to_image();
         let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
@@ -217,7 +217,7 @@ impl DenseCap {
     /// Features that do not fit.
     pub fn regions_of(&self, features: &Features, boxes: Vec<BoxXyxy>) -> Result<Regions, DetectError> {
         self.check_features(features)?;
-        self.regions_on(self.trunk(features), features, boxes)
+        self.regions_on(self.trunk(features)?, features, boxes)
     }
 
     /// [`DenseCap::regions_of`] on `trunk` = the trunk of `features`.

@@ -62,10 +62,7 @@ pub struct DistillReport {
 
 /// A pair image scaled so its longest side is `side`, normalised for `net`.
 fn input(net: &EfficientNetLite0, img: &RgbImage, side: usize, device: &Device) -> Result<Tensor<4>, DetectError> {
-    let s = side as f64 / img.width().max(img.height()).max(1) as f64;
-    let size =
-        (((img.width() as f64 * s).round() as usize).max(1), ((img.height() as f64 * s).round() as usize).max(1));
-    network_input(net, img, size, device)
+    network_input(net, img, cnn_backbones::size_with_longest_side(img.width(), img.height(), side), device)
 }
 
 /// Distils `student` (ψ, on an autodiff device, e.g. a second copy of the

@@ -13,10 +13,11 @@
 
 use std::path::Path;
 
-use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::module::adaptive_avg_pool2d;
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, FeatureMap, MbConvBlock, Vgg16, Vgg16Config};
+use cnn_backbones::{
+    Backbone, EfficientNetConfig, EfficientNetLite0, MbConvBlock, Vgg16, Vgg16Config, deepest_at_stride,
+};
 use rgbd_fusion::RgbImage;
 
 use crate::config::{
@@ -72,14 +73,12 @@ impl BackboneNet {
             (0, false) => Ok((None, stride16_of(self.backbone(), x)?)),
             (0, true) => {
                 let feats = self.backbone().forward_features(x, FEATURE_STRIDE)?;
-                Ok((Some(deepest(&feats, FINE_STRIDE)?), deepest(&feats, FEATURE_STRIDE)?))
+                Ok((Some(deepest_at_stride(&feats, FINE_STRIDE)?), deepest_at_stride(&feats, FEATURE_STRIDE)?))
             }
             (t, false) => Ok((None, self.tunable(t)?.forward_blocks(x, STRIDE16_BLOCKS - t)?)),
             (t, true) => {
-                let net = self.tunable(t)?;
-                let s8 = net.forward_blocks(x, STRIDE8_BLOCKS)?; // tuned ≤ MAX_TUNED_BLOCKS: all above stride 8
-                let below =
-                    net.blocks[STRIDE8_BLOCKS..STRIDE16_BLOCKS - t].iter().fold(s8.clone(), |x, b| b.forward(x));
+                // tuned ≤ MAX_TUNED_BLOCKS: all above stride 8.
+                let [s8, below] = self.tunable(t)?.forward_taps(x, [STRIDE8_BLOCKS, STRIDE16_BLOCKS - t])?;
                 Ok((Some(s8), below))
             }
         }
@@ -105,32 +104,18 @@ impl BackboneNet {
 
 /// The deepest stride-16 features of `net` on a normalised `[1, 3, h, w]` input.
 pub(crate) fn stride16_of(net: &dyn Backbone, x: Tensor<4>) -> Result<Tensor<4>, DetectError> {
-    deepest(&net.forward_features(x, FEATURE_STRIDE)?, FEATURE_STRIDE)
-}
-
-/// The deepest of `feats` at `stride`.
-fn deepest(feats: &[FeatureMap], stride: usize) -> Result<Tensor<4>, DetectError> {
-    feats
-        .iter()
-        .rev()
-        .find(|f| f.level.stride == stride)
-        .map(|f| f.tensor.clone())
-        .ok_or_else(|| DetectError::InvalidInput(format!("backbone has no stride-{stride} level")))
+    Ok(deepest_at_stride(&net.forward_features(x, FEATURE_STRIDE)?, FEATURE_STRIDE)?)
 }
 
 /// `img` normalised for `net` and resized (bilinear) to `(w, h)`: `[1, 3, h, w]`.
 pub(crate) fn network_input(
     net: &dyn Backbone,
     img: &RgbImage,
-    (w, h): (usize, usize),
+    size: (usize, usize),
     device: &Device,
 ) -> Result<Tensor<4>, DetectError> {
-    let x = net.normalization().image_to_tensor(img.as_raw(), img.width() as usize, img.height() as usize, device)?;
-    Ok(if (w, h) == (img.width() as usize, img.height() as usize) {
-        x
-    } else {
-        interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w]))
-    })
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    Ok(net.normalization().image_to_tensor_resized(img.as_raw(), w, h, size, device)?)
 }
 
 /// Frozen backbone features of one image.

@@ -6,10 +6,10 @@ use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Dropout, DropoutConfig, Initializer, Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{leaky_relu, relu};
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
 use cnn_backbones::MbConvBlock;
+
+use crate::error::DetectError;
 
 /// RPN hidden width (DenseCap: a 3 × 3 conv with 256 filters).
 pub const RPN_HIDDEN: usize = 256;
@@ -169,22 +169,17 @@ impl DetectorHeads {
     /// w]`, [`crate::Features::tensor`]) with its RGB part passed through
     /// the tuned blocks, the rest (HHA parts) unchanged; with `fine`
     /// ([`crate::Features::fine`], `[1, c', h', w']` at stride 8) that
-    /// result upsampled bilinearly to `h' × w'` and concatenated behind it.
-    pub fn trunk(&self, frozen: Tensor<4>, fine: Option<Tensor<4>>) -> Tensor<4> {
+    /// result upsampled bilinearly to `h' × w'` and concatenated behind it
+    /// ([`cnn_backbones::concat_upsampled`]).
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidInput`] when `fine` and `frozen` disagree in batch size.
+    pub fn trunk(&self, frozen: Tensor<4>, fine: Option<Tensor<4>>) -> Result<Tensor<4>, DetectError> {
         let coarse = self.coarse(frozen);
-        match fine {
+        Ok(match fine {
             None => coarse,
-            Some(fine) => {
-                let [_, _, h, w] = fine.dims();
-                let up = interpolate(
-                    coarse,
-                    InterpolateOptions::new(InterpolateMode::Bilinear)
-                        .with_align_corners(false)
-                        .with_output_size([h, w]),
-                );
-                Tensor::cat(vec![fine, up], 1)
-            }
-        }
+            Some(fine) => cnn_backbones::concat_upsampled(fine, coarse)?,
+        })
     }
 
     /// The stride-16 part of [`DetectorHeads::trunk`].

@@ -475,7 +475,7 @@ fn image_loss(
     let w = tc.weights;
 
     // --- RPN ---
-    let trunk = model.trunk(features);
+    let trunk = model.trunk(features)?;
     let [_, _, fh, fw] = trunk.dims();
     let anchors = model.anchor_grid(fw, fh).boxes();
     let out = model.heads.rpn.forward(trunk.clone());

@@ -243,7 +243,8 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     // Before training the trunk is the frozen backbone's stride-16 output.
     let model = DenseCap::from_pretrained(&extractor, 1, &device.clone().autodiff()).unwrap();
     let whole: Vec<f32> = frozen.extract(&frames[0].rgb, None, false).unwrap().tensor.into_data().try_to_vec().unwrap();
-    let trunk: Vec<f32> = model.valid().heads.trunk(below.tensor.clone(), None).into_data().try_to_vec().unwrap();
+    let trunk: Vec<f32> =
+        model.valid().heads.trunk(below.tensor.clone(), None).unwrap().into_data().try_to_vec().unwrap();
     assert_eq!(whole.len(), trunk.len());
     assert!(whole.iter().zip(&trunk).all(|(a, b)| (a - b).abs() <= 1e-4 * a.abs().max(1.0)));
     // Inside stage 4 (two blocks tuned) the frozen part stops at 112 channels; the trunk still equals the backbone.
@@ -255,6 +256,7 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
         .unwrap()
         .heads
         .trunk(below2.tensor.clone(), None)
+        .unwrap()
         .into_data()
         .try_to_vec()
         .unwrap();

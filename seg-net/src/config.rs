@@ -117,10 +117,10 @@ pub const FAITHFUL_STRIDE: usize = 4;
 pub const FAST_BRANCH_CHANNELS: usize = STRIDE8_CHANNELS + 112;
 /// Channels of the faithful RGB / depth branch.
 pub const FAITHFUL_CHANNELS: [usize; 2] = [256, 96];
-/// EfficientNet-Lite0 blocks up to the fast front's stride-8 level (stage 2's output).
-pub const STRIDE8_BLOCKS: usize = 5;
-/// EfficientNet-Lite0 blocks up to the fast front's stride-16 level (stage 4's output).
-pub const STRIDE16_BLOCKS: usize = 11;
+/// EfficientNet-Lite0 blocks up to the fast front's stride-8 level (5,
+/// stage 2's output) and its stride-16 level (11, stage 4's output;
+/// [`cnn_backbones::blocks_through_stride`]).
+pub use cnn_backbones::{STRIDE8_BLOCKS, STRIDE16_BLOCKS};
 /// Most fine-tunable blocks: every block between the stride-8 and the
 /// stride-16 level (stages 3 and 4).
 pub const MAX_TUNED_BLOCKS: usize = STRIDE16_BLOCKS - STRIDE8_BLOCKS;
@@ -213,8 +213,7 @@ impl SegNetConfig {
         if longest <= self.max_side_px {
             return (width as usize, height as usize);
         }
-        let s = self.max_side_px as f64 / longest as f64;
-        (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
+        cnn_backbones::size_with_longest_side(width, height, self.max_side_px as usize)
     }
 
     /// Checks every field.

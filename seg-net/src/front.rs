@@ -16,10 +16,10 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::MaxPool2dConfig;
 use burn::nn::{Initializer, PaddingConfig2d};
 use burn::tensor::activation::relu;
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::{Backbone, EfficientNetConfig, EfficientNetLite0, InputNormalization, MbConvBlock};
+use cnn_backbones::{
+    Backbone, EfficientNetConfig, EfficientNetLite0, InputNormalization, MbConvBlock, concat_upsampled,
+};
 use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 
 use crate::config::{
@@ -188,47 +188,23 @@ impl FrozenFront {
     }
 
     fn input(&self, img: &RgbImage, flip: bool) -> Result<Tensor<4>, SegError> {
-        let (w, h) = self.config.input_size(img.width(), img.height());
-        let x = self.normalization().image_to_tensor(
-            img.as_raw(),
-            img.width() as usize,
-            img.height() as usize,
-            &self.device,
-        )?; // [1, 3, H, W]
-        let x = if (w, h) == (img.width() as usize, img.height() as usize) {
-            x
-        } else {
-            interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([h, w]))
-        };
+        let size = self.config.input_size(img.width(), img.height());
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let x = self.normalization().image_to_tensor_resized(img.as_raw(), w, h, size, &self.device)?; // [1, 3, h', w']
         Ok(if flip { x.flip([3]) } else { x })
     }
 
     /// EfficientNet stage 2 (stride 8) and stage 4 (stride 16, upsampled to
     /// the stride-8 grid), concatenated: `[1, 152, h/8, w/8]`.
     fn fast_branch(net: &EfficientNetLite0, x: Tensor<4>) -> Result<Tensor<4>, SegError> {
-        let feats = net.forward_features(x, 16)?;
-        let find = |s: usize| {
-            feats
-                .iter()
-                .rev()
-                .find(|f| f.level.stride == s)
-                .map(|f| f.tensor.clone())
-                .ok_or_else(|| SegError::InvalidInput(format!("backbone has no stride-{s} level")))
-        };
-        let s8 = find(8)?; // [1, 40, h/8, w/8]
-        let [_, _, h8, w8] = s8.dims();
-        let s16 = interpolate(
-            find(16)?, // [1, 112, h/16, w/16]
-            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h8, w8]),
-        );
-        Ok(Tensor::cat(vec![s8, s16], 1))
+        let [s8, s16] = net.forward_taps(x, [STRIDE8_BLOCKS, STRIDE16_BLOCKS])?; // [b, 40, h/8, w/8], [b, 112, h/16, w/16]
+        Ok(concat_upsampled(s8, s16)?)
     }
 
     /// With `tuned` fine-tuned blocks: stage 2's output (stride 8, 40
     /// channels) and the activations entering the tuned blocks, `[b, c, h', w']`.
     fn fast_split(net: &EfficientNetLite0, x: Tensor<4>, tuned: usize) -> Result<(Tensor<4>, Tensor<4>), SegError> {
-        let s8 = net.forward_blocks(x, STRIDE8_BLOCKS)?;
-        let below = net.blocks[STRIDE8_BLOCKS..STRIDE16_BLOCKS - tuned].iter().fold(s8.clone(), |x, b| b.forward(x));
+        let [s8, below] = net.forward_taps(x, [STRIDE8_BLOCKS, STRIDE16_BLOCKS - tuned])?;
         Ok((s8, below))
     }
 
