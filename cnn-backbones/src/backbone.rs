@@ -53,10 +53,13 @@ impl InputNormalization {
         Ok(Tensor::from_data(TensorData::new(data, [1, 3, height, width]), device))
     }
 
-    /// [`InputNormalization::image_to_tensor`], then resized bilinearly
-    /// (half-pixel centres) to `out_w × out_h` where that differs from the
-    /// image: `[1, 3, out_h, out_w]`, the network input of a model that
-    /// scales its images (e.g. longest side 720 px).
+    /// [`InputNormalization::image_to_tensor`], then resized bilinearly to
+    /// `out_w × out_h` where that differs from the image: `[1, 3, out_h,
+    /// out_w]`, the network input of a model that scales its images (e.g.
+    /// longest side 720 px). Corner-aligned (the first and the last pixel
+    /// centres of each row and column map onto each other; burn's
+    /// `align_corners` default), as the detector and the segmenter of this
+    /// workspace were trained.
     ///
     /// # Errors
     /// As [`InputNormalization::image_to_tensor`], and
@@ -73,7 +76,11 @@ impl InputNormalization {
             return Err(BackboneError::InvalidInput(format!("output size {out_w}×{out_h} is empty")));
         }
         let x = self.image_to_tensor(pixels, width, height, device)?;
-        Ok(if (out_w, out_h) == (width, height) { x } else { resize_bilinear(x, [out_h, out_w]) })
+        Ok(if (out_w, out_h) == (width, height) {
+            x
+        } else {
+            interpolate(x, InterpolateOptions::new(InterpolateMode::Bilinear).with_output_size([out_h, out_w]))
+        })
     }
 }
 
@@ -209,12 +216,15 @@ mod tests {
     fn a_resized_input_is_normalised_and_bilinear() {
         let device = Device::default();
         let n = InputNormalization { mean: [10.0, 20.0, 30.0], std: [2.0, 4.0, 5.0] };
-        // 2 × 1 image: R 10 then 30; doubling the width with half-pixel centres gives 10, 15, 25, 30.
+        // 2 × 1 image: R 10 then 30; doubling the width corner-aligned samples it at
+        // 0, 1/3, 2/3 and 1 pixel: 10, 16.67, 23.33, 30, normalised (v − 10) / 2.
         let px = [10, 20, 30, 30, 20, 30];
         let x = n.image_to_tensor_resized(&px, 2, 1, (4, 1), &device).unwrap();
         assert_eq!(x.dims(), [1, 3, 1, 4]);
         let v = values(x);
-        assert_eq!(&v[..4], &[0.0, 2.5, 7.5, 10.0]);
+        for (got, want) in v[..4].iter().zip([0.0, 10.0 / 3.0, 20.0 / 3.0, 10.0]) {
+            assert!((got - want).abs() < 1e-5, "{:?}", &v[..4]);
+        }
         assert_eq!(&v[4..8], &[0.0; 4]);
         assert_eq!(
             values(n.image_to_tensor_resized(&px, 2, 1, (2, 1), &device).unwrap()),

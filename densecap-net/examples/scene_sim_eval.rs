@@ -11,15 +11,21 @@
 //! unit (upper). With `--hha-concat` / `--hha-cnn` the HHA comes from the
 //! unit's realistic SR300 depth registered to colour and filled by
 //! guided TGV (`tgv-upsample`, weight 1 where measured, colour as guide).
+//! `--difficult-below F` leaves the test objects less than a fraction F
+//! visible (scene-sim's `visible_fraction` in `dataset.json`) out of every
+//! metric (`GroundTruth::difficult`, VOC's "difficult"); the JSON then
+//! counts them in `difficult_objects`.
 //! Other options as `apc_real` (`--epochs`, `--all-rows`, `--no-flips`, …).
 
 mod common;
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
+use densecap_net::BoxXyxy;
 use densecap_net::data::{LabelledFrame, load_toolbox_frames};
 use rgbd_fusion::DepthImage;
+use serde_json::Value;
 use tgv_upsample::{Plane, TgvParams, fill_missing};
 
 /// The unit's depth filled by guided TGV.
@@ -30,6 +36,52 @@ fn tgv_filled(f: &LabelledFrame) -> Result<DepthImage> {
     Ok(DepthImage::from_vec_sanitized(w as u32, h as u32, filled.into_vec())?.0)
 }
 
+/// Marks the objects of `f` (frame `f.name` of `scene`, seen by `unit`)
+/// less than `below` visible as difficult: each object is the same-class
+/// object of `dataset.json` whose visible box overlaps it most. Returns how
+/// many it marked.
+fn mark_difficult(
+    f: &mut LabelledFrame,
+    manifest: &Value,
+    scene: &str,
+    unit: &str,
+    classes: &[String],
+    below: f32,
+) -> Result<usize> {
+    let frame = manifest["frame_list"]
+        .as_array()
+        .and_then(|l| l.iter().find(|e| e["scene"] == scene && e["frame"] == f.name.as_str()))
+        .with_context(|| format!("dataset.json lists no frame {scene}/{}", f.name))?;
+    let views: Vec<(&str, BoxXyxy, f32)> = frame["objects"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .flat_map(|o| o["views"].as_array().into_iter().flatten().map(move |v| (o, v)))
+        .filter(|(_, v)| v["unit"] == unit)
+        .filter_map(|(o, v)| {
+            let b: Vec<u32> =
+                v["visible_box"].as_array()?.iter().filter_map(|x| x.as_u64().map(|x| x as u32)).collect();
+            let b = BoxXyxy::from_pixel_range(*b.first()?, *b.get(1)?, *b.get(2)?, *b.get(3)?);
+            Some((o["class_name"].as_str()?, b, v["visible_fraction"].as_f64()? as f32))
+        })
+        .collect();
+    for (i, (class, bbox)) in f.objects.iter().enumerate() {
+        let best = views
+            .iter()
+            .filter(|(name, _, _)| *name == classes[*class])
+            .max_by(|a, b| a.1.iou(bbox).total_cmp(&b.1.iou(bbox)))
+            .filter(|(_, b, _)| b.iou(bbox) >= 0.5);
+        match best {
+            Some(&(_, _, visible)) if visible < below => {
+                f.difficult.insert(i);
+            }
+            Some(_) => {}
+            None => bail!("{scene}/{unit}/{}: no object of dataset.json matches the {} box", f.name, classes[*class]),
+        }
+    }
+    Ok(f.difficult.len())
+}
+
 fn load(
     root: &Path,
     scenes: std::ops::Range<usize>,
@@ -37,12 +89,19 @@ fn load(
     classes: &[String],
     hha: bool,
     first_id: u64,
-) -> Result<Vec<LabelledFrame>> {
-    let mut out = Vec::new();
+    difficult: Option<(&Value, f32)>,
+) -> Result<(Vec<LabelledFrame>, usize)> {
+    let (mut out, mut marked) = (Vec::new(), 0);
     for s in scenes {
-        let dir = root.join(format!("scene-{s:04}")).join(unit);
+        let scene = format!("scene-{s:04}");
+        let dir = root.join(&scene).join(unit);
         let mut frames = load_toolbox_frames(&dir, classes, None, false, first_id + out.len() as u64)
             .with_context(|| format!("reading {}", dir.display()))?;
+        if let Some((manifest, below)) = difficult {
+            for f in &mut frames {
+                marked += mark_difficult(f, manifest, &scene, unit, classes, below)?;
+            }
+        }
         if hha {
             for f in &mut frames {
                 let filled = tgv_filled(f)?;
@@ -51,11 +110,12 @@ fn load(
         }
         out.extend(frames);
     }
-    Ok(out)
+    Ok((out, marked))
 }
 
 fn main() -> Result<()> {
-    let (o, rest) = common::Options::parse(&["--data", "--train-scenes", "--test-scenes", "--unit"])?;
+    let (o, rest) =
+        common::Options::parse(&["--data", "--train-scenes", "--test-scenes", "--unit", "--difficult-below"])?;
     let get = |k: &str| rest.iter().find(|(f, _)| f == k).map(|(_, v)| v.clone());
     let root = std::path::PathBuf::from(get("--data").context("--data DIR (a scene-sim data set) is required")?);
     let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json"))?)?;
@@ -70,10 +130,18 @@ fn main() -> Result<()> {
     let test = common::range(&get("--test-scenes").unwrap_or_else(|| "40-59".into()))?;
     let hha = o.config(classes.clone()).depth.needs_hha();
     let t = std::time::Instant::now();
-    let train_set = load(&root, train, &unit, &classes, hha, 0)?;
-    let test_set = load(&root, test, &unit, &classes, hha, 1_000_000)?;
+    let below: Option<f32> = get("--difficult-below").map(|v| v.parse()).transpose().context("--difficult-below F")?;
+    if below.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
+        bail!("--difficult-below takes a visible fraction in [0, 1]");
+    }
+    let (train_set, _) = load(&root, train, &unit, &classes, hha, 0, None)?;
+    let (test_set, marked) = load(&root, test, &unit, &classes, hha, 1_000_000, below.map(|b| (&manifest, b)))?;
     let load_s = t.elapsed().as_secs_f64();
     let mut report = common::run(&o, classes, &train_set, &test_set)?;
     report["load_s"] = serde_json::json!(load_s);
+    if let Some(b) = below {
+        report["difficult_below"] = serde_json::json!(b);
+        report["difficult_objects"] = serde_json::json!(marked);
+    }
     common::print(&o, &report)
 }

@@ -3,7 +3,9 @@
 //! category id = class id + 1, and read back (any category ids: class id =
 //! rank of the id) to score another detector's files with
 //! [`crate::metrics`]. Boxes as `[x, y, w, h]`
-//! ([`crate::boxes::BoxXyxy::to_coco_xywh`]).
+//! ([`crate::boxes::BoxXyxy::to_coco_xywh`]); `iscrowd` 1 is a
+//! [`GroundTruth::difficult`] object (the metrics ignore it as pycocotools
+//! ignores crowds), both ways.
 
 use std::path::Path;
 
@@ -44,8 +46,9 @@ fn category_index(cats: &[Value]) -> Vec<u64> {
     ids
 }
 
-/// Reads a COCO ground-truth file: the boxes (crowd annotations skipped)
-/// and the category names; class id = rank of the category id.
+/// Reads a COCO ground-truth file: the boxes (crowd annotations as
+/// [`GroundTruth::difficult`]) and the category names; class id = rank of
+/// the category id.
 ///
 /// # Errors
 /// I/O, JSON or a malformed entry (named).
@@ -63,13 +66,11 @@ pub fn read_ground_truth(path: impl AsRef<Path>) -> Result<(Vec<GroundTruth>, Ve
     let anns = v["annotations"].as_array().ok_or_else(|| bad(path, "no annotations".into()))?;
     let mut gts = Vec::new();
     for a in anns {
-        if a["iscrowd"].as_u64().unwrap_or(0) != 0 {
-            continue;
-        }
         let image_id = a["image_id"].as_u64().ok_or_else(|| bad(path, format!("annotation without image_id: {a}")))?;
         let cat = a["category_id"].as_u64().ok_or_else(|| bad(path, format!("annotation without category_id: {a}")))?;
         let class = ids.binary_search(&cat).map_err(|_| bad(path, format!("unknown category {cat}")))?;
-        gts.push(GroundTruth { image_id, class, bbox: coco_box(&a["bbox"], path)? });
+        let difficult = a["iscrowd"].as_u64().unwrap_or(0) != 0;
+        gts.push(GroundTruth { image_id, class, bbox: coco_box(&a["bbox"], path)?, difficult });
     }
     Ok((gts, names))
 }
@@ -104,7 +105,8 @@ fn write_json(path: &Path, v: &Value) -> Result<(), DetectError> {
     std::fs::write(path, text).map_err(|e| DetectError::io(path, e))
 }
 
-/// Writes a COCO ground-truth file (boxes only, `iscrowd` 0, area = box area).
+/// Writes a COCO ground-truth file (boxes only, area = box area, `iscrowd`
+/// 1 for a [`GroundTruth::difficult`] object, else 0).
 ///
 /// # Errors
 /// I/O errors.
@@ -121,7 +123,7 @@ pub fn write_ground_truth(
         .enumerate()
         .map(|(i, g)| {
             json!({"id": i + 1, "image_id": g.image_id, "category_id": g.class + 1,
-                   "bbox": g.bbox.to_coco_xywh(), "area": g.bbox.area(), "iscrowd": 0})
+                   "bbox": g.bbox.to_coco_xywh(), "area": g.bbox.area(), "iscrowd": u8::from(g.difficult)})
         })
         .collect();
     let categories: Vec<Value> = classes.iter().enumerate().map(|(i, n)| json!({"id": i + 1, "name": n})).collect();
@@ -138,4 +140,54 @@ pub fn write_detections(path: impl AsRef<Path>, dets: &[Detection]) -> Result<()
         .map(|d| json!({"image_id": d.image_id, "category_id": d.class + 1, "bbox": d.bbox.to_coco_xywh(), "score": d.score}))
         .collect();
     write_json(path.as_ref(), &Value::Array(v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("densecap-coco-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn ground_truth_and_detections_round_trip_with_crowds_as_difficult() {
+        let d = dir("round-trip");
+        let b = BoxXyxy::new(10.0, 20.0, 40.0, 60.0);
+        let gts = vec![
+            GroundTruth::new(7, 0, b),
+            GroundTruth { image_id: 7, class: 1, bbox: BoxXyxy::new(0.0, 0.0, 5.0, 5.0), difficult: true },
+        ];
+        let classes = vec!["a".to_owned(), "b".to_owned()];
+        write_ground_truth(d.join("gt.json"), &[(7, 64, 80, "f.png".into())], &gts, &classes).unwrap();
+        let text = std::fs::read_to_string(d.join("gt.json")).unwrap();
+        assert!(text.contains(r#""iscrowd":1"#) && text.contains(r#""iscrowd":0"#), "{text}");
+        let (back, names) = read_ground_truth(d.join("gt.json")).unwrap();
+        assert_eq!((back, names), (gts, classes));
+        let dets = vec![Detection { image_id: 7, class: 1, score: 0.5, bbox: b, class_probs: vec![] }];
+        write_detections(d.join("dets.json"), &dets).unwrap();
+        assert_eq!(read_detections(d.join("dets.json"), d.join("gt.json")).unwrap(), dets);
+        std::fs::remove_dir_all(d).unwrap();
+    }
+
+    #[test]
+    fn foreign_category_ids_map_by_rank_and_bad_entries_are_named() {
+        let d = dir("foreign");
+        let gt = r#"{"images": [{"id": 1}], "categories": [{"id": 9, "name": "late"}, {"id": 3, "name": "early"}],
+            "annotations": [{"id": 1, "image_id": 1, "category_id": 9, "bbox": [0, 0, 2, 4]}]}"#;
+        std::fs::write(d.join("gt.json"), gt).unwrap();
+        let (gts, names) = read_ground_truth(d.join("gt.json")).unwrap();
+        assert_eq!(names, ["early", "late"]);
+        assert_eq!(gts, [GroundTruth::new(1, 1, BoxXyxy::from_coco_xywh([0.0, 0.0, 2.0, 4.0]))]);
+        std::fs::write(d.join("dets.json"), r#"[{"image_id": 1, "category_id": 5, "bbox": [0, 0, 1, 1], "score": 1}]"#)
+            .unwrap();
+        let e = read_detections(d.join("dets.json"), d.join("gt.json")).unwrap_err();
+        assert!(e.to_string().contains("unknown category 5"), "{e}");
+        std::fs::write(d.join("bad.json"), gt.replace("[0, 0, 2, 4]", "[0, 0, -2, 4]")).unwrap();
+        let e = read_ground_truth(d.join("bad.json")).unwrap_err();
+        assert!(e.to_string().contains("w, h ≥ 0"), "{e}");
+        std::fs::remove_dir_all(d).unwrap();
+    }
 }

@@ -41,12 +41,23 @@ pub struct LabelledFrame {
     /// Classes the container is known to hold (`cam.info.txt`'s object
     /// list, mapped to class ids), for the informed setting.
     pub known: BTreeSet<usize>,
+    /// Indices into `objects` the metrics leave out
+    /// ([`GroundTruth::difficult`], e.g. slivers of hidden objects); still
+    /// trained on. Empty from [`load_toolbox_frames`].
+    pub difficult: BTreeSet<usize>,
 }
 
 impl LabelledFrame {
-    /// The ground truth as metric input.
+    /// The ground truth as metric input (the objects in `difficult` marked so).
     pub fn ground_truth(&self) -> Vec<GroundTruth> {
-        self.objects.iter().map(|&(class, bbox)| GroundTruth { image_id: self.image_id, class, bbox }).collect()
+        self.objects
+            .iter()
+            .enumerate()
+            .map(|(i, &(class, bbox))| GroundTruth {
+                difficult: self.difficult.contains(&i),
+                ..GroundTruth::new(self.image_id, class, bbox)
+            })
+            .collect()
     }
 }
 
@@ -120,6 +131,7 @@ pub fn load_toolbox_frames(
             hha,
             objects,
             known: known.clone(),
+            difficult: BTreeSet::new(),
         });
     }
     Ok(out)

@@ -170,10 +170,10 @@ pub struct EvalResult {
     pub ms_per_image: f64,
     /// Per-class informed AP (paper reading; `None`: class absent from the test frames).
     pub informed_ap_per_class: Vec<Option<f32>>,
-    /// Share of the ground-truth objects that some box the recognition head
-    /// sees (RPN proposals plus external ones, before refinement) overlaps
-    /// at IoU ≥ 0.5 and ≥ 0.7: what the head could find at best. `None`
-    /// without ground truth.
+    /// Share of the ground-truth objects (difficult ones left out) that
+    /// some box the recognition head sees (RPN proposals plus external
+    /// ones, before refinement) overlaps at IoU ≥ 0.5 and ≥ 0.7: what the
+    /// head could find at best. `None` without such objects.
     pub proposal_recall: Option<[f32; 2]>,
     /// All uninformed detections.
     #[serde(skip)]
@@ -203,7 +203,7 @@ pub fn evaluate(
     let mut informed = Vec::new();
     let mut gts = Vec::new();
     let mut times = Vec::new();
-    let mut covered = [0usize; 2];
+    let (mut covered, mut regular) = ([0usize; 2], 0usize);
     for f in frames {
         let external = if model.config.depth.external_proposals { proposals(f)? } else { Vec::new() };
         let t = Instant::now();
@@ -225,14 +225,17 @@ pub fn evaluate(
         informed.extend(model.finish(&feats, &regions, &known_probs, f.image_id));
         let seen = regions.image_boxes(&feats);
         for g in f.ground_truth() {
-            let best = seen.iter().map(|b| b.iou(&g.bbox)).fold(0.0f32, f32::max);
-            covered[0] += usize::from(best >= 0.5);
-            covered[1] += usize::from(best >= 0.7);
+            if !g.difficult {
+                let best = seen.iter().map(|b| b.iou(&g.bbox)).fold(0.0f32, f32::max);
+                covered[0] += usize::from(best >= 0.5);
+                covered[1] += usize::from(best >= 0.7);
+                regular += 1;
+            }
             gts.push(g);
         }
     }
     times.sort_by(f64::total_cmp);
-    let proposal_recall = (!gts.is_empty()).then(|| covered.map(|c| c as f32 / gts.len() as f32));
+    let proposal_recall = (regular > 0).then(|| covered.map(|c| c as f32 / regular as f32));
     let inf_paper = mean_average_precision(&informed, &gts, classes, ApReading::Paper);
     Ok(EvalResult {
         frames: frames.len(),

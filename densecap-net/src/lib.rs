@@ -31,7 +31,7 @@
 //! assert_eq!(nms(&boxes, &[0.9, 0.8], 0.7, 100), vec![0]);
 //!
 //! // Score it: one object, found → AP 1.
-//! let gt = [GroundTruth { image_id: 0, class: 3, bbox: boxes[0] }];
+//! let gt = [GroundTruth::new(0, 3, boxes[0])];
 //! let det = [Detection { image_id: 0, class: 3, score: 0.9, bbox: boxes[1], class_probs: vec![] }];
 //! let map = mean_average_precision(&det, &gt, 4, ApReading::Paper);
 //! assert_eq!(map.map, 1.0);

@@ -1,5 +1,6 @@
 """Cross-checks `coco_eval` (this crate's COCO AP50) against pycocotools on
-random ground truth and detections. Not run by `cargo test` (pycocotools is
+random ground truth (a tenth of it crowd annotations, which both ignore) and
+detections. Not run by `cargo test` (pycocotools is
 a Python package); run by hand:
 
     pip install pycocotools
@@ -21,8 +22,11 @@ def case(rng, path):
             x, y = rng.uniform(0, 500), rng.uniform(0, 380)
             w, h = rng.uniform(5, 140), rng.uniform(5, 100)
             c = rng.choice(cats)["id"]
+            crowd = int(rng.random() < 0.1)
+            if crowd:
+                w, h = 2 * w, 2 * h
             anns.append({"id": len(anns) + 1, "image_id": im["id"], "category_id": c,
-                         "bbox": [x, y, w, h], "area": w * h, "iscrowd": 0})
+                         "bbox": [x, y, w, h], "area": w * h, "iscrowd": crowd})
             for _ in range(rng.randint(0, 3)):  # near-duplicates and misses
                 j = rng.uniform(-0.3, 0.3)
                 dets.append({"image_id": im["id"], "category_id": c if rng.random() < 0.8 else rng.choice(cats)["id"],
@@ -33,7 +37,7 @@ def case(rng, path):
     gt = {"images": images, "annotations": anns, "categories": cats}
     json.dump(gt, open(os.path.join(path, "gt.json"), "w"))
     json.dump(dets, open(os.path.join(path, "dets.json"), "w"))
-    return bool(anns) and bool(dets)
+    return any(not a["iscrowd"] for a in anns) and bool(dets)
 
 
 def pycoco_ap50(path):

@@ -54,6 +54,7 @@ fn frame(id: u64, objects: &[(usize, [u32; 4])]) -> LabelledFrame {
         hha: None,
         objects: objects.iter().map(|&(c, b)| (c, BoxXyxy::from_pixel_range(b[0], b[1], b[2], b[3]))).collect(),
         known: objects.iter().map(|o| o.0).collect(),
+        difficult: Default::default(),
     }
 }
 

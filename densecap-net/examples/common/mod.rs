@@ -273,7 +273,7 @@ pub fn run(
     Ok(out)
 }
 
-/// Where the uninformed detections go wrong: of the test objects, the share
+/// Where the uninformed detections go wrong: of the test objects (difficult ones left out), the share
 /// that some box the head saw overlaps at IoU >= 0.5 / 0.7
 /// (`proposal_recall_50` / `_70`), the share
 /// that some detection of any class covers at IoU >= 0.5 (`found_any_class`),
@@ -283,7 +283,7 @@ fn diagnose(test_set: &[LabelledFrame], r: &EvalResult, classes: &[String]) -> V
     let (mut objects, mut found, mut right) = (0usize, 0usize, 0usize);
     for f in test_set {
         let dets: Vec<_> = r.detections.iter().filter(|d| d.image_id == f.image_id).collect();
-        for g in f.ground_truth() {
+        for g in f.ground_truth().into_iter().filter(|g| !g.difficult) {
             objects += 1;
             let best = dets.iter().filter(|d| d.bbox.iou(&g.bbox) >= 0.5).max_by(|a, b| a.score.total_cmp(&b.score));
             if let Some(d) = best {

@@ -31,6 +31,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::boxes::BoxXyxy;
 
+mod coco_ap;
+pub use coco_ap::coco_ap50;
+
 /// VOC IoU threshold (paper Table 2: mAP at IoU 0.5).
 pub const VOC_IOU: f32 = 0.5;
 /// pycocotools' `maxDets[-1]`.
@@ -91,6 +94,20 @@ pub struct GroundTruth {
     pub class: usize,
     /// The box.
     pub bbox: BoxXyxy,
+    /// Ignored by the metrics (PASCAL VOC's `difficult`, COCO's `iscrowd`),
+    /// e.g. a sliver of a hidden object: a detection on it is neither a
+    /// true nor a false positive, and it is no object to find or to pick.
+    /// It still counts as present for the informed setting
+    /// ([`classes_present`]). Absent in JSON: `false`.
+    #[serde(default)]
+    pub difficult: bool,
+}
+
+impl GroundTruth {
+    /// A regular (not [`GroundTruth::difficult`]) object.
+    pub fn new(image_id: u64, class: usize, bbox: BoxXyxy) -> Self {
+        Self { image_id, class, bbox, difficult: false }
+    }
 }
 
 /// Which VOC AP reading (see the module doc).
@@ -123,40 +140,42 @@ pub struct MapResult {
 
 /// The detections of one class in descending score (ties in input order),
 /// each marked true (`true`) or false positive, and the number of
-/// ground-truth objects. As in VOC, a detection is compared with the
-/// best-IoU ground truth of its image; a second hit on an already matched
-/// one is a false positive.
+/// regular ground-truth objects. As in VOC, a detection is compared with
+/// the best-IoU ground truth of its image; a second hit on an already
+/// matched one is a false positive, a hit on a difficult one is left out.
 fn voc_matches(dets: &[&Detection], gts: &[&GroundTruth], reading: ApReading) -> (Vec<bool>, usize) {
-    let mut by_image: BTreeMap<u64, Vec<(&BoxXyxy, bool)>> = BTreeMap::new();
+    let mut by_image: BTreeMap<u64, Vec<(&BoxXyxy, bool, bool)>> = BTreeMap::new();
     for g in gts {
-        by_image.entry(g.image_id).or_default().push((&g.bbox, false));
+        by_image.entry(g.image_id).or_default().push((&g.bbox, false, g.difficult));
     }
     let mut order: Vec<&&Detection> = dets.iter().collect();
     order.sort_by(|a, b| b.score.total_cmp(&a.score));
     let tp = order
         .iter()
-        .map(|d| {
-            let Some(cands) = by_image.get_mut(&d.image_id) else { return false };
+        .filter_map(|d| {
+            let Some(cands) = by_image.get_mut(&d.image_id) else { return Some(false) };
             let iou = |g: &BoxXyxy| match reading {
                 ApReading::Paper => d.bbox.iou(g),
                 ApReading::Released => iou_plus_one(&d.bbox, g),
             };
             let best = (0..cands.len()).max_by(|&a, &b| iou(cands[a].0).total_cmp(&iou(cands[b].0)));
-            let Some(best) = best else { return false };
+            let Some(best) = best else { return Some(false) };
             let v = iou(cands[best].0);
             let hit = match reading {
                 ApReading::Paper => v >= VOC_IOU,
                 ApReading::Released => v > VOC_IOU,
             };
-            if hit && !cands[best].1 {
-                cands[best].1 = true;
-                true
-            } else {
-                false
+            match (hit, cands[best].2, cands[best].1) {
+                (true, true, _) => None, // on a difficult object
+                (true, false, false) => {
+                    cands[best].1 = true;
+                    Some(true)
+                }
+                _ => Some(false),
             }
         })
         .collect();
-    (tp, gts.len())
+    (tp, gts.iter().filter(|g| !g.difficult).count())
 }
 
 /// Precision and recall after each detection.
@@ -185,9 +204,10 @@ fn envelope(prec: &[f64]) -> Vec<f64> {
     p
 }
 
-/// VOC AP of one class. `None` when there is no ground truth of it.
+/// VOC AP of one class. `None` when there is no regular (not
+/// [`GroundTruth::difficult`]) ground truth of it.
 pub fn average_precision(dets: &[&Detection], gts: &[&GroundTruth], reading: ApReading) -> Option<f32> {
-    if gts.is_empty() {
+    if gts.iter().all(|g| g.difficult) {
         return None;
     }
     let (tp, n) = voc_matches(dets, gts, reading);
@@ -258,70 +278,6 @@ pub fn classes_present(gts: &[GroundTruth]) -> BTreeMap<u64, BTreeSet<usize>> {
     m
 }
 
-/// COCO AP at IoU 0.5 exactly as pycocotools computes it (module doc); the
-/// per-class values and their mean over classes with ground truth.
-pub fn coco_ap50(dets: &[Detection], gts: &[GroundTruth], num_classes: usize) -> MapResult {
-    const REC_THRS: usize = 101;
-    let images: BTreeSet<u64> = gts.iter().map(|g| g.image_id).chain(dets.iter().map(|d| d.image_id)).collect();
-    let per_class = (0..num_classes)
-        .map(|c| {
-            let npig = gts.iter().filter(|g| g.class == c).count();
-            if npig == 0 {
-                return None;
-            }
-            // evaluateImg per image, then accumulate: scores and matches in image order.
-            let mut scores = Vec::new();
-            let mut matched = Vec::new();
-            for &img in &images {
-                let g: Vec<&BoxXyxy> =
-                    gts.iter().filter(|g| g.class == c && g.image_id == img).map(|g| &g.bbox).collect();
-                let mut d: Vec<&Detection> = dets.iter().filter(|d| d.class == c && d.image_id == img).collect();
-                d.sort_by(|a, b| b.score.total_cmp(&a.score)); // stable, as numpy's mergesort
-                d.truncate(COCO_MAX_DETS);
-                let mut used = vec![false; g.len()];
-                for det in d {
-                    let mut best_iou = (VOC_IOU as f64).min(1.0 - 1e-10);
-                    let mut m = None;
-                    for (gi, gb) in g.iter().enumerate() {
-                        if used[gi] {
-                            continue;
-                        }
-                        let iou = det.bbox.iou(gb) as f64;
-                        if iou < best_iou {
-                            continue;
-                        }
-                        best_iou = iou;
-                        m = Some(gi);
-                    }
-                    if let Some(gi) = m {
-                        used[gi] = true;
-                    }
-                    scores.push(det.score);
-                    matched.push(m.is_some());
-                }
-            }
-            let mut order: Vec<usize> = (0..scores.len()).collect();
-            order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a])); // stable
-            let tp: Vec<bool> = order.iter().map(|&i| matched[i]).collect();
-            let (prec, rec) = precision_recall(&tp, npig);
-            let env = envelope(&prec);
-            let ap: f64 = (0..REC_THRS)
-                .map(|i| {
-                    // numpy.linspace(0, 1, 101): i · 0.01, the last exactly 1 (not i / 100:
-                    // the two differ in the last bit, which decides ties with a recall).
-                    let t = if i == REC_THRS - 1 { 1.0 } else { i as f64 * (1.0 / (REC_THRS - 1) as f64) };
-                    // np.searchsorted(rc, t, side='left')
-                    let k = rec.partition_point(|&r| r < t);
-                    if k < env.len() { env[k] } else { 0.0 }
-                })
-                .sum::<f64>()
-                / REC_THRS as f64;
-            Some(ap as f32)
-        })
-        .collect::<Vec<_>>();
-    MapResult { map: mean_some(&per_class), per_class }
-}
-
 /// How the localisation F1's precision is measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum F1Precision {
@@ -347,11 +303,13 @@ pub struct F1Result {
 }
 
 /// The paper's localisation F1 (module doc): every class present in a
-/// frame's ground truth is a target once.
+/// frame's ground truth is a target once; difficult objects
+/// ([`GroundTruth::difficult`]) are neither targets nor the closest ground truth.
 pub fn localization_f1(dets: &[Detection], gts: &[GroundTruth], num_classes: usize, mode: F1Precision) -> F1Result {
+    let gts: Vec<GroundTruth> = gts.iter().filter(|g| !g.difficult).cloned().collect();
     let mut sums = vec![(0f64, 0usize); num_classes];
     let (mut sp, mut sr, mut sf, mut n) = (0f64, 0f64, 0f64, 0usize);
-    for (img, classes) in classes_present(gts) {
+    for (img, classes) in classes_present(&gts) {
         for c in classes {
             let top =
                 dets.iter().filter(|d| d.image_id == img && d.class == c).max_by(|a, b| a.score.total_cmp(&b.score));
@@ -400,15 +358,15 @@ fn ratio(a: f64, b: f64) -> f64 {
 mod tests {
     use super::*;
 
-    fn det(img: u64, class: usize, score: f32, b: [f32; 4]) -> Detection {
+    pub(super) fn det(img: u64, class: usize, score: f32, b: [f32; 4]) -> Detection {
         Detection { image_id: img, class, score, bbox: BoxXyxy::new(b[0], b[1], b[2], b[3]), class_probs: vec![] }
     }
-    fn gt(img: u64, class: usize, b: [f32; 4]) -> GroundTruth {
-        GroundTruth { image_id: img, class, bbox: BoxXyxy::new(b[0], b[1], b[2], b[3]) }
+    pub(super) fn gt(img: u64, class: usize, b: [f32; 4]) -> GroundTruth {
+        GroundTruth::new(img, class, BoxXyxy::new(b[0], b[1], b[2], b[3]))
     }
 
     /// Two images, two objects of class 0; detections: hit (0.9), miss (0.8), duplicate (0.7), hit (0.6).
-    fn case() -> (Vec<Detection>, Vec<GroundTruth>) {
+    pub(super) fn case() -> (Vec<Detection>, Vec<GroundTruth>) {
         let gts = vec![gt(1, 0, [0.0, 0.0, 10.0, 10.0]), gt(2, 0, [0.0, 0.0, 10.0, 10.0])];
         let dets = vec![
             det(1, 0, 0.9, [0.0, 0.0, 10.0, 10.0]),
@@ -435,22 +393,6 @@ mod tests {
     }
 
     #[test]
-    fn coco_recall_thresholds_are_numpy_linspace() {
-        // 10 objects; 7 hits, a miss, a hit: recall 0.7 reached exactly.
-        let gts: Vec<GroundTruth> =
-            (0..10).map(|i| gt(1, 0, [i as f32 * 20.0, 0.0, i as f32 * 20.0 + 10.0, 10.0])).collect();
-        let mut dets: Vec<Detection> =
-            (0..7).map(|i| det(1, 0, 0.9 - 0.05 * i as f32, gts[i].bbox.to_array())).collect();
-        dets.push(det(1, 0, 0.5, [500.0, 500.0, 510.0, 510.0]));
-        dets.push(det(1, 0, 0.45, gts[7].bbox.to_array()));
-        // pycocotools' 71st threshold is 70 · 0.01 = 0.7000000000000001 > 0.7 (not 70 / 100),
-        // so it reads precision 8/9 there: AP = (70 + 11 · 8/9) / 101 = 0.789879, as pycocotools gives
-        // (with i / 100 it would be 0.790979).
-        let r = coco_ap50(&dets, &gts, 1);
-        assert!((r.map - (70.0 + 11.0 * 8.0 / 9.0) / 101.0).abs() < 1e-6, "{r:?}");
-    }
-
-    #[test]
     fn iou_threshold_readings_differ_at_exactly_half() {
         // IoU exactly 0.5 in continuous areas: 10×10 vs 10×20 sharing a side.
         let gts = vec![gt(1, 0, [0.0, 0.0, 10.0, 20.0])];
@@ -462,6 +404,35 @@ mod tests {
         let dets = vec![det(1, 0, 0.9, [0.0, 0.0, 10.0, 9.9])];
         assert_eq!(mean_average_precision(&dets, &gts, 1, ApReading::Paper).map, 0.0);
         assert_eq!(mean_average_precision(&dets, &gts, 1, ApReading::Released).map, 1.0);
+    }
+
+    #[test]
+    fn a_hit_on_a_difficult_object_is_left_out_and_it_is_not_to_be_found() {
+        let (mut dets, mut gts) = case();
+        // A third, difficult object in image 2, found at 0.85 (else between the hit and the miss) and
+        // once more at 0.5 (a second hit on a difficult object is left out too, not a false positive).
+        gts.push(GroundTruth { difficult: true, ..gt(2, 0, [100.0, 100.0, 120.0, 120.0]) });
+        dets.push(det(2, 0, 0.85, [100.0, 100.0, 120.0, 121.0]));
+        dets.push(det(2, 0, 0.5, [101.0, 100.0, 120.0, 120.0]));
+        // As `case` alone: tp = [1, 0, 0, 1] over 2 objects, AP 0.75.
+        for reading in [ApReading::Paper, ApReading::Released] {
+            let want = mean_average_precision(&case().0, &case().1, 1, reading).map;
+            assert_eq!(mean_average_precision(&dets, &gts, 1, reading).map, want, "{reading:?}");
+        }
+        assert_eq!(coco_ap50(&dets, &gts, 1).map, coco_ap50(&case().0, &case().1, 1).map);
+        // Left undifficult, the object counts: 3 to find, the 0.85 hit a true positive, the 0.5 one false.
+        let plain: Vec<GroundTruth> = gts.iter().map(|g| GroundTruth { difficult: false, ..g.clone() }).collect();
+        assert!(mean_average_precision(&dets, &plain, 1, ApReading::Paper).map != 0.75);
+        // A class whose only objects are difficult is left out of the mean.
+        let only = [GroundTruth { difficult: true, ..gt(1, 1, [0.0, 0.0, 5.0, 5.0]) }];
+        let r = mean_average_precision(&[det(1, 1, 0.9, [0.0, 0.0, 5.0, 5.0])], &only, 2, ApReading::Paper);
+        assert_eq!((r.per_class[1], r.map), (None, 0.0));
+        assert_eq!(coco_ap50(&[], &only, 2).per_class[1], None);
+        // Nor is it a picking target: the frame's only target is class 0.
+        let f = localization_f1(&[], &[gt(1, 0, [0.0, 0.0, 5.0, 5.0]), only[0].clone()], 2, F1Precision::Iou);
+        assert_eq!((f.pairs, f.per_class[1]), (1, None));
+        // It still counts as present for the informed setting.
+        assert!(classes_present(&only)[&1].contains(&1));
     }
 
     #[test]
