@@ -19,7 +19,7 @@
 //! `--load-model DIR` (evaluate a saved model; the flags must ask for its
 //! configuration), `--tune-blocks N`, `--weights FILE`, `--hha-concat`,
 //! `--hha-cnn`, `--external-proposals`, `--all-rows` (also plain / tailored
-//! SVM and external proposals), `--no-flips`, `--seed S`, `--kmeans-anchors`
+//! SVM and external proposals), `--no-flips`, `--seed S`, `--lr RATE` (Adam's base rate, 1e-4), `--kmeans-anchors`
 //! (anchors fitted to the training boxes), `--tied-positives`
 //! (`TrainConfig::rpn_tied_positives`), `--stride 8` (RPN and RoI sampling
 //! on stride-8 features, `DenseCapConfig::feature_stride`),

@@ -18,6 +18,8 @@ use serde_json::{Value, json};
 pub struct Options {
     pub epochs: usize,
     pub seed: u64,
+    /// Adam's base learning rate (`--lr`; `TrainConfig::short`'s 1e-4 when absent).
+    pub lr: Option<f64>,
     pub flips: bool,
     pub hha_concat: bool,
     pub hha_cnn: bool,
@@ -52,6 +54,7 @@ impl Options {
         let mut o = Options {
             epochs: 30,
             seed: 1,
+            lr: None,
             flips: true,
             hha_concat: false,
             hha_cnn: false,
@@ -77,6 +80,14 @@ impl Options {
             match k.as_str() {
                 "--epochs" => o.epochs = v()?.parse()?,
                 "--seed" => o.seed = v()?.parse()?,
+                "--lr" => {
+                    o.lr = Some(
+                        v()?.parse()
+                            .ok()
+                            .filter(|l: &f64| *l > 0.0 && l.is_finite())
+                            .context("--lr takes a positive rate")?,
+                    )
+                }
                 "--tune-blocks" => o.tuned_blocks = v()?.parse()?,
                 "--stride" => o.feature_stride = v()?.parse()?,
                 "--weights" => o.weights = Some(v()?.into()),
@@ -208,6 +219,9 @@ pub fn run(
     tc.flips = o.flips;
     tc.rpn_tied_positives = o.tied_positives;
     tc.seed = o.seed;
+    if let Some(lr) = o.lr {
+        tc.lr.base = lr;
+    }
     let (model, report) = match &o.load_model {
         Some(dir) => (DenseCap::load(dir, Some(&config), &device)?, None),
         None => {
@@ -242,7 +256,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
