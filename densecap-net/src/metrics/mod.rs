@@ -144,9 +144,10 @@ pub struct MapResult {
 /// the best-IoU ground truth of its image; a second hit on an already
 /// matched one is a false positive, a hit on a difficult one is left out.
 fn voc_matches(dets: &[&Detection], gts: &[&GroundTruth], reading: ApReading) -> (Vec<bool>, usize) {
-    let mut by_image: BTreeMap<u64, Vec<(&BoxXyxy, bool, bool)>> = BTreeMap::new();
+    // Per image: each ground truth and whether a detection has matched it.
+    let mut by_image: BTreeMap<u64, Vec<(&GroundTruth, bool)>> = BTreeMap::new();
     for g in gts {
-        by_image.entry(g.image_id).or_default().push((&g.bbox, false, g.difficult));
+        by_image.entry(g.image_id).or_default().push((g, false));
     }
     let mut order: Vec<&&Detection> = dets.iter().collect();
     order.sort_by(|a, b| b.score.total_cmp(&a.score));
@@ -158,14 +159,14 @@ fn voc_matches(dets: &[&Detection], gts: &[&GroundTruth], reading: ApReading) ->
                 ApReading::Paper => d.bbox.iou(g),
                 ApReading::Released => iou_plus_one(&d.bbox, g),
             };
-            let best = (0..cands.len()).max_by(|&a, &b| iou(cands[a].0).total_cmp(&iou(cands[b].0)));
+            let best = (0..cands.len()).max_by(|&a, &b| iou(&cands[a].0.bbox).total_cmp(&iou(&cands[b].0.bbox)));
             let Some(best) = best else { return Some(false) };
-            let v = iou(cands[best].0);
+            let v = iou(&cands[best].0.bbox);
             let hit = match reading {
                 ApReading::Paper => v >= VOC_IOU,
                 ApReading::Released => v > VOC_IOU,
             };
-            match (hit, cands[best].2, cands[best].1) {
+            match (hit, cands[best].0.difficult, cands[best].1) {
                 (true, true, _) => None, // on a difficult object
                 (true, false, false) => {
                     cands[best].1 = true;
