@@ -48,10 +48,29 @@ pub const fn blocks_through_stride(stride: usize) -> usize {
     blocks
 }
 
+/// Output channels of the deepest block at `stride` (the last of
+/// [`blocks_through_stride`]`(stride)` blocks): 40 for 8, 112 for 16; the
+/// stem's 32 for a stride below the first stage's.
+pub const fn channels_through_stride(stride: usize) -> usize {
+    let blocks = blocks_through_stride(stride);
+    let (mut counted, mut s, mut channels) = (0, 0, STEM_CHANNELS);
+    while s < STAGES.len() && counted < blocks {
+        let (repeats, _, _, _, _, out) = STAGES[s];
+        counted += repeats;
+        channels = out;
+        s += 1;
+    }
+    channels
+}
+
 /// Blocks up to and including the deepest stride-8 one ([`blocks_through_stride`]`(8)`).
 pub const STRIDE8_BLOCKS: usize = blocks_through_stride(8);
 /// Blocks up to and including the deepest stride-16 one ([`blocks_through_stride`]`(16)`).
 pub const STRIDE16_BLOCKS: usize = blocks_through_stride(16);
+/// Channels of the deepest stride-8 features ([`channels_through_stride`]`(8)`, 40).
+pub const STRIDE8_CHANNELS: usize = channels_through_stride(8);
+/// Channels of the deepest stride-16 features ([`channels_through_stride`]`(16)`, 112).
+pub const STRIDE16_CHANNELS: usize = channels_through_stride(16);
 
 const STEM_CHANNELS: usize = 32;
 const HEAD_CHANNELS: usize = 1280;
@@ -468,14 +487,19 @@ mod tests {
         for stride in [2, 4, 8, 16, 32] {
             let n = blocks_through_stride(stride);
             assert_eq!(block_geometry(n - 1).unwrap().out_stride, stride, "last block at stride {stride}");
+            assert_eq!(
+                block_geometry(n - 1).unwrap().c_out,
+                channels_through_stride(stride),
+                "width at stride {stride}"
+            );
             if let Some(next) = block_geometry(n) {
                 assert_eq!(next.out_stride, 2 * stride, "first block past stride {stride}");
             }
         }
         assert_eq!((STRIDE8_BLOCKS, STRIDE16_BLOCKS), (5, 11));
-        assert_eq!(block_geometry(STRIDE8_BLOCKS - 1).unwrap().c_out, 40);
-        assert_eq!(block_geometry(STRIDE16_BLOCKS - 1).unwrap().c_out, 112);
+        assert_eq!((STRIDE8_CHANNELS, STRIDE16_CHANNELS), (40, 112));
         assert_eq!(blocks_through_stride(1), 0);
+        assert_eq!(channels_through_stride(1), STEM_CHANNELS);
     }
 
     #[test]

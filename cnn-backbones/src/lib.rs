@@ -62,8 +62,8 @@ pub use backbone::{
     Backbone, FeatureLevel, FeatureMap, InputNormalization, concat_upsampled, deepest_at_stride, size_with_longest_side,
 };
 pub use efficientnet::{
-    BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, STRIDE8_BLOCKS, STRIDE16_BLOCKS, block_geometry,
-    blocks_through_stride,
+    BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, STRIDE8_BLOCKS, STRIDE8_CHANNELS,
+    STRIDE16_BLOCKS, STRIDE16_CHANNELS, block_geometry, blocks_through_stride, channels_through_stride,
 };
 pub use error::{BackboneError, KeyMismatch, WeightsError};
 pub use layers::BatchNormMode;

@@ -22,7 +22,7 @@ impl BackboneKind {
     /// Channels of the stride-16 feature map.
     pub fn channels(self) -> usize {
         match self {
-            Self::EfficientNetLite0 => 112,
+            Self::EfficientNetLite0 => cnn_backbones::STRIDE16_CHANNELS,
             Self::Vgg16 => 512,
         }
     }
@@ -32,7 +32,7 @@ impl BackboneKind {
     /// [`DenseCapConfig::feature_stride`] 8.
     pub fn stride8_channels(self) -> usize {
         match self {
-            Self::EfficientNetLite0 => 40,
+            Self::EfficientNetLite0 => cnn_backbones::STRIDE8_CHANNELS,
             Self::Vgg16 => 512,
         }
     }

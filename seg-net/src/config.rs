@@ -114,18 +114,17 @@ pub const FAST_STRIDE: usize = 8;
 /// Stride of the faithful front's output.
 pub const FAITHFUL_STRIDE: usize = 4;
 /// Channels of one fast branch: EfficientNet stage 2 (40) + stage 4 (112).
-pub const FAST_BRANCH_CHANNELS: usize = STRIDE8_CHANNELS + 112;
+pub const FAST_BRANCH_CHANNELS: usize = STRIDE8_CHANNELS + STRIDE16_CHANNELS;
 /// Channels of the faithful RGB / depth branch.
 pub const FAITHFUL_CHANNELS: [usize; 2] = [256, 96];
 /// EfficientNet-Lite0 blocks up to the fast front's stride-8 level (5,
 /// stage 2's output) and its stride-16 level (11, stage 4's output;
 /// [`cnn_backbones::blocks_through_stride`]).
 pub use cnn_backbones::{STRIDE8_BLOCKS, STRIDE16_BLOCKS};
+use cnn_backbones::{STRIDE8_CHANNELS, STRIDE16_CHANNELS};
 /// Most fine-tunable blocks: every block between the stride-8 and the
 /// stride-16 level (stages 3 and 4).
 pub const MAX_TUNED_BLOCKS: usize = STRIDE16_BLOCKS - STRIDE8_BLOCKS;
-/// Channels of the fast front's stride-8 level.
-const STRIDE8_CHANNELS: usize = 40;
 
 impl SegNetConfig {
     /// The fast default: frozen EfficientNet-Lite0 on RGB and HHA, 3 × 3
