@@ -27,21 +27,43 @@
 
 mod common;
 
-use anyhow::{Context, Result};
+use std::ops::Range;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
 use densecap_net::data::{load_toolbox_frames, read_class_list};
 
+/// Trains the detector on labelled toolbox-layout frames and tests it on others.
+#[derive(Parser)]
+struct Args {
+    /// Toolbox-layout folder to train on.
+    #[arg(long, value_name = "DIR")]
+    train: PathBuf,
+    /// Toolbox-layout folder to test on.
+    #[arg(long, value_name = "DIR")]
+    test: PathBuf,
+    /// Training frames `A-B` (inclusive; default every labelled frame).
+    #[arg(long, value_name = "A-B", value_parser = common::range)]
+    train_frames: Option<Range<usize>>,
+    /// Test frames `A-B` (inclusive; default every labelled frame).
+    #[arg(long, value_name = "A-B", value_parser = common::range)]
+    test_frames: Option<Range<usize>>,
+    /// Class list (default the shared `apc2016-objects.tsv`).
+    #[arg(long, value_name = "FILE")]
+    classes: Option<PathBuf>,
+    #[command(flatten)]
+    common: common::Options,
+}
+
 fn main() -> Result<()> {
-    let (o, rest) = common::Options::parse(&["--train", "--test", "--train-frames", "--test-frames", "--classes"])?;
-    let get = |k: &str| rest.iter().find(|(f, _)| f == k).map(|(_, v)| v.clone());
-    let train = get("--train").context("--train DIR is required")?;
-    let test = get("--test").context("--test DIR is required")?;
-    let frames = |k| get(k).map(|s| common::range(&s)).transpose();
-    let class_file =
-        get("--classes").map(Into::into).unwrap_or_else(|| common::shared_data().join("apc2016-objects.tsv"));
+    let a = Args::parse();
+    let o = &a.common;
+    let class_file = a.classes.unwrap_or_else(|| common::shared_data().join("apc2016-objects.tsv"));
     let classes = read_class_list(&class_file)?;
     let hha = o.config(classes.clone()).depth.needs_hha();
-    let train_set = load_toolbox_frames(&train, &classes, frames("--train-frames")?, hha, 0)?;
-    let test_set = load_toolbox_frames(&test, &classes, frames("--test-frames")?, hha, 1_000_000)?;
-    let report = common::run(&o, classes, &train_set, &test_set)?;
-    common::print(&o, &report)
+    let train_set = load_toolbox_frames(&a.train, &classes, a.train_frames, hha, 0)?;
+    let test_set = load_toolbox_frames(&a.test, &classes, a.test_frames, hha, 1_000_000)?;
+    let report = common::run(o, classes, &train_set, &test_set)?;
+    common::print(o, &report)
 }

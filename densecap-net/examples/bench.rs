@@ -18,17 +18,34 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use burn::tensor::Device;
+use clap::Parser;
 use densecap_net::{DenseCap, DenseCapConfig, FeatureExtractor};
 use rgbd_fusion::RgbImage;
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<T>
-where
-    T::Err: std::error::Error + Send + Sync + 'static,
-{
-    match args.iter().position(|a| a == name) {
-        Some(i) => Ok(args.get(i + 1).with_context(|| format!("{name} needs a value"))?.parse()?),
-        None => Ok(default),
-    }
+/// Inference time of the detector at 720 × 405 with fresh heads.
+#[derive(Parser)]
+struct Args {
+    /// Timed runs after one warm-up.
+    #[arg(long, value_name = "N", default_value_t = 7)]
+    runs: usize,
+    /// Object classes of the head.
+    #[arg(long, value_name = "N", default_value_t = 39)]
+    classes: usize,
+    /// Proposals into the head (default `DenseCapConfig::fast`'s).
+    #[arg(long, value_name = "N")]
+    proposals: Option<usize>,
+    /// Backbone blocks counted in the trained part (`DenseCapConfig::tuned_blocks`).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    tune_blocks: usize,
+    /// RPN and RoI sampling stride, 8 or 16.
+    #[arg(long, value_name = "8|16", default_value_t = densecap_net::config::FEATURE_STRIDE)]
+    stride: usize,
+    /// One anchor octave below DenseCap's.
+    #[arg(long)]
+    small_anchors: bool,
+    /// Prints one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The workspace's one percentile (nearest rank) at one half.
@@ -37,14 +54,13 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let runs: usize = arg(&args, "--runs", 7)?;
-    let classes: usize = arg(&args, "--classes", 39)?;
-    let mut config = DenseCapConfig::fast((0..classes).map(|i| format!("class{i}")).collect());
-    config.inference.proposals = arg(&args, "--proposals", config.inference.proposals)?;
-    config.tuned_blocks = arg(&args, "--tune-blocks", 0)?;
-    config.feature_stride = arg(&args, "--stride", config.feature_stride)?;
-    if args.iter().any(|a| a == "--small-anchors") {
+    let args = Args::parse();
+    let runs = args.runs;
+    let mut config = DenseCapConfig::fast((0..args.classes).map(|i| format!("class{i}")).collect());
+    config.inference.proposals = args.proposals.unwrap_or(config.inference.proposals);
+    config.tuned_blocks = args.tune_blocks;
+    config.feature_stride = args.stride;
+    if args.small_anchors {
         config = config.with_small_anchors();
     }
     let device = Device::default();
@@ -83,7 +99,7 @@ fn main() -> Result<()> {
         "runs": runs, "threads": threads, "tuned_blocks": model.config.tuned_blocks,
         "feature_stride": model.config.feature_stride, "anchors": model.config.anchors.len(),
     });
-    if args.iter().any(|a| a == "--json") {
+    if args.json {
         println!("{out}");
     } else {
         println!("{}", serde_json::to_string_pretty(&out)?);

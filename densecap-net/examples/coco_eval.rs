@@ -6,16 +6,26 @@
 //! cargo run --release -p densecap-net --example coco_eval -- gt.json dets.json
 //! ```
 
-use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
 use densecap_net::coco::{read_detections, read_ground_truth};
 use densecap_net::metrics::{ApReading, F1Precision, coco_ap50, localization_f1, mean_average_precision};
 
+/// Scores a COCO results file against a COCO ground-truth file.
+#[derive(Parser)]
+struct Args {
+    /// COCO ground truth (`images`, `annotations`, `categories`).
+    gt: PathBuf,
+    /// COCO results (a list of `image_id`, `category_id`, `bbox`, `score`).
+    dets: PathBuf,
+}
+
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let gt_path = args.first().context("usage: coco_eval GT.json DETS.json")?;
-    let det_path = args.get(1).context("usage: coco_eval GT.json DETS.json")?;
-    let (gts, names) = read_ground_truth(gt_path)?;
-    let dets = read_detections(det_path, gt_path)?;
+    let args = Args::parse();
+    let (gts, names) = read_ground_truth(&args.gt)?;
+    let dets = read_detections(&args.dets, &args.gt)?;
     let n = names.len();
     let out = serde_json::json!({
         "coco_ap50": coco_ap50(&dets, &gts, n).map,

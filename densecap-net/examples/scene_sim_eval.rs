@@ -19,9 +19,11 @@
 
 mod common;
 
-use std::path::Path;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
+use clap::Parser;
 use densecap_net::BoxXyxy;
 use densecap_net::data::{LabelledFrame, load_toolbox_frames};
 use rgbd_fusion::DepthImage;
@@ -113,35 +115,58 @@ fn load(
     Ok((out, marked))
 }
 
+/// The paper's architecture table on a scene-sim set: trains on some scenes, tests on others.
+#[derive(Parser)]
+struct Args {
+    /// A scene-sim data set (`generate`'s `--out`).
+    #[arg(long, value_name = "DIR")]
+    data: PathBuf,
+    /// Training scenes `A-B` (inclusive).
+    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "0-39")]
+    train_scenes: Range<usize>,
+    /// Test scenes `A-B` (inclusive).
+    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "40-59")]
+    test_scenes: Range<usize>,
+    /// Sensor unit.
+    #[arg(long, default_value = "upper", value_parser = ["upper", "lower"])]
+    unit: String,
+    /// Leaves test objects less than this fraction visible out of every metric.
+    #[arg(long, value_name = "F", value_parser = visible_fraction)]
+    difficult_below: Option<f32>,
+    #[command(flatten)]
+    common: common::Options,
+}
+
+/// A visible fraction in [0, 1].
+fn visible_fraction(s: &str) -> Result<f32, String> {
+    s.parse().ok().filter(|f: &f32| (0.0..=1.0).contains(f)).ok_or_else(|| format!("{s} is not a fraction in [0, 1]"))
+}
+
 fn main() -> Result<()> {
-    let (o, rest) =
-        common::Options::parse(&["--data", "--train-scenes", "--test-scenes", "--unit", "--difficult-below"])?;
-    let get = |k: &str| rest.iter().find(|(f, _)| f == k).map(|(_, v)| v.clone());
-    let root = std::path::PathBuf::from(get("--data").context("--data DIR (a scene-sim data set) is required")?);
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json"))?)?;
+    let a = Args::parse();
+    let (o, root, unit) = (&a.common, &a.data, a.unit.as_str());
+    let manifest: Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("dataset.json"))
+            .with_context(|| format!("reading {}/dataset.json", root.display()))?,
+    )?;
     let classes: Vec<String> = manifest["classes"]
         .as_array()
         .context("dataset.json has no class list")?
         .iter()
         .filter_map(|c| c.as_str().map(str::to_owned))
         .collect();
-    let unit = get("--unit").unwrap_or_else(|| "upper".into());
-    let train = common::range(&get("--train-scenes").unwrap_or_else(|| "0-39".into()))?;
-    let test = common::range(&get("--test-scenes").unwrap_or_else(|| "40-59".into()))?;
     let hha = o.config(classes.clone()).depth.needs_hha();
     let t = std::time::Instant::now();
-    let below: Option<f32> = get("--difficult-below").map(|v| v.parse()).transpose().context("--difficult-below F")?;
-    if below.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
-        bail!("--difficult-below takes a visible fraction in [0, 1]");
-    }
-    let (train_set, _) = load(&root, train, &unit, &classes, hha, 0, None)?;
-    let (test_set, marked) = load(&root, test, &unit, &classes, hha, 1_000_000, below.map(|b| (&manifest, b)))?;
+    let below = a.difficult_below;
+    let (train_set, _) = load(root, a.train_scenes.clone(), unit, &classes, hha, 0, None)?;
+    let (test_set, marked) =
+        load(root, a.test_scenes.clone(), unit, &classes, hha, 1_000_000, below.map(|b| (&manifest, b)))?;
     let load_s = t.elapsed().as_secs_f64();
-    let mut report = common::run(&o, classes, &train_set, &test_set)?;
+    let mut report = common::run(o, classes, &train_set, &test_set)?;
     report["load_s"] = serde_json::json!(load_s);
     if let Some(b) = below {
         report["difficult_below"] = serde_json::json!(b);
         report["difficult_objects"] = serde_json::json!(marked);
     }
-    common::print(&o, &report)
+    common::print(o, &report)
 }

@@ -29,19 +29,40 @@
 
 mod common;
 
-use anyhow::{Context, Result};
+use std::ops::Range;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
+
+/// Trains the segmenter on labelled toolbox-layout frames and tests it on others.
+#[derive(Parser)]
+struct Args {
+    /// Toolbox-layout folder to train on.
+    #[arg(long, value_name = "DIR")]
+    train: PathBuf,
+    /// Toolbox-layout folder to test on.
+    #[arg(long, value_name = "DIR")]
+    test: PathBuf,
+    /// Training frames `A-B` (inclusive; default every labelled frame).
+    #[arg(long, value_name = "A-B", value_parser = common::range)]
+    train_frames: Option<Range<usize>>,
+    /// Test frames `A-B` (inclusive; default every labelled frame).
+    #[arg(long, value_name = "A-B", value_parser = common::range)]
+    test_frames: Option<Range<usize>>,
+    /// Class list (default the shared `apc2016-objects.tsv`).
+    #[arg(long, value_name = "FILE")]
+    classes: Option<PathBuf>,
+    #[command(flatten)]
+    common: common::Options,
+}
 
 fn main() -> Result<()> {
-    let (o, rest) = common::Options::parse(&["--train", "--test", "--train-frames", "--test-frames", "--classes"])?;
-    let get = |k: &str| rest.iter().find(|(f, _)| f == k).map(|(_, v)| v.clone());
-    let train = get("--train").context("--train DIR is required")?;
-    let test = get("--test").context("--test DIR is required")?;
-    let frames = |k| get(k).map(|s| common::range(&s)).transpose();
-    let class_file =
-        get("--classes").map(Into::into).unwrap_or_else(|| common::shared_data().join("apc2016-objects.tsv"));
+    let a = Args::parse();
+    let class_file = a.classes.unwrap_or_else(|| common::shared_data().join("apc2016-objects.tsv"));
     let classes = densecap_net::data::read_class_list(&class_file)?;
-    let train = [(train.into(), frames("--train-frames")?)];
-    let test = [(test.into(), frames("--test-frames")?)];
-    let report = common::run(&o, classes, &train, &test)?;
-    common::print(&o, &report)
+    let train = [(a.train, a.train_frames)];
+    let test = [(a.test, a.test_frames)];
+    let report = common::run(&a.common, classes, &train, &test)?;
+    common::print(&a.common, &report)
 }

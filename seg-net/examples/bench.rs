@@ -14,6 +14,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use burn::tensor::Device;
+use clap::Parser;
 use rgbd_fusion::RgbImage;
 use seg_net::{FrozenFront, SegNet, SegNetConfig};
 use serde_json::json;
@@ -47,10 +48,20 @@ fn time(config: &SegNetConfig, runs: usize, rgb: &RgbImage, hha: &RgbImage) -> R
     Ok((median(total[1..].to_vec()), median(fr[1..].to_vec()), median(hd[1..].to_vec())))
 }
 
+/// Inference time per 720 × 405 frame of the fast and the faithful configuration.
+#[derive(Parser)]
+struct Args {
+    /// Timed runs of the fast configuration after one warm-up (the faithful one a third).
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    runs: usize,
+    /// Prints one JSON line.
+    #[arg(long)]
+    json: bool,
+}
+
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let json_out = args.iter().any(|a| a == "--json");
-    let runs = args.iter().position(|a| a == "--runs").and_then(|i| args.get(i + 1)?.parse().ok()).unwrap_or(5);
+    let args = Args::parse();
+    let (json_out, runs) = (args.json, args.runs);
     let (w, h) = (720u32, 405u32);
     let pattern = |seed: u32| {
         let data = (0..w * h)

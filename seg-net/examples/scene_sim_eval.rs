@@ -16,24 +16,50 @@
 
 mod common;
 
+use std::ops::Range;
+use std::path::PathBuf;
+
 use anyhow::{Context, Result};
+use clap::Parser;
+
+/// The paper's segmentation table on a scene-sim set: trains on some scenes, tests on others.
+#[derive(Parser)]
+struct Args {
+    /// A scene-sim data set (`generate`'s `--out`).
+    #[arg(long, value_name = "DIR")]
+    data: PathBuf,
+    /// Training scenes `A-B` (inclusive).
+    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "0-39")]
+    train_scenes: Range<usize>,
+    /// Test scenes `A-B` (inclusive).
+    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "40-59")]
+    test_scenes: Range<usize>,
+    /// Sensor unit folder (default `upper`, or `kinect` on a workbench set).
+    #[arg(long)]
+    unit: Option<String>,
+    #[command(flatten)]
+    common: common::Options,
+}
 
 fn main() -> Result<()> {
-    let (o, rest) = common::Options::parse(&["--data", "--train-scenes", "--test-scenes", "--unit"])?;
-    let get = |k: &str| rest.iter().find(|(f, _)| f == k).map(|(_, v)| v.clone());
-    let root = std::path::PathBuf::from(get("--data").context("--data DIR (a scene-sim data set) is required")?);
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json"))?)?;
+    let a = Args::parse();
+    let root = &a.data;
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("dataset.json"))
+            .with_context(|| format!("reading {}/dataset.json", root.display()))?,
+    )?;
     let classes: Vec<String> = manifest["classes"]
         .as_array()
         .context("dataset.json has no class list")?
         .iter()
         .filter_map(|c| c.as_str().map(str::to_owned))
         .collect();
-    let scenes = |k: &str, default: &str| common::range(&get(k).unwrap_or_else(|| default.into()));
-    let unit_dir = |s: usize| -> Result<std::path::PathBuf> {
+    let unit_dir = |s: usize| -> Result<PathBuf> {
         let scene = root.join(format!("scene-{s:04}"));
-        if let Some(u) = get("--unit") {
-            return Ok(scene.join(u));
+        if let Some(u) = &a.unit {
+            let dir = scene.join(u);
+            anyhow::ensure!(dir.is_dir(), "{} has no unit folder {u}", scene.display());
+            return Ok(dir);
         }
         for u in ["upper", "kinect"] {
             if scene.join(u).is_dir() {
@@ -44,10 +70,9 @@ fn main() -> Result<()> {
         let first = std::fs::read_dir(&scene)?.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.is_dir());
         first.with_context(|| format!("{} has no sensor unit folder", scene.display()))
     };
-    let sources =
-        |r: std::ops::Range<usize>| -> Result<Vec<common::Source>> { r.map(|s| Ok((unit_dir(s)?, None))).collect() };
-    let train = sources(scenes("--train-scenes", "0-39")?)?;
-    let test = sources(scenes("--test-scenes", "40-59")?)?;
-    let report = common::run(&o, classes, &train, &test)?;
-    common::print(&o, &report)
+    let sources = |r: Range<usize>| -> Result<Vec<common::Source>> { r.map(|s| Ok((unit_dir(s)?, None))).collect() };
+    let train = sources(a.train_scenes.clone())?;
+    let test = sources(a.test_scenes.clone())?;
+    let report = common::run(&a.common, classes, &train, &test)?;
+    common::print(&a.common, &report)
 }

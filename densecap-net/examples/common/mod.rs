@@ -14,113 +14,87 @@ use densecap_net::svm::{SvmClassifier, SvmParams};
 use densecap_net::{DenseCap, DenseCapConfig, FeatureExtractor, TrainConfig, coco, train};
 use serde_json::{Value, json};
 
-/// Options common to the examples.
+/// Options common to the examples (`--help` lists them).
+#[derive(clap::Args, Debug)]
 pub struct Options {
+    /// Training epochs.
+    #[arg(long, value_name = "N", default_value_t = 30)]
     pub epochs: usize,
+    /// Seed of the training order, the sampler and dropout.
+    #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
-    /// Adam's base learning rate (`--lr`; `TrainConfig::short`'s 1e-4 when absent).
+    /// Adam's base learning rate (`TrainConfig::short`'s 1e-4 when absent).
+    #[arg(long, value_name = "RATE", value_parser = positive_rate)]
     pub lr: Option<f64>,
+    /// Trains without horizontal flips.
+    #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
     pub flips: bool,
+    /// HHA downsampled and concatenated to the RGB features.
+    #[arg(long)]
     pub hha_concat: bool,
+    /// A second backbone on HHA (initialised from the RGB one).
+    #[arg(long)]
     pub hha_cnn: bool,
-    /// Backbone blocks fine-tuned with the heads (`--tune-blocks N`).
+    /// Backbone blocks fine-tuned with the heads (`DenseCapConfig::tuned_blocks`).
+    #[arg(long = "tune-blocks", value_name = "N", default_value_t = 0)]
     pub tuned_blocks: usize,
     /// Also score with plain and tailored SVMs and with external proposals.
+    #[arg(long)]
     pub all_rows: bool,
     /// Anchors by k-means on the training boxes instead of DenseCap's.
+    #[arg(long)]
     pub kmeans_anchors: bool,
     /// Every anchor tied with a box's best one is positive (`TrainConfig::rpn_tied_positives`).
+    #[arg(long)]
     pub tied_positives: bool,
-    /// RPN and RoI sampling on stride 8 (`--stride 8`) or 16.
+    /// RPN and RoI sampling on stride-8 or stride-16 features (`DenseCapConfig::feature_stride`).
+    #[arg(long = "stride", value_name = "8|16", default_value_t = densecap_net::config::FEATURE_STRIDE)]
     pub feature_stride: usize,
-    /// One anchor octave below DenseCap's (`--small-anchors`, 15 anchors).
+    /// One anchor octave below DenseCap's (15 anchors).
+    #[arg(long)]
     pub small_anchors: bool,
+    /// External RGB-D proposals added to the RPN's.
+    #[arg(long = "external-proposals")]
     pub external: bool,
-    /// HHA CNN distilled from the RGB backbone (implies `hha_cnn`).
-    pub distill: Option<densecap_net::distill::DistillConfig>,
+    /// Distils the HHA CNN from the RGB backbone for this many epochs (implies `--hha-cnn`).
+    #[arg(long = "distill-epochs", value_name = "N")]
+    pub distill_epochs: Option<usize>,
+    /// EfficientNet-Lite0 weights (default: where `scripts/fetch-weights.sh` puts them).
+    #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
+    /// Writes `gt.json` and `dets.json` (COCO format, every test detection) here.
+    #[arg(long, value_name = "DIR")]
     pub coco_out: Option<PathBuf>,
+    /// Saves the trained model to this directory.
+    #[arg(long, value_name = "DIR")]
     pub model_out: Option<PathBuf>,
-    /// Evaluates this trained model directory instead of training.
+    /// Evaluates this trained model directory instead of training (the flags must ask for its configuration).
+    #[arg(long, value_name = "DIR")]
     pub load_model: Option<PathBuf>,
     /// Writes the first test frames with ground truth (white) and informed detections drawn.
+    #[arg(long, value_name = "DIR")]
     pub draw: Option<PathBuf>,
+    /// Prints one JSON object instead of a table.
+    #[arg(long)]
     pub json: bool,
 }
 
+/// A positive, finite learning rate.
+fn positive_rate(s: &str) -> Result<f64, String> {
+    s.parse().ok().filter(|l: &f64| *l > 0.0 && l.is_finite()).ok_or_else(|| format!("{s} is not a positive rate"))
+}
+
 impl Options {
-    /// Parses the shared flags; returns the ones it does not know as `(flag, value?)` pairs for the caller.
-    pub fn parse(known_with_value: &[&str]) -> Result<(Self, Vec<(String, String)>)> {
-        let mut o = Options {
-            epochs: 30,
-            seed: 1,
-            lr: None,
-            flips: true,
-            hha_concat: false,
-            hha_cnn: false,
-            tuned_blocks: 0,
-            all_rows: false,
-            kmeans_anchors: false,
-            tied_positives: false,
-            feature_stride: densecap_net::config::FEATURE_STRIDE,
-            small_anchors: false,
-            external: false,
-            distill: None,
-            weights: None,
-            coco_out: None,
-            model_out: None,
-            load_model: None,
-            draw: None,
-            json: false,
-        };
-        let mut rest = Vec::new();
-        let mut it = std::env::args().skip(1);
-        while let Some(k) = it.next() {
-            let mut v = || it.next().with_context(|| format!("{k} needs a value"));
-            match k.as_str() {
-                "--epochs" => o.epochs = v()?.parse()?,
-                "--seed" => o.seed = v()?.parse()?,
-                "--lr" => {
-                    o.lr = Some(
-                        v()?.parse()
-                            .ok()
-                            .filter(|l: &f64| *l > 0.0 && l.is_finite())
-                            .context("--lr takes a positive rate")?,
-                    )
-                }
-                "--tune-blocks" => o.tuned_blocks = v()?.parse()?,
-                "--stride" => o.feature_stride = v()?.parse()?,
-                "--weights" => o.weights = Some(v()?.into()),
-                "--coco-out" => o.coco_out = Some(v()?.into()),
-                "--model-out" => o.model_out = Some(v()?.into()),
-                "--draw" => o.draw = Some(v()?.into()),
-                "--load-model" => o.load_model = Some(v()?.into()),
-                "--json" => o.json = true,
-                "--no-flips" => o.flips = false,
-                "--hha-concat" => o.hha_concat = true,
-                "--hha-cnn" => o.hha_cnn = true,
-                "--all-rows" => o.all_rows = true,
-                "--kmeans-anchors" => o.kmeans_anchors = true,
-                "--tied-positives" => o.tied_positives = true,
-                "--small-anchors" => o.small_anchors = true,
-                "--external-proposals" => o.external = true,
-                "--distill-epochs" => {
-                    o.hha_cnn = true;
-                    o.distill =
-                        Some(densecap_net::distill::DistillConfig { epochs: v()?.parse()?, ..Default::default() });
-                }
-                other if known_with_value.contains(&other) => rest.push((other.to_owned(), v()?)),
-                other => bail!("unknown option {other}"),
-            }
-        }
-        Ok((o, rest))
+    /// The distillation settings when `--distill-epochs` asks for it.
+    pub fn distill(&self) -> Option<densecap_net::distill::DistillConfig> {
+        self.distill_epochs.map(|epochs| densecap_net::distill::DistillConfig { epochs, ..Default::default() })
     }
 
     /// The detector config for `classes`.
     pub fn config(&self, classes: Vec<String>) -> DenseCapConfig {
         let mut c = DenseCapConfig::fast(classes);
         c.depth.hha_concat = self.hha_concat;
-        c.depth.hha_cnn = self.hha_cnn;
+        c.depth.hha_cnn = self.hha_cnn || self.distill_epochs.is_some();
         c.depth.external_proposals = self.external;
         c.tuned_blocks = self.tuned_blocks;
         c.feature_stride = self.feature_stride;
@@ -128,12 +102,13 @@ impl Options {
     }
 }
 
-/// `A-B` (inclusive) as a range.
-pub fn range(s: &str) -> Result<std::ops::Range<usize>> {
-    let (a, b) = s.split_once('-').with_context(|| format!("range {s}: expected A-B"))?;
-    let (a, b): (usize, usize) = (a.parse()?, b.parse()?);
+/// `A-B` (inclusive) as a range (a clap value parser).
+pub fn range(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let (a, b) = s.split_once('-').ok_or_else(|| format!("{s}: expected A-B"))?;
+    let number = |x: &str| x.parse::<usize>().map_err(|e| format!("{s}: {e}"));
+    let (a, b) = (number(a)?, number(b)?);
     if b < a {
-        bail!("range {s} is empty");
+        return Err(format!("{s} is empty"));
     }
     Ok(a..b + 1)
 }
@@ -179,7 +154,7 @@ pub fn run(
         .unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE));
     let start = Instant::now();
     let mut distill_report = None;
-    let extractor = match &o.distill {
+    let extractor = match &o.distill() {
         None => FeatureExtractor::load(&config, &weights, &device)
             .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", weights.display()))?,
         Some(dc) => {

@@ -17,81 +17,68 @@ use seg_net::{DepthInput, FeatureCache, FrozenFront, SegNet, SegNetConfig, Train
 use serde_json::{Value, json};
 use tgv_upsample::{Plane, TgvParams, fill_missing};
 
-/// Options common to the examples.
+/// Options common to the examples (`--help` lists them).
+#[derive(clap::Args, Debug)]
 pub struct Options {
+    /// Training epochs of the segmenter.
+    #[arg(long, value_name = "N", default_value_t = 20)]
     pub epochs: usize,
+    /// Training epochs of the detector (with `--with-detector`).
+    #[arg(long, value_name = "N", default_value_t = 30)]
     pub detector_epochs: usize,
+    /// Seed of the training order and dropout.
+    #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
+    /// Trains without mirroring.
+    #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
     pub flips: bool,
-    /// `fast`, `faithful` or `disaster`.
+    /// Network configuration.
+    #[arg(long, default_value = "fast", value_parser = ["fast", "faithful", "disaster"])]
     pub preset: String,
-    /// `hha`, `raw` or `none` (overrides the preset's).
+    /// Depth encoding (overrides the preset's).
+    #[arg(long, value_parser = ["hha", "raw", "none"])]
     pub depth: Option<String>,
     /// Front blocks fine-tuned with the head (`SegNetConfig::tuned_blocks`).
+    #[arg(long, value_name = "N", default_value_t = 0)]
     pub tune_blocks: usize,
+    /// Trains densecap-net on the same frames and combines its detections (paper rule).
+    #[arg(long)]
     pub with_detector: bool,
+    /// HHA of the unfilled depth (no guided TGV).
+    #[arg(long)]
     pub no_fill: bool,
+    /// SGD learning rate (`TrainConfig`'s 1e-3 when absent).
+    #[arg(long, value_name = "RATE", value_parser = positive_rate)]
     pub lr: Option<f64>,
+    /// EfficientNet-Lite0 weights (default: where `scripts/fetch-weights.sh` puts them).
+    #[arg(long, value_name = "FILE")]
     pub weights: Option<PathBuf>,
+    /// Saves the trained segmenter to this directory.
+    #[arg(long, value_name = "DIR")]
     pub model_out: Option<PathBuf>,
-    /// A trained segmenter to evaluate instead of training one.
+    /// A trained segmenter to evaluate instead of training one (its config must equal the flags').
+    #[arg(long, value_name = "DIR")]
     pub load_model: Option<PathBuf>,
-    /// A trained densecap-net model to combine with instead of training one.
+    /// A trained densecap-net model to combine with instead of training one (implies `--with-detector`).
+    #[arg(long, value_name = "DIR")]
     pub detector_model: Option<PathBuf>,
+    /// Writes the first test frames' segmentations drawn here.
+    #[arg(long, value_name = "DIR")]
     pub draw: Option<PathBuf>,
+    /// Prints one JSON object.
+    #[arg(long)]
     pub json: bool,
 }
 
+/// A positive, finite learning rate.
+fn positive_rate(s: &str) -> Result<f64, String> {
+    s.parse().ok().filter(|l: &f64| *l > 0.0 && l.is_finite()).ok_or_else(|| format!("{s} is not a positive rate"))
+}
+
 impl Options {
-    /// Parses the shared flags; returns the ones it does not know as `(flag, value)` pairs.
-    pub fn parse(known_with_value: &[&str]) -> Result<(Self, Vec<(String, String)>)> {
-        let mut o = Options {
-            epochs: 20,
-            detector_epochs: 30,
-            seed: 1,
-            flips: true,
-            preset: "fast".into(),
-            depth: None,
-            tune_blocks: 0,
-            with_detector: false,
-            no_fill: false,
-            lr: None,
-            weights: None,
-            model_out: None,
-            load_model: None,
-            detector_model: None,
-            draw: None,
-            json: false,
-        };
-        let mut rest = Vec::new();
-        let mut it = std::env::args().skip(1);
-        while let Some(k) = it.next() {
-            let mut v = || it.next().with_context(|| format!("{k} needs a value"));
-            match k.as_str() {
-                "--epochs" => o.epochs = v()?.parse()?,
-                "--detector-epochs" => o.detector_epochs = v()?.parse()?,
-                "--seed" => o.seed = v()?.parse()?,
-                "--preset" => o.preset = v()?,
-                "--depth" => o.depth = Some(v()?),
-                "--tune-blocks" => o.tune_blocks = v()?.parse()?,
-                "--lr" => o.lr = Some(v()?.parse()?),
-                "--weights" => o.weights = Some(v()?.into()),
-                "--model-out" => o.model_out = Some(v()?.into()),
-                "--load-model" => o.load_model = Some(v()?.into()),
-                "--detector-model" => {
-                    o.detector_model = Some(v()?.into());
-                    o.with_detector = true;
-                }
-                "--draw" => o.draw = Some(v()?.into()),
-                "--with-detector" => o.with_detector = true,
-                "--no-fill" => o.no_fill = true,
-                "--no-flips" => o.flips = false,
-                "--json" => o.json = true,
-                other if known_with_value.contains(&other) => rest.push((other.to_owned(), v()?)),
-                other => bail!("unknown option {other}"),
-            }
-        }
-        Ok((o, rest))
+    /// Whether detections are combined (`--with-detector` or `--detector-model`).
+    pub fn with_detector(&self) -> bool {
+        self.with_detector || self.detector_model.is_some()
     }
 
     /// The segmenter config for `classes`.
@@ -121,12 +108,13 @@ impl Options {
     }
 }
 
-/// `A-B` (inclusive) as a range.
-pub fn range(s: &str) -> Result<std::ops::Range<usize>> {
-    let (a, b) = s.split_once('-').with_context(|| format!("range {s}: expected A-B"))?;
-    let (a, b): (usize, usize) = (a.parse()?, b.parse()?);
+/// `A-B` (inclusive) as a range (a clap value parser).
+pub fn range(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let (a, b) = s.split_once('-').ok_or_else(|| format!("{s}: expected A-B"))?;
+    let number = |x: &str| x.parse::<usize>().map_err(|e| format!("{s}: {e}"));
+    let (a, b) = (number(a)?, number(b)?);
     if b < a {
-        bail!("range {s} is empty");
+        return Err(format!("{s} is empty"));
     }
     Ok(a..b + 1)
 }
@@ -312,7 +300,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     if let Some(dir) = &o.model_out {
         net.save(dir)?;
     }
-    let dets = if o.with_detector { Some(detections(o, &classes, train, test)?) } else { None };
+    let dets = if o.with_detector() { Some(detections(o, &classes, train, test)?) } else { None };
     let rules =
         [("paper", CombineRule::PAPER), ("released", CombineRule::Released), ("competition", CombineRule::COMPETITION)];
     let mut informed = PixelEvaluator::default();
