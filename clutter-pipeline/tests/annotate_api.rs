@@ -90,6 +90,44 @@ fn listing_saving_conflicts_and_bad_requests() {
     assert_eq!(ann[0]["bbox"], serde_json::json!([100, 50, 100, 40]));
     assert_eq!(coco["images"].as_array().unwrap().len(), 6);
 
+    // Difficult classes: listed, written beside the labels, `iscrowd` in
+    // the COCO file, read back by the detector's loader; an empty list
+    // removes the file.
+    assert_eq!(s.call("GET", "/api/frames", &[], b"").json()["frames"][5]["difficult"], serde_json::json!([]));
+    let stems = "creativity_chenille_stems";
+    let put = |body: &str| s.call("PUT", "/api/frames/000005/difficult", &[], body.as_bytes());
+    let r = put(&format!("{{\"classes\": [\"{stems}\", \"{stems}\"]}}"));
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["classes"], serde_json::json!([stems]));
+    assert_eq!(s.call("GET", "/api/frames", &[], b"").json()["frames"][5]["difficult"], serde_json::json!([stems]));
+    let listed = dir.join("segm/frame-000005.difficult.txt");
+    assert!(std::fs::read_to_string(&listed).unwrap().lines().any(|l| l == stems));
+    let crowd = || -> Vec<u64> {
+        let coco: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("annotations.json")).unwrap()).unwrap();
+        coco["annotations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["image_id"] == 6)
+            .map(|a| a["iscrowd"].as_u64().unwrap())
+            .collect()
+    };
+    assert_eq!(crowd(), [1]);
+    let classes: Vec<String> =
+        v["classes"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().to_owned()).collect();
+    let frames = densecap_net::data::load_toolbox_frames(&dir, &classes, Some(5..6), false, 0).unwrap();
+    assert_eq!((frames[0].objects.len(), frames[0].difficult.len()), (1, 1));
+    assert!(frames[0].ground_truth()[0].difficult);
+    for bad in ["{\"classes\": [\"no_such_object\"]}", "{\"names\": []}", "[1]"] {
+        assert_eq!(put(bad).status, 400, "{bad}");
+    }
+    assert_eq!(s.call("PUT", "/api/frames/999999/difficult", &[], b"{\"classes\": []}").status, 404);
+    assert!(listed.is_file(), "a refused request keeps the list");
+    assert_eq!(put("{\"classes\": []}").status, 200);
+    assert!(!listed.exists());
+    assert_eq!(crowd(), [0]);
+
     // A save based on an older version is refused; the file stays.
     let other = label_png(640, 480, |_, _| 6);
     let r = s.call("PUT", "/api/frames/000005/labels", &[("If-Match", "\"empty\"")], &other);

@@ -1,7 +1,8 @@
 //! `clutter annotate` in headless Chromium (Debian `chromium` and npm's
 //! `playwright-core`, which `scripts/test.sh` installs into
 //! `target/npm`): a polygon drawn with the mouse, a segment clicked, a
-//! save and a reload; the PNG on disk must hold exactly those pixels.
+//! save, a class ticked difficult and a reload; the PNG on disk must hold
+//! exactly those pixels and the difficult list that class.
 //! Skipped when Node, Chromium or playwright-core are missing, except
 //! under CI.
 
@@ -93,6 +94,11 @@ fn draw_click_save_reload_in_a_browser() {
     assert_eq!(wrong, 0, "{wrong} pixels differ from the polygon + segment");
     let labelled = expected.iter().filter(|&&v| v > 0).count() as u64;
     assert_eq!(v["labelled_after_reload"].as_u64(), Some(labelled));
+    // The second class (the segment's) ticked difficult: on disk, and ticked again after the reload.
+    assert_eq!(v["difficult_checked_after_reload"], serde_json::json!([k_seg]));
+    let classes = s.call("GET", "/api/frames", &[], b"").json()["classes"].clone();
+    let listed = std::fs::read_to_string(dir.join("segm/frame-000005.difficult.txt")).unwrap();
+    assert!(listed.lines().any(|l| l == classes[usize::from(k_seg) - 1]), "{listed}");
     drop(s);
     let _ = std::fs::remove_dir_all(&dir);
 }

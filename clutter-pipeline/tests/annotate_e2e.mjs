@@ -1,7 +1,10 @@
 // Browser test of `clutter annotate` (run by tests/annotate_browser.rs):
 // open the page, draw a polygon with the mouse, pick the second object
 // class and click a segment, save, reload, and check the page shows the
-// saved labels. Prints one JSON line: {"polygon" (as recorded), "requested", "segment_click", "class_polygon", "class_segment", "labelled_after_reload"}.
+// saved labels; mark the second class difficult with its box and check the
+// box is still ticked after the reload. Prints one JSON line: {"polygon" (as
+// recorded), "requested", "segment_click", "class_polygon", "class_segment",
+// "labelled_after_reload", "difficult_checked_after_reload"}.
 // Usage: node annotate_e2e.mjs URL SCREENSHOT.png
 import { createRequire } from "node:module";
 const require = createRequire(process.env.PLAYWRIGHT_CORE + "/");
@@ -34,13 +37,17 @@ try {
   await page.waitForFunction(() => document.getElementById("status").textContent.startsWith("segment"));
   await page.keyboard.press("Control+s");
   await page.waitForFunction(() => document.getElementById("status").textContent.includes("saved frame 000005"));
+  // The second class marked difficult with its box beside the name.
+  await page.click(".cls:nth-child(2) .hard");
+  await page.waitForFunction(() => document.getElementById("status").textContent.includes("is difficult in frame 000005"));
   await page.screenshot({ path: shot });
   await page.reload();
   await page.waitForSelector(".frame[data-id='000005']");
   await page.click(".frame[data-id='000005']");
   await page.waitForFunction(() => document.getElementById("status").textContent.includes("frame 000005"));
   const labelledAfterReload = await page.evaluate(() => S.labels.reduce((n, v) => n + (v > 0 ? 1 : 0), 0));
-  console.log(JSON.stringify({ polygon: drawn, requested: polygon, segment_click: click, class_polygon: classPolygon, class_segment: classSegment, labelled_after_reload: labelledAfterReload }));
+  const checkedAfterReload = await page.evaluate(() => [...document.querySelectorAll(".cls")].filter((d) => d.querySelector(".hard").checked).map((d) => +d.dataset.k));
+  console.log(JSON.stringify({ polygon: drawn, requested: polygon, segment_click: click, class_polygon: classPolygon, class_segment: classSegment, labelled_after_reload: labelledAfterReload, difficult_checked_after_reload: checkedAfterReload }));
 } finally {
   await browser.close();
 }

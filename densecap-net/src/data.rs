@@ -43,7 +43,9 @@ pub struct LabelledFrame {
     pub known: BTreeSet<usize>,
     /// Indices into `objects` the metrics leave out
     /// ([`GroundTruth::difficult`], e.g. slivers of hidden objects); still
-    /// trained on. Empty from [`load_toolbox_frames`].
+    /// trained on. [`load_toolbox_frames`] marks every object of a class
+    /// listed in the frame's `segm/NAME.difficult.txt`
+    /// ([`rgbd_fusion::datasets::apc::ApcScene::difficult_classes`]).
     pub difficult: BTreeSet<usize>,
 }
 
@@ -85,11 +87,13 @@ pub fn read_class_list(path: impl AsRef<Path>) -> Result<Vec<String>, DetectErro
 /// Loads the frames `range` (indices into the folder's sorted frame list;
 /// `None` = all) of a toolbox-layout folder. Frames whose label file is
 /// missing are skipped (unlabelled). `first_id` is the first image id.
+/// Objects of the classes a frame's `.difficult.txt` lists are
+/// [`LabelledFrame::difficult`].
 ///
 /// # Errors
 /// Unreadable files, a label value that is not a multiple of 6 or names no
-/// class of `classes`, an object of `cam.info.txt` not in `classes`, sizes
-/// that disagree.
+/// class of `classes`, an object of `cam.info.txt` or a `.difficult.txt`
+/// not in `classes`, sizes that disagree.
 pub fn load_toolbox_frames(
     dir: impl AsRef<Path>,
     classes: &[String],
@@ -103,10 +107,10 @@ pub fn load_toolbox_frames(
     let mut out = Vec::new();
     for index in range {
         let Some(frame) = scene.labelled_frame(index, classes)? else { continue };
-        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam } = frame;
+        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam, difficult } = frame;
         let class_map: Vec<u32> = labels.as_slice().iter().map(|&v| v as u32).collect();
         let instance_path = scene.dir().join("instance").join(format!("{name}.instance.png"));
-        let objects = if instance_path.is_file() {
+        let objects: Vec<(usize, BoxXyxy)> = if instance_path.is_file() {
             let inst = read_gray8_png(&instance_path)?;
             let ids: Vec<u32> =
                 inst.data.iter().zip(&class_map).map(|(&i, &c)| if c == 0 { 0 } else { i as u32 }).collect();
@@ -122,6 +126,7 @@ pub fn load_toolbox_frames(
             boxes_of_labels(&class_map, rgb.width()).into_iter().map(|(c, b)| (c as usize - 1, b)).collect()
         };
         let hha = if with_hha { Some(hha_gupta(&depth, None, &cam)?) } else { None };
+        let marked = objects.iter().enumerate().filter(|(_, (c, _))| difficult.contains(c)).map(|(i, _)| i).collect();
         out.push(LabelledFrame {
             image_id: first_id + out.len() as u64,
             name,
@@ -131,7 +136,7 @@ pub fn load_toolbox_frames(
             hha,
             objects,
             known: known.clone(),
-            difficult: BTreeSet::new(),
+            difficult: marked,
         });
     }
     Ok(out)

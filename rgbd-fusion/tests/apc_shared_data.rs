@@ -131,3 +131,41 @@ fn labels_carry_across_views_of_the_real_bin() {
     // recorded poses and no snapping it is 0.58.
     assert!(mean >= 0.70 && ious.iter().all(|&v| v > 0.5), "IoU {ious:?}");
 }
+
+/// The APC 2016 object list the labels index (first column of the shared table).
+fn apc_classes(dir: &std::path::Path) -> Vec<String> {
+    let table = std::fs::read_to_string(dir.join("../apc2016-objects.tsv")).unwrap();
+    table.lines().skip(1).filter_map(|l| l.split('\t').next()).filter(|s| !s.is_empty()).map(String::from).collect()
+}
+
+/// Frame 0 of the real bin copied into a fresh folder, to write a
+/// `.difficult.txt` beside its labels without touching the shared data.
+fn copy_of_frame_0(dir: &std::path::Path, tag: &str) -> PathBuf {
+    let out = std::env::temp_dir().join(format!("rgbd-fusion-difficult-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(out.join("segm")).unwrap();
+    for f in ["cam.info.txt", "frame-000000.color.png", "frame-000000.depth.png", "segm/frame-000000.segm.png"] {
+        std::fs::copy(dir.join(f), out.join(f)).unwrap();
+    }
+    out
+}
+
+#[test]
+fn difficult_classes_are_read_beside_the_labels() {
+    let Some(dir) = scene_dir() else { return };
+    let classes = apc_classes(&dir);
+    let kleenex = classes.iter().position(|c| c == "kleenex_tissue_box").unwrap();
+    let copy = copy_of_frame_0(&dir, "ok");
+    let scene = ApcScene::open(&copy).unwrap();
+    // No file: nothing difficult.
+    assert_eq!(scene.labelled_frame(0, &classes).unwrap().unwrap().difficult, Vec::<usize>::new());
+    let path = scene.difficult_path(0).unwrap();
+    assert_eq!(path, copy.join("segm/frame-000000.difficult.txt"));
+    std::fs::write(&path, "# slivers\nkleenex_tissue_box\n\n  kleenex_tissue_box  \n").unwrap();
+    assert_eq!(scene.labelled_frame(0, &classes).unwrap().unwrap().difficult, vec![kleenex]);
+    // A name outside the class list names the file and the line.
+    std::fs::write(&path, "kleenex_tissue_box\n\nkleenex\n").unwrap();
+    let e = scene.labelled_frame(0, &classes).unwrap_err();
+    assert!(matches!(e, rgbd_fusion::RgbdError::Parse { line: 3, .. }), "{e}");
+    assert!(e.to_string().contains("frame-000000.difficult.txt") && e.to_string().contains("kleenex"), "{e}");
+    std::fs::remove_dir_all(copy).unwrap();
+}

@@ -47,7 +47,7 @@ pub fn load_toolbox_frames(
     let mut out = Vec::new();
     for index in range {
         let Some(frame) = scene.labelled_frame(index, classes)? else { continue };
-        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam } = frame;
+        let rgbd_fusion::datasets::apc::LabelledFrame { name, rgb, depth, labels, cam, .. } = frame;
         out.push(SegFrame { name, rgb, depth, cam, labels, known: known.clone() });
     }
     Ok(out)

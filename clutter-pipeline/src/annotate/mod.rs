@@ -10,10 +10,11 @@
 //!
 //! | request | answer |
 //! |---|---|
-//! | `GET /api/frames` | `{"frames": [{"id", "labelled"}], "classes", "objects", "width", "height"}` |
+//! | `GET /api/frames` | `{"frames": [{"id", "labelled", "difficult"}], "classes", "objects", "width", "height"}` |
 //! | `GET /api/frames/{id}/color` · `/depth` | colour PNG · false-colour depth PNG |
 //! | `GET /api/frames/{id}/labels` | label PNG (value = 6 × 1-based class index), `ETag` = version |
 //! | `PUT /api/frames/{id}/labels` + `If-Match` | `{"version"}`, or 409 when the file changed |
+//! | `PUT /api/frames/{id}/difficult` `{"classes"}` | `{"classes"}`: the frame's difficult classes (`segm/NAME.difficult.txt`, left out of detection metrics) |
 //! | `GET /api/frames/{id}/segments` | RGB-D proposals as a 16-bit PNG of segment ids |
 //! | `POST /api/propagate` `{"from", "to"}` | `{"done", "ms"}` |
 //! | `GET /api/frames/{id}/proposed` | the carried labels as a label PNG |
@@ -152,7 +153,7 @@ impl Annotator {
         let store = &self.store;
         match (&method, parts.as_slice()) {
             (Method::Get, [""]) => Ok(bytes_response(200, PAGE.as_bytes().to_vec(), "text/html; charset=utf-8")),
-            (Method::Get, ["api", "frames"]) => Ok(json_response(200, &store.frames_json())),
+            (Method::Get, ["api", "frames"]) => Ok(json_response(200, &store.frames_json()?)),
             (Method::Get, ["api", "frames", id, "color"]) => Ok(png(store.color_png(id)?)),
             (Method::Get, ["api", "frames", id, "depth"]) => Ok(png(store.depth_png(id)?)),
             (Method::Get, ["api", "frames", id, "segments"]) => {
@@ -171,6 +172,12 @@ impl Annotator {
                 Ok(json_response(200, &json!({"version": version}))
                     .with_header(make_header("ETag", &format!("\"{version}\""))))
             }
+            (Method::Put, ["api", "frames", id, "difficult"]) => {
+                let body = read_body(request)?;
+                let req: DifficultRequest = serde_json::from_slice(&body)
+                    .map_err(|e| ApiError::new(400, format!("bad difficult request: {e}")))?;
+                Ok(json_response(200, &json!({"classes": store.put_difficult(id, &req.classes)?})))
+            }
             (Method::Post, ["api", "propagate"]) => {
                 let body = read_body(request)?;
                 let req: PropagateRequest = serde_json::from_slice(&body)
@@ -182,6 +189,12 @@ impl Annotator {
             _ => Err(ApiError::new(404, format!("no {path}"))),
         }
     }
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DifficultRequest {
+    classes: Vec<String>,
 }
 
 #[derive(serde::Deserialize)]

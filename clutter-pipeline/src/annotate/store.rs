@@ -103,16 +103,71 @@ impl FrameStore {
         self.dir.join("segm").join(format!("{}.segm.png", self.scene.frames()[i]))
     }
 
-    /// `{"frames": [{"id", "labelled"}], "classes", "objects", "width", "height"}`.
-    pub fn frames_json(&self) -> Value {
-        let frames: Vec<Value> = self
-            .ids
+    /// `{"frames": [{"id", "labelled", "difficult"}], "classes", "objects",
+    /// "width", "height"}` (`difficult`: the frame's difficult class names).
+    ///
+    /// # Errors
+    /// 500 naming the file when a frame's `.difficult.txt` cannot be read or
+    /// names a class outside the list.
+    pub fn frames_json(&self) -> Result<Value, ApiError> {
+        let frames = (0..self.ids.len())
+            .map(|i| {
+                Ok(json!({"id": self.ids[i], "labelled": self.label_path(i).is_file(),
+                          "difficult": self.difficult_names(i)?}))
+            })
+            .collect::<Result<Vec<Value>, ApiError>>()?;
+        Ok(json!({"frames": frames, "classes": self.classes, "objects": self.scene.info().objects,
+                  "width": self.size.0, "height": self.size.1}))
+    }
+
+    /// The difficult class names of frame `i` (its `.difficult.txt`).
+    fn difficult_names(&self, i: usize) -> Result<Vec<String>, ApiError> {
+        let ids = self.scene.difficult_classes(i, &self.classes).map_err(internal)?;
+        Ok(ids.into_iter().map(|k| self.classes[k].clone()).collect())
+    }
+
+    /// Sets frame `id`'s difficult classes (objects still labelled and
+    /// trained on, left out of detection metrics; `iscrowd` in the COCO
+    /// file): writes `segm/NAME.difficult.txt` atomically, or removes it for
+    /// an empty list, then the COCO annotations. Returns the names stored
+    /// (sorted by class index, without repeats).
+    ///
+    /// # Errors
+    /// 404 for an unknown frame, 400 for a name outside the class list, 500
+    /// when writing fails.
+    pub fn put_difficult(&self, id: &str, names: &[String]) -> Result<Vec<String>, ApiError> {
+        let i = self.index(id)?;
+        let mut ks = names
             .iter()
-            .enumerate()
-            .map(|(i, id)| json!({"id": id, "labelled": self.label_path(i).is_file()}))
-            .collect();
-        json!({"frames": frames, "classes": self.classes, "objects": self.scene.info().objects,
-               "width": self.size.0, "height": self.size.1})
+            .map(|n| {
+                self.classes
+                    .iter()
+                    .position(|c| c == n)
+                    .ok_or_else(|| ApiError::new(400, format!("{n:?} is not a class")))
+            })
+            .collect::<Result<Vec<usize>, ApiError>>()?;
+        ks.sort_unstable();
+        ks.dedup();
+        let _guard = self.write_lock.lock().unwrap_or_else(|p| p.into_inner());
+        let path = self.scene.difficult_path(i).map_err(internal)?;
+        let failed = |e: &dyn std::fmt::Display| {
+            ApiError::new(500, format!("cannot save the difficult classes of frame {id}: {e}"))
+        };
+        if ks.is_empty() {
+            match std::fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(failed(&e)),
+                _ => {}
+            }
+        } else {
+            let mut text = String::from("# classes left out of detection metrics in this frame (clutter annotate)\n");
+            for &k in &ks {
+                text.push_str(&self.classes[k]);
+                text.push('\n');
+            }
+            write_atomic(&path, text.as_bytes(), false).map_err(|e| failed(&format!("{e:#}")))?;
+        }
+        self.write_coco().map_err(|e| ApiError::new(500, format!("saved, but annotations.json failed: {e:#}")))?;
+        Ok(ks.into_iter().map(|k| self.classes[k].clone()).collect())
     }
 
     /// The colour PNG as stored.
@@ -190,7 +245,8 @@ impl FrameStore {
     }
 
     /// All label files as COCO `annotations.json` (RLE masks, one
-    /// annotation per class present in a frame).
+    /// annotation per class present in a frame; `iscrowd` 1 for the frame's
+    /// difficult classes).
     fn write_coco(&self) -> anyhow::Result<()> {
         let (w, h) = self.size;
         let (mut images, mut annotations) = (Vec::new(), Vec::new());
@@ -201,6 +257,7 @@ impl FrameStore {
             }
             let labels = rgbd_fusion::io::read_gray8_png(&path)?;
             images.push(json!({"id": i + 1, "file_name": format!("{name}.color.png"), "width": w, "height": h}));
+            let difficult = self.scene.difficult_classes(i, &self.classes)?;
             let mut present: Vec<u8> = labels.data.iter().map(|v| v / TOOLBOX_LABEL_SCALE).filter(|&k| k > 0).collect();
             present.sort_unstable();
             present.dedup();
@@ -213,7 +270,8 @@ impl FrameStore {
                 }
                 let area = mask.iter().filter(|m| **m).count();
                 annotations.push(json!({
-                    "id": annotations.len() + 1, "image_id": i + 1, "category_id": k, "iscrowd": 0, "area": area,
+                    "id": annotations.len() + 1, "image_id": i + 1, "category_id": k,
+                    "iscrowd": u8::from(difficult.contains(&(usize::from(k) - 1))), "area": area,
                     "bbox": [x0, y0, x1 - x0 + 1, y1 - y0 + 1],
                     "segmentation": {"size": [h, w], "counts": scene_sim::dataset::coco_rle(&mask, w as usize, h as usize)},
                 }));

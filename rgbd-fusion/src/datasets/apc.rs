@@ -6,7 +6,14 @@
 //! frame-000000.depth.png      depth registered to the colour camera (bit-rotated)
 //! raw/frame-000000.depth.png  raw depth in the depth camera (bit-rotated, optional)
 //! segm/frame-000000.segm.png  labels (optional)
+//! segm/frame-000000.difficult.txt  classes to leave out of detection metrics (optional)
 //! ```
+//!
+//! A `.difficult.txt` file lists, one name per line (blank lines and lines
+//! starting with `#` skipped), the classes whose objects in that frame are
+//! "difficult" in PASCAL VOC's sense — slivers, heavy occlusion: still
+//! labelled and trained on, but neither counted nor penalised when
+//! detections are scored. `clutter annotate` writes it.
 
 use std::path::{Path, PathBuf};
 
@@ -161,9 +168,50 @@ impl ApcScene {
         Ok(self.dir.join("segm").join(format!("{}.segm.png", self.frame(index)?)).is_file())
     }
 
+    /// Path of frame `index`'s list of difficult classes
+    /// (`segm/NAME.difficult.txt`, present or not).
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a bad index.
+    pub fn difficult_path(&self, index: usize) -> Result<PathBuf> {
+        Ok(self.dir.join("segm").join(format!("{}.difficult.txt", self.frame(index)?)))
+    }
+
+    /// The 0-based indices into `classes` of frame `index`'s difficult
+    /// classes (the module docs' `.difficult.txt`; none when the file is
+    /// absent), sorted, without repeats.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for a bad index, [`RgbdError::Io`] for
+    /// an unreadable file, [`RgbdError::Parse`] naming file and line for a
+    /// name not in `classes`.
+    pub fn difficult_classes(&self, index: usize, classes: &[String]) -> Result<Vec<usize>> {
+        let path = self.difficult_path(index)?;
+        if !path.is_file() {
+            return Ok(Vec::new());
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| RgbdError::io(&path, e))?;
+        let mut out = Vec::new();
+        for (line, name) in text.lines().map(str::trim).enumerate() {
+            if name.is_empty() || name.starts_with('#') {
+                continue;
+            }
+            let class = classes.iter().position(|c| c == name).ok_or_else(|| RgbdError::Parse {
+                name: path.display().to_string(),
+                line: line + 1,
+                message: format!("{name} is not in the class list"),
+            })?;
+            out.push(class);
+        }
+        out.sort_unstable();
+        out.dedup();
+        Ok(out)
+    }
+
     /// Frame `index` with its colour, registered depth, class map (against
-    /// `classes`, see [`class_labels`](Self::class_labels)) and intrinsics;
-    /// `None` for a frame without a label file.
+    /// `classes`, see [`class_labels`](Self::class_labels)), difficult
+    /// classes ([`difficult_classes`](Self::difficult_classes)) and
+    /// intrinsics; `None` for a frame without a label file.
     ///
     /// # Errors
     /// Reader errors; [`RgbdError::InvalidArgument`] for a bad index or a
@@ -181,7 +229,8 @@ impl ApcScene {
         crate::image::check_size(&format!("{name} depth vs colour"), size, (depth.width(), depth.height()))?;
         crate::image::check_size(&format!("{name} labels vs colour"), size, (labels.width(), labels.height()))?;
         let cam = self.color_intrinsics(rgb.width(), rgb.height())?;
-        Ok(Some(LabelledFrame { name, rgb, depth, labels, cam }))
+        let difficult = self.difficult_classes(index, classes)?;
+        Ok(Some(LabelledFrame { name, rgb, depth, labels, cam, difficult }))
     }
 
     /// Colour intrinsics with the size of `image`.
@@ -214,6 +263,9 @@ pub struct LabelledFrame {
     pub labels: ClassMap,
     /// Colour intrinsics at the image's size.
     pub cam: CameraIntrinsics,
+    /// 0-based class indices whose objects are difficult in this frame
+    /// ([`ApcScene::difficult_classes`]).
+    pub difficult: Vec<usize>,
 }
 
 /// Result of [`reprojection_check`].
