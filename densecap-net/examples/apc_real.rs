@@ -13,17 +13,9 @@
 //! external proposals, overlaps at IoU ≥ 0.5 and ≥ 0.7 (`proposal_recall_50`,
 //! `_70`), the share some detection of any class covers at IoU ≥ 0.5, the
 //! share of those whose best-scoring covering detection has the right class,
-//! the informed AP per class). Options: `--epochs N` (30),
-//! `--classes FILE` (default the shared `apc2016-objects.tsv`), `--coco-out
-//! DIR` (`gt.json`, `dets.json` for pycocotools), `--model-out DIR`,
-//! `--load-model DIR` (evaluate a saved model; the flags must ask for its
-//! configuration), `--tune-blocks N`, `--weights FILE`, `--hha-concat`,
-//! `--hha-cnn`, `--external-proposals`, `--all-rows` (also plain / tailored
-//! SVM and external proposals), `--no-flips`, `--seed S`, `--lr RATE` (Adam's base rate, 1e-4), `--kmeans-anchors`
-//! (anchors fitted to the training boxes), `--tied-positives`
-//! (`TrainConfig::rpn_tied_positives`), `--stride 8` (RPN and RoI sampling
-//! on stride-8 features, `DenseCapConfig::feature_stride`),
-//! `--small-anchors` (one anchor octave below DenseCap's, 15 anchors).
+//! the informed AP per class). `--help` lists the options (epochs, depth
+//! variants, stride, fine-tuned blocks, saving and loading models, COCO
+//! output, …).
 
 mod common;
 

@@ -16,16 +16,8 @@
 //! `per_object`, `iou`, `dataset_f1`, `uninformed`) is the combination's, and
 //! segmentation alone is added as `pixel_f1_seg_only`, `per_object_seg_only`,
 //! `iou_seg_only`, `dataset_f1_seg_only`, `uninformed_seg_only`.
-//! Options: `--epochs N` (20), `--detector-epochs N` (30), `--preset
-//! fast|faithful|disaster`, `--depth hha|raw|none`, `--tune-blocks N` (the
-//! last N front blocks fine-tuned with the head, 0–6; 0), `--lr X`, `--no-fill`
-//! (HHA of the unfilled depth), `--no-flips`, `--seed S`, `--classes FILE`
-//! (default the shared `apc2016-objects.tsv`), `--model-out DIR`, `--draw
-//! DIR`, `--weights FILE`; `--load-model DIR` evaluates a saved segmenter
-//! (its config must equal the one the flags ask for) instead of training
-//! one, and `--detector-model DIR` (implies `--with-detector`) combines with
-//! a saved densecap-net model (colour only, this data set's classes, e.g.
-//! from its `scene_sim_eval --model-out`) instead of training one.
+//! `--help` lists the options (presets, depth encodings, fine-tuned blocks,
+//! saving and loading the segmenter, combining with a saved detector, …).
 
 mod common;
 

@@ -35,7 +35,7 @@ pub struct Options {
     /// A second backbone on HHA (initialised from the RGB one).
     #[arg(long)]
     pub hha_cnn: bool,
-    /// Backbone blocks fine-tuned with the heads (`DenseCapConfig::tuned_blocks`).
+    /// The last N stride-16 backbone blocks fine-tuned with the heads, 0–5 (`DenseCapConfig::tuned_blocks`).
     #[arg(long = "tune-blocks", value_name = "N", default_value_t = 0)]
     pub tuned_blocks: usize,
     /// Also score with plain and tailored SVMs and with external proposals.

@@ -38,7 +38,7 @@ pub struct Options {
     /// Depth encoding (overrides the preset's).
     #[arg(long, value_parser = ["hha", "raw", "none"])]
     pub depth: Option<String>,
-    /// Front blocks fine-tuned with the head (`SegNetConfig::tuned_blocks`).
+    /// The last N front blocks fine-tuned with the head, 0–6 (`SegNetConfig::tuned_blocks`).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub tune_blocks: usize,
     /// Trains densecap-net on the same frames and combines its detections (paper rule).
@@ -59,7 +59,8 @@ pub struct Options {
     /// A trained segmenter to evaluate instead of training one (its config must equal the flags').
     #[arg(long, value_name = "DIR")]
     pub load_model: Option<PathBuf>,
-    /// A trained densecap-net model to combine with instead of training one (implies `--with-detector`).
+    /// A saved densecap-net model (colour only, this data set's classes, e.g. from its
+    /// `scene_sim_eval --model-out`) to combine with instead of training one (implies `--with-detector`).
     #[arg(long, value_name = "DIR")]
     pub detector_model: Option<PathBuf>,
     /// Writes the first test frames' segmentations drawn here.
