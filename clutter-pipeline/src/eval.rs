@@ -42,6 +42,9 @@ pub struct ObjectRow {
 pub struct Figures {
     /// Test frames.
     pub frames: usize,
+    /// Test objects left out of the detection figures (`.difficult.txt`,
+    /// [`densecap_net::GroundTruth::difficult`]).
+    pub difficult_objects: usize,
     /// Detection mAP @ 0.5, uninformed (paper reading).
     pub uninformed_map: f32,
     /// Detection mAP @ 0.5, informed.
@@ -162,6 +165,7 @@ impl Scorer {
             .collect();
         Figures {
             frames: self.frames,
+            difficult_objects: self.gts.iter().filter(|g| g.difficult).count(),
             uninformed_map: mean_average_precision(&self.dets, &self.gts, classes, ApReading::Paper).map,
             informed_map: inf.map,
             localization_f1: f1.f1,
@@ -280,6 +284,12 @@ impl Figures {
             self.pixel_f1_combined[0],
             self.pixel_f1_combined[1]
         );
+        if self.difficult_objects > 0 {
+            s += &format!(
+                "{} difficult test objects (`.difficult.txt`) left out of the detection figures.\n\n",
+                self.difficult_objects
+            );
+        }
         let setting = if informed { "informed" } else { "uninformed" };
         s += &format!(
             "| object | frames | AP (informed) | localisation F1 | pixel F1 seg ({setting}) | pixel F1 combined ({setting}) |\n"
