@@ -30,37 +30,37 @@ pub const STAGES: [(usize, usize, usize, usize, usize, usize); 7] = [
     (1, 3, 1, 6, 192, 320),
 ];
 
-/// How many MBConv blocks run before the output stride first exceeds
-/// `stride` (the stem is stride 2): the block count up to and including the
-/// deepest level at that stride, e.g. 5 for 8 (stage 2's output, 40
-/// channels) and 11 for 16 (stage 4's, 112 channels).
-pub const fn blocks_through_stride(stride: usize) -> usize {
-    let (mut out_stride, mut blocks, mut s) = (2, 0, 0);
+/// The stages whose output stride stays within `stride` (the stem is
+/// stride 2), walked once: their block count and the last one's output
+/// channels (the stem's for none).
+const fn stages_within_stride(stride: usize) -> (usize, usize) {
+    let (mut out_stride, mut blocks, mut channels, mut s) = (2, 0, STEM_CHANNELS, 0);
     while s < STAGES.len() {
-        let (repeats, _, stage_stride, _, _, _) = STAGES[s];
+        let (repeats, _, stage_stride, _, _, out) = STAGES[s];
         out_stride *= stage_stride;
         if out_stride > stride {
             break;
         }
         blocks += repeats;
+        channels = out;
         s += 1;
     }
-    blocks
+    (blocks, channels)
+}
+
+/// How many MBConv blocks run before the output stride first exceeds
+/// `stride` (the stem is stride 2): the block count up to and including the
+/// deepest level at that stride, e.g. 5 for 8 (stage 2's output, 40
+/// channels) and 11 for 16 (stage 4's, 112 channels).
+pub const fn blocks_through_stride(stride: usize) -> usize {
+    stages_within_stride(stride).0
 }
 
 /// Output channels of the deepest block at `stride` (the last of
 /// [`blocks_through_stride`]`(stride)` blocks): 40 for 8, 112 for 16; the
 /// stem's 32 for a stride below the first stage's.
 pub const fn channels_through_stride(stride: usize) -> usize {
-    let blocks = blocks_through_stride(stride);
-    let (mut counted, mut s, mut channels) = (0, 0, STEM_CHANNELS);
-    while s < STAGES.len() && counted < blocks {
-        let (repeats, _, _, _, _, out) = STAGES[s];
-        counted += repeats;
-        channels = out;
-        s += 1;
-    }
-    channels
+    stages_within_stride(stride).1
 }
 
 /// Blocks up to and including the deepest stride-8 one ([`blocks_through_stride`]`(8)`).
