@@ -162,6 +162,10 @@ fn difficult_classes_are_read_beside_the_labels() {
     assert_eq!(path, copy.join("segm/frame-000000.difficult.txt"));
     std::fs::write(&path, "# slivers\nkleenex_tissue_box\n\n  kleenex_tissue_box  \n").unwrap();
     assert_eq!(scene.labelled_frame(0, &classes).unwrap().unwrap().difficult, vec![kleenex]);
+    // What difficult_text writes reads back.
+    std::fs::write(&path, ApcScene::difficult_text(&classes, &[kleenex, 0]).unwrap()).unwrap();
+    assert_eq!(scene.difficult_classes(0, &classes).unwrap(), vec![0, kleenex]);
+    assert!(ApcScene::difficult_text(&classes, &[classes.len()]).is_err());
     // A name outside the class list names the file and the line.
     std::fs::write(&path, "kleenex_tissue_box\n\nkleenex\n").unwrap();
     let e = scene.labelled_frame(0, &classes).unwrap_err();

@@ -159,11 +159,7 @@ impl FrameStore {
                 _ => {}
             }
         } else {
-            let mut text = String::from("# classes left out of detection metrics in this frame (clutter annotate)\n");
-            for &k in &ks {
-                text.push_str(&self.classes[k]);
-                text.push('\n');
-            }
+            let text = ApcScene::difficult_text(&self.classes, &ks).map_err(internal)?;
             write_atomic(&path, text.as_bytes(), false).map_err(|e| failed(&format!("{e:#}")))?;
         }
         self.write_coco().map_err(|e| ApiError::new(500, format!("saved, but annotations.json failed: {e:#}")))?;

@@ -208,6 +208,24 @@ impl ApcScene {
         Ok(out)
     }
 
+    /// The text of a `.difficult.txt` listing `ids` (0-based indices into
+    /// `classes`, in the given order) under a comment line:
+    /// what [`difficult_classes`](Self::difficult_classes) reads back.
+    ///
+    /// # Errors
+    /// [`RgbdError::InvalidArgument`] for an index outside `classes`.
+    pub fn difficult_text(classes: &[String], ids: &[usize]) -> Result<String> {
+        let mut text = String::from("# classes left out of detection metrics in this frame\n");
+        for &k in ids {
+            let name = classes.get(k).ok_or_else(|| {
+                RgbdError::InvalidArgument(format!("class index {k} is outside the {} classes", classes.len()))
+            })?;
+            text.push_str(name);
+            text.push('\n');
+        }
+        Ok(text)
+    }
+
     /// Frame `index` with its colour, registered depth, class map (against
     /// `classes`, see [`class_labels`](Self::class_labels)), difficult
     /// classes ([`difficult_classes`](Self::difficult_classes)) and
