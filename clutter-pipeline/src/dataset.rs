@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 use rgbd_fusion::datasets::apc::{ApcScene, TOOLBOX_LABEL_SCALE};
+use scene_sim::reader::DatasetDir;
 use serde::Serialize;
 
 use crate::split::{Split, grouped_iterative_stratification, iterative_stratification};
@@ -42,21 +43,6 @@ pub struct DataSet {
     pub classes: Option<Vec<String>>,
 }
 
-fn unit_dir(scene: &Path) -> anyhow::Result<PathBuf> {
-    for u in ["upper", "kinect"] {
-        if scene.join(u).join("cam.info.txt").is_file() {
-            return Ok(scene.join(u));
-        }
-    }
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(scene)
-        .with_context(|| format!("reading {}", scene.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("cam.info.txt").is_file())
-        .collect();
-    dirs.sort();
-    dirs.into_iter().next().with_context(|| format!("{} has no sensor unit folder with cam.info.txt", scene.display()))
-}
-
 impl DataSet {
     /// Opens `root` (module doc).
     ///
@@ -68,19 +54,11 @@ impl DataSet {
         if root.join("cam.info.txt").is_file() {
             dirs.push(root.to_owned());
         } else if root.join("dataset.json").is_file() {
-            let p = root.join("dataset.json");
-            let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&p)?)
-                .with_context(|| format!("parsing {}", p.display()))?;
-            let names = v["classes"].as_array().with_context(|| format!("{}: no \"classes\" list", p.display()))?;
-            classes = Some(names.iter().filter_map(|c| c.as_str().map(str::to_owned)).collect());
-            let mut scenes: Vec<PathBuf> = std::fs::read_dir(root)?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("scene-")))
-                .collect();
-            scenes.sort();
-            for s in scenes {
-                dirs.push(unit_dir(&s)?);
+            let data = DatasetDir::open(root)?;
+            for s in data.scenes()? {
+                dirs.push(data.unit_dir(s, None)?);
             }
+            classes = Some(data.classes().to_vec());
         } else {
             bail!(
                 "{} is neither a toolbox folder (cam.info.txt) nor a scene-sim data set (dataset.json)",

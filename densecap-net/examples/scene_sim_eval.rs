@@ -19,15 +19,14 @@
 
 mod common;
 
-use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use densecap_net::BoxXyxy;
 use densecap_net::data::{LabelledFrame, load_toolbox_frames};
 use rgbd_fusion::DepthImage;
-use serde_json::Value;
+use scene_sim::reader::{DatasetDir, SceneSelection, scene_folder_name};
 use tgv_upsample::{Plane, TgvParams, fill_missing};
 
 /// The unit's depth filled by guided TGV.
@@ -42,15 +41,9 @@ fn tgv_filled(f: &LabelledFrame) -> Result<DepthImage> {
 /// less than `below` visible as difficult: each object is the same-class
 /// object of `dataset.json` whose visible box overlaps it most. Returns how
 /// many it marked.
-fn mark_difficult(
-    f: &mut LabelledFrame,
-    manifest: &Value,
-    scene: &str,
-    unit: &str,
-    classes: &[String],
-    below: f32,
-) -> Result<usize> {
-    let frame = manifest["frame_list"]
+fn mark_difficult(f: &mut LabelledFrame, data: &DatasetDir, scene: &str, unit: &str, below: f32) -> Result<usize> {
+    let classes = data.classes();
+    let frame = data.manifest()["frame_list"]
         .as_array()
         .and_then(|l| l.iter().find(|e| e["scene"] == scene && e["frame"] == f.name.as_str()))
         .with_context(|| format!("dataset.json lists no frame {scene}/{}", f.name))?;
@@ -85,23 +78,21 @@ fn mark_difficult(
 }
 
 fn load(
-    root: &Path,
-    scenes: std::ops::Range<usize>,
+    data: &DatasetDir,
+    scenes: &SceneSelection,
     unit: &str,
-    classes: &[String],
     hha: bool,
     first_id: u64,
-    difficult: Option<(&Value, f32)>,
+    difficult_below: Option<f32>,
 ) -> Result<(Vec<LabelledFrame>, usize)> {
     let (mut out, mut marked) = (Vec::new(), 0);
-    for s in scenes {
-        let scene = format!("scene-{s:04}");
-        let dir = root.join(&scene).join(unit);
-        let mut frames = load_toolbox_frames(&dir, classes, None, false, first_id + out.len() as u64)
+    for &s in scenes.indices() {
+        let dir = data.unit_dir(s, Some(unit))?;
+        let mut frames = load_toolbox_frames(&dir, data.classes(), None, false, first_id + out.len() as u64)
             .with_context(|| format!("reading {}", dir.display()))?;
-        if let Some((manifest, below)) = difficult {
+        if let Some(below) = difficult_below {
             for f in &mut frames {
-                marked += mark_difficult(f, manifest, &scene, unit, classes, below)?;
+                marked += mark_difficult(f, data, &scene_folder_name(s), unit, below)?;
             }
         }
         if hha {
@@ -121,12 +112,12 @@ struct Args {
     /// A scene-sim data set (`generate`'s `--out`).
     #[arg(long, value_name = "DIR")]
     data: PathBuf,
-    /// Training scenes `A-B` (inclusive).
-    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "0-39")]
-    train_scenes: Range<usize>,
-    /// Test scenes `A-B` (inclusive).
-    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "40-59")]
-    test_scenes: Range<usize>,
+    /// Training scenes: `A-B` (inclusive), or such parts and single numbers joined by commas.
+    #[arg(long, value_name = "A-B[,C-D]", default_value = "0-39")]
+    train_scenes: SceneSelection,
+    /// Test scenes: `A-B` (inclusive), or such parts and single numbers joined by commas.
+    #[arg(long, value_name = "A-B[,C-D]", default_value = "40-59")]
+    test_scenes: SceneSelection,
     /// Sensor unit.
     #[arg(long, default_value = "upper", value_parser = ["upper", "lower"])]
     unit: String,
@@ -144,25 +135,18 @@ fn visible_fraction(s: &str) -> Result<f32, String> {
 
 fn main() -> Result<()> {
     let a = Args::parse();
-    let (o, root, unit) = (&a.common, &a.data, a.unit.as_str());
-    let manifest: Value = serde_json::from_str(
-        &std::fs::read_to_string(root.join("dataset.json"))
-            .with_context(|| format!("reading {}/dataset.json", root.display()))?,
-    )?;
-    let classes: Vec<String> = manifest["classes"]
-        .as_array()
-        .context("dataset.json has no class list")?
-        .iter()
-        .filter_map(|c| c.as_str().map(str::to_owned))
-        .collect();
-    let hha = o.config(classes.clone()).depth.needs_hha();
+    let o = &a.common;
+    let data = DatasetDir::open(&a.data)?;
+    if let Some(s) = a.train_scenes.shared_with(&a.test_scenes) {
+        bail!("scene {s} is both a training and a test scene");
+    }
+    let hha = o.config(data.classes().to_vec()).depth.needs_hha();
     let t = std::time::Instant::now();
     let below = a.difficult_below;
-    let (train_set, _) = load(root, a.train_scenes.clone(), unit, &classes, hha, 0, None)?;
-    let (test_set, marked) =
-        load(root, a.test_scenes.clone(), unit, &classes, hha, 1_000_000, below.map(|b| (&manifest, b)))?;
+    let (train_set, _) = load(&data, &a.train_scenes, &a.unit, hha, 0, None)?;
+    let (test_set, marked) = load(&data, &a.test_scenes, &a.unit, hha, 1_000_000, below)?;
     let load_s = t.elapsed().as_secs_f64();
-    let mut report = common::run(o, classes, &train_set, &test_set)?;
+    let mut report = common::run(o, data.classes().to_vec(), &train_set, &test_set)?;
     report["load_s"] = serde_json::json!(load_s);
     if let Some(b) = below {
         report["difficult_below"] = serde_json::json!(b);

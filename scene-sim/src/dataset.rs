@@ -30,7 +30,7 @@ use crate::render::{Frame, Rig, render, sample_view};
 use crate::scene::{Scene, SceneKind};
 use crate::sensor::SensorParams;
 
-/// Errors of the data set writer.
+/// Errors of the data set writer and reader.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
@@ -49,6 +49,17 @@ pub enum SimError {
     /// Bad options.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// A `dataset.json` that is not JSON or lacks a field.
+    #[error("{path}: {message}")]
+    Manifest {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A data set folder without the scene or unit folder asked for.
+    #[error("{0}")]
+    Layout(String),
 }
 
 /// What to generate.
@@ -147,7 +158,7 @@ fn write_scene(
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<SceneOutput, SimError> {
     let scene = Scene::generate(opts.kind, opts.seed.wrapping_add(scene_index as u64));
-    let scene_name = format!("scene-{scene_index:04}");
+    let scene_name = crate::reader::scene_folder_name(scene_index);
     let names = class_names(opts.kind);
     let mut frames_json = Vec::new();
     let mut images = Vec::new();

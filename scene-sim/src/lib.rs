@@ -26,6 +26,8 @@
 //! - [`dataset`]: writes the APC vision-toolbox layout (readable by
 //!   `rgbd_fusion::datasets::apc::ApcScene`), `dataset.json` and COCO
 //!   `annotations.json` with RLE masks; byte-identical for the same seed.
+//!   [`reader`] reads such a folder back (class list, scene and unit
+//!   folders, scene selections like `0-199,300-599`).
 //!
 //! ## Example
 //! ```
@@ -48,6 +50,7 @@ pub mod dataset;
 pub mod mesh;
 pub mod objects;
 pub mod raster;
+pub mod reader;
 pub mod render;
 pub mod rng;
 pub mod scene;

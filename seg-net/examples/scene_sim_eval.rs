@@ -16,11 +16,11 @@
 
 mod common;
 
-use std::ops::Range;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Result, bail};
 use clap::Parser;
+use scene_sim::reader::{DatasetDir, SceneSelection};
 
 /// The paper's segmentation table on a scene-sim set: trains on some scenes, tests on others.
 #[derive(Parser)]
@@ -28,13 +28,13 @@ struct Args {
     /// A scene-sim data set (`generate`'s `--out`).
     #[arg(long, value_name = "DIR")]
     data: PathBuf,
-    /// Training scenes `A-B` (inclusive).
-    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "0-39")]
-    train_scenes: Range<usize>,
-    /// Test scenes `A-B` (inclusive).
-    #[arg(long, value_name = "A-B", value_parser = common::range, default_value = "40-59")]
-    test_scenes: Range<usize>,
-    /// Sensor unit folder (default `upper`, or `kinect` on a workbench set).
+    /// Training scenes: `A-B` (inclusive), or such parts and single numbers joined by commas.
+    #[arg(long, value_name = "A-B[,C-D]", default_value = "0-39")]
+    train_scenes: SceneSelection,
+    /// Test scenes: `A-B` (inclusive), or such parts and single numbers joined by commas.
+    #[arg(long, value_name = "A-B[,C-D]", default_value = "40-59")]
+    test_scenes: SceneSelection,
+    /// Sensor unit folder (default `upper`, else `kinect`, else the scene's first).
     #[arg(long)]
     unit: Option<String>,
     #[command(flatten)]
@@ -43,36 +43,15 @@ struct Args {
 
 fn main() -> Result<()> {
     let a = Args::parse();
-    let root = &a.data;
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root.join("dataset.json"))
-            .with_context(|| format!("reading {}/dataset.json", root.display()))?,
-    )?;
-    let classes: Vec<String> = manifest["classes"]
-        .as_array()
-        .context("dataset.json has no class list")?
-        .iter()
-        .filter_map(|c| c.as_str().map(str::to_owned))
-        .collect();
-    let unit_dir = |s: usize| -> Result<PathBuf> {
-        let scene = root.join(format!("scene-{s:04}"));
-        if let Some(u) = &a.unit {
-            let dir = scene.join(u);
-            anyhow::ensure!(dir.is_dir(), "{} has no unit folder {u}", scene.display());
-            return Ok(dir);
-        }
-        for u in ["upper", "kinect"] {
-            if scene.join(u).is_dir() {
-                return Ok(scene.join(u));
-            }
-        }
-        // The first unit folder of the scene.
-        let first = std::fs::read_dir(&scene)?.filter_map(|e| e.ok()).map(|e| e.path()).find(|p| p.is_dir());
-        first.with_context(|| format!("{} has no sensor unit folder", scene.display()))
+    let data = DatasetDir::open(&a.data)?;
+    if let Some(s) = a.train_scenes.shared_with(&a.test_scenes) {
+        bail!("scene {s} is both a training and a test scene");
+    }
+    let sources = |scenes: &SceneSelection| -> Result<Vec<common::Source>> {
+        scenes.indices().iter().map(|&s| Ok((data.unit_dir(s, a.unit.as_deref())?, None))).collect()
     };
-    let sources = |r: Range<usize>| -> Result<Vec<common::Source>> { r.map(|s| Ok((unit_dir(s)?, None))).collect() };
-    let train = sources(a.train_scenes.clone())?;
-    let test = sources(a.test_scenes.clone())?;
-    let report = common::run(&a.common, classes, &train, &test)?;
+    let train = sources(&a.train_scenes)?;
+    let test = sources(&a.test_scenes)?;
+    let report = common::run(&a.common, data.classes().to_vec(), &train, &test)?;
     common::print(&a.common, &report)
 }
