@@ -45,6 +45,10 @@ if [[ ! -f target/npm/node_modules/playwright-core/package.json ]] ||
         echo "note: playwright-core not installed; the annotate browser test will report SKIPPED" >&2
     fi
 fi
-cargo test --workspace --locked "$@"
+# Libraries, binaries and integration tests, then doc tests. Examples are
+# not linked here (20 binaries, several linking burn): CI's clippy
+# step type-checks them (`--all-targets`).
+cargo test --workspace --locked --lib --bins --tests "$@"
+cargo test --workspace --locked --doc "$@"
 # The optional `ndarray` views (no workspace crate enables the feature).
 cargo test -p rgbd-fusion --locked --features ndarray --lib "$@" interop
