@@ -76,7 +76,20 @@ pub struct InferenceParams {
     pub max_detections: usize,
     /// Detections below this score are dropped.
     pub min_score: f32,
+    /// Box refinements by the recognition head: 1 (DenseCap) regresses
+    /// each proposal once; 2 samples the features again at the refined box
+    /// and applies the head's regression a second time (iterative
+    /// localisation; classes stay those of the first pass). 1–4.
+    #[serde(default = "one_refine_pass")]
+    pub refine_passes: usize,
 }
+
+fn one_refine_pass() -> usize {
+    1
+}
+
+/// The most [`InferenceParams::refine_passes`].
+pub const MAX_REFINE_PASSES: usize = 4;
 
 impl Default for InferenceParams {
     fn default() -> Self {
@@ -88,6 +101,7 @@ impl Default for InferenceParams {
             final_nms_iou: 0.3,
             max_detections: 100,
             min_score: 1e-3,
+            refine_passes: 1,
         }
     }
 }
@@ -280,6 +294,9 @@ impl DenseCapConfig {
         }
         if p.proposals == 0 || p.pre_nms_top == 0 || p.max_detections == 0 {
             return bad("inference", "proposals, pre_nms_top and max_detections must be ≥ 1".into());
+        }
+        if !(1..=MAX_REFINE_PASSES).contains(&p.refine_passes) {
+            return bad("inference.refine_passes", format!("{} is not in 1–{MAX_REFINE_PASSES}", p.refine_passes));
         }
         if !p.min_box_px.is_finite() || !p.min_score.is_finite() {
             return bad("inference", "min_box_px and min_score must be finite".into());

@@ -230,15 +230,49 @@ impl DenseCap {
         let r = boxes.len();
         let flat: Vec<f32> = boxes.iter().flat_map(|b| b.to_array()).collect();
         let t = Tensor::<2>::from_data(TensorData::new(flat, [r, 4]), &device);
-        let rois = self.roi_sampler().forward(trunk, t)?; // [r, s·s, c]
+        let rois = self.roi_sampler().forward(trunk.clone(), t)?; // [r, s·s, c]
         let out = self.heads.head.forward(rois);
+        let (mut boxes, mut deltas) = (boxes, to_host(&out.box_reg)?); // deltas: [r, 4]
+        for _ in 1..self.config.inference.refine_passes {
+            (boxes, deltas) = self.refine_again(&trunk, features, &boxes, &deltas)?;
+        }
         Ok(Regions {
             boxes,
             probs: to_host(&softmax(out.class_logits, 1))?, // [r, classes + 1]
-            deltas: to_host(&out.box_reg)?,                 // [r, 4]
-            features: to_host(&out.features)?,              // [r, 1024]
+            deltas,
+            features: to_host(&out.features)?, // [r, 1024]
             classes,
         })
+    }
+
+    /// One more localisation pass: each box refined by its `deltas`, then the
+    /// head's regression at the refined box. A box whose refinement leaves
+    /// the image keeps box and regression (so [`DenseCap::finish`] drops it,
+    /// as after one pass).
+    fn refine_again(
+        &self,
+        trunk: &Tensor<4>,
+        features: &Features,
+        boxes: &[BoxXyxy],
+        deltas: &[f32],
+    ) -> Result<(Vec<BoxXyxy>, Vec<f32>), DetectError> {
+        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
+        let refined: Vec<Option<BoxXyxy>> = boxes
+            .iter()
+            .zip(deltas.chunks_exact(4))
+            .map(|(b, d)| Some(BoxXyxy::decode(b, [d[0], d[1], d[2], d[3]]).clip(iw, ih)).filter(BoxXyxy::is_valid))
+            .collect();
+        let next: Vec<BoxXyxy> = refined.iter().zip(boxes).map(|(r, b)| r.unwrap_or(*b)).collect();
+        let flat: Vec<f32> = next.iter().flat_map(|b| b.to_array()).collect();
+        let t = Tensor::<2>::from_data(TensorData::new(flat, [next.len(), 4]), &features.tensor.device());
+        let out = self.heads.head.forward(self.roi_sampler().forward(trunk.clone(), t)?);
+        let mut again = to_host(&out.box_reg)?;
+        for ((r, d), old) in refined.iter().zip(again.chunks_exact_mut(4)).zip(deltas.chunks_exact(4)) {
+            if r.is_none() {
+                d.copy_from_slice(old);
+            }
+        }
+        Ok((next, again))
     }
 
     /// Detections in the original image's pixels.
@@ -416,11 +450,13 @@ pub fn rank_proposals(
 /// The recognition head's outputs for a set of boxes, on the host.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Regions {
-    /// Boxes in network-input pixels.
+    /// Boxes in network-input pixels: the proposals, or with
+    /// `inference.refine_passes` = n > 1 the proposals refined n − 1 times.
     pub boxes: Vec<BoxXyxy>,
-    /// `[r, classes + 1]` softmax probabilities, background first.
+    /// `[r, classes + 1]` softmax probabilities, background first (of the
+    /// proposals).
     pub probs: Vec<f32>,
-    /// `[r, 4]` final box refinements.
+    /// `[r, 4]` final box refinements of `boxes`.
     pub deltas: Vec<f32>,
     /// `[r, 1024]` region features (the SVM's input).
     pub features: Vec<f32>,
@@ -461,6 +497,7 @@ pub fn restrict_rows(probs: &mut [f32], classes: usize, known: &BTreeSet<usize>)
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::MAX_REFINE_PASSES;
 
     #[test]
     fn initialisation_follows_the_seed() {
@@ -473,5 +510,47 @@ mod tests {
         let c = DenseCap::new_seeded(config(), INIT_SEED + 1, &device).unwrap();
         assert_eq!(weights(&a), weights(&b));
         assert_ne!(weights(&a), weights(&c));
+    }
+
+    #[test]
+    fn each_refine_pass_applies_the_head_regression_at_the_refined_box() {
+        let device = Device::default();
+        let mut config = DenseCapConfig::fast(vec!["a".into()]);
+        config.longest_side_px = 160;
+        let mut model = DenseCap::new(config.clone(), &device).unwrap();
+        // The head's regression is zero-initialised; its bias now moves every box right by a fifth of its width.
+        let bias = Tensor::<1>::from_data(TensorData::new(vec![0.2f32, 0.0, 0.0, 0.0], [4]), &device);
+        model.heads.head.box_reg.bias = Some(burn::module::Param::from_tensor(bias));
+        let c = config.frozen_channels();
+        let features = Features {
+            tensor: Tensor::zeros([1, c, 8, 10], &device),
+            fine: None,
+            input_size: (160, 128),
+            image_size: (160, 128),
+            flipped: false,
+        };
+        let proposal = BoxXyxy::new(20.0, 20.0, 60.0, 80.0); // 40 px wide
+        let one = model.regions_of(&features, vec![proposal]).unwrap();
+        assert_eq!((one.boxes[0], &one.deltas[..]), (proposal, &[0.2, 0.0, 0.0, 0.0][..]));
+        model.config.inference.refine_passes = 3;
+        let three = model.regions_of(&features, vec![proposal]).unwrap();
+        // Two passes moved the box by 8 px each; the third's regression is left for `finish`.
+        let moved = three.boxes[0].to_array();
+        for (got, want) in moved.iter().zip([36.0, 20.0, 76.0, 80.0]) {
+            assert!((got - want).abs() < 1e-3, "{moved:?}");
+        }
+        assert_eq!(three.deltas, one.deltas);
+        assert_eq!(three.probs, one.probs, "classes come from the first pass");
+        // A refinement that leaves the image keeps box and regression: dropped at the end, as after one pass.
+        let edge = BoxXyxy::new(150.0, 20.0, 159.0, 60.0);
+        model.heads.head.box_reg.bias = Some(burn::module::Param::from_tensor(Tensor::<1>::from_data(
+            TensorData::new(vec![5.0f32, 0.0, 0.0, 0.0], [4]),
+            &device,
+        )));
+        let out = model.regions_of(&features, vec![edge]).unwrap();
+        assert_eq!((out.boxes[0], &out.deltas[..]), (edge, &[5.0, 0.0, 0.0, 0.0][..]));
+        assert!(model.finish(&features, &out, &out.probs, 0).is_empty());
+        model.config.inference.refine_passes = MAX_REFINE_PASSES + 1;
+        assert!(matches!(model.config.validate(), Err(DetectError::InvalidConfig { .. })));
     }
 }

@@ -50,6 +50,9 @@ pub struct Options {
     /// RPN and RoI sampling on stride-8 or stride-16 features (`DenseCapConfig::feature_stride`).
     #[arg(long = "stride", value_name = "8|16", default_value_t = densecap_net::config::FEATURE_STRIDE)]
     pub feature_stride: usize,
+    /// Box refinements by the recognition head at test time, 1–4 (`InferenceParams::refine_passes`; also for `--load-model`).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub refine_passes: usize,
     /// One anchor octave below DenseCap's (15 anchors).
     #[arg(long)]
     pub small_anchors: bool,
@@ -98,6 +101,7 @@ impl Options {
         c.depth.external_proposals = self.external;
         c.tuned_blocks = self.tuned_blocks;
         c.feature_stride = self.feature_stride;
+        c.inference.refine_passes = self.refine_passes;
         if self.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -198,7 +202,12 @@ pub fn run(
         tc.lr.base = lr;
     }
     let (model, report) = match &o.load_model {
-        Some(dir) => (DenseCap::load(dir, Some(&config), &device)?, None),
+        Some(dir) => {
+            let mut model = DenseCap::load(dir, Some(&config), &device)?;
+            model.config.inference.refine_passes = config.inference.refine_passes;
+            model.config.validate()?;
+            (model, None)
+        }
         None => {
             let mut model =
                 DenseCap::from_pretrained(&extractor, densecap_net::detector::INIT_SEED, &device.clone().autodiff())?;
