@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, bail};
 use rgbd_fusion::datasets::apc::{ApcScene, TOOLBOX_LABEL_SCALE};
-use scene_sim::reader::DatasetDir;
+use scene_sim::reader::{DatasetDir, MANIFEST_FILE};
 use serde::Serialize;
 
 use crate::split::{Split, grouped_iterative_stratification, iterative_stratification};
@@ -53,7 +53,7 @@ impl DataSet {
         let mut classes = None;
         if root.join("cam.info.txt").is_file() {
             dirs.push(root.to_owned());
-        } else if root.join("dataset.json").is_file() {
+        } else if root.join(MANIFEST_FILE).is_file() {
             let data = DatasetDir::open(root)?;
             for s in data.scenes()? {
                 dirs.push(data.unit_dir(s, None)?);

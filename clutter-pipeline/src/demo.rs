@@ -168,7 +168,7 @@ fn synthetic_data(out: &Path, plan: &DemoPlan, progress: &mut DemoProgress<'_>) 
         plan.synthetic_frames / plan.views_per_scene,
         plan.views_per_scene
     ));
-    if root.join("dataset.json").is_file() {
+    if root.join(scene_sim::reader::MANIFEST_FILE).is_file() {
         return Ok(root);
     }
     let mut opts = scene_sim::dataset::DatasetOptions::new(SceneKind::Shelf, plan.synthetic_frames, plan.scene_seed);

@@ -297,7 +297,7 @@ pub fn write_dataset(
         "kind": opts.kind, "seed": opts.seed, "frames": frames.len(), "classes": names,
         "units": units, "sensor": opts.rig.sensor, "frame_list": frames,
     });
-    write_text(&out.join("dataset.json"), &serde_json::to_string_pretty(&manifest).expect("json"))?;
+    write_text(&out.join(crate::reader::MANIFEST_FILE), &serde_json::to_string_pretty(&manifest).expect("json"))?;
     let categories: Vec<Value> = names.iter().enumerate().map(|(i, n)| json!({"id": i + 1, "name": n})).collect();
     let coco = json!({"images": images, "annotations": annotations, "categories": categories});
     write_text(&out.join("annotations.json"), &serde_json::to_string(&coco).expect("json"))?;

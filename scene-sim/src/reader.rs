@@ -21,6 +21,9 @@ use serde_json::Value;
 
 use crate::dataset::SimError;
 
+/// The manifest's file name in a data set root.
+pub const MANIFEST_FILE: &str = "dataset.json";
+
 /// The folder name of scene `index` in a data set root (`scene-0042`).
 pub fn scene_folder_name(index: usize) -> String {
     format!("scene-{index:04}")
@@ -46,7 +49,7 @@ impl DatasetDir {
     /// [`SimError::Io`] when it cannot be read, [`SimError::Manifest`] when
     /// it is not JSON or has no `classes` list of names.
     pub fn open(root: &Path) -> Result<Self, SimError> {
-        let path = root.join("dataset.json");
+        let path = root.join(MANIFEST_FILE);
         let text = std::fs::read_to_string(&path).map_err(|source| SimError::Io { path: path.clone(), source })?;
         let manifest: Value = serde_json::from_str(&text)
             .map_err(|e| SimError::Manifest { path: path.clone(), message: e.to_string() })?;
