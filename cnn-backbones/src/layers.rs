@@ -233,3 +233,16 @@ pub fn initialize_now<M: Module>(module: &M) {
     }
     module.visit(&mut Touch);
 }
+
+/// `build()` run with `device` seeded to `seed`, its parameters drawn at
+/// once ([`initialize_now`]), under one process-wide lock: seeded nets
+/// built on several threads at the same time each get the values of their
+/// seed instead of draws interleaved with another's.
+pub fn build_seeded<M: Module>(device: &Device, seed: u64, build: impl FnOnce() -> M) -> M {
+    static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _only_this_build = SEEDED.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    device.seed(seed);
+    let module = build();
+    initialize_now(&module);
+    module
+}

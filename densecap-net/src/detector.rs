@@ -89,13 +89,17 @@ impl DenseCap {
 
     fn build(config: DenseCapConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, DetectError> {
         config.validate()?;
-        device.seed(seed);
         let c = config.feature_channels();
-        let rpn = Rpn::new(c, config.anchors.len(), device);
-        let head =
-            RecognitionHead::new(config.roi_size * config.roi_size * c, config.classes.len(), config.dropout, device);
-        let heads = DetectorHeads { rpn, head, tuned };
-        cnn_backbones::layers::initialize_now(&heads);
+        let heads = cnn_backbones::layers::build_seeded(device, seed, || DetectorHeads {
+            rpn: Rpn::new(c, config.anchors.len(), device),
+            head: RecognitionHead::new(
+                config.roi_size * config.roi_size * c,
+                config.classes.len(),
+                config.dropout,
+                device,
+            ),
+            tuned,
+        });
         Ok(Self { config, heads })
     }
 

@@ -96,10 +96,11 @@ impl SegNet {
 
     fn build(config: SegNetConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, SegError> {
         config.validate()?;
-        device.seed(seed);
-        let mut head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
-        head.tuned = tuned;
-        cnn_backbones::layers::initialize_now(&head);
+        let head = cnn_backbones::layers::build_seeded(device, seed, || {
+            let mut head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
+            head.tuned = tuned;
+            head
+        });
         Ok(Self { config, head })
     }
 
