@@ -91,6 +91,33 @@ fn one_refine_pass() -> usize {
 /// The most [`InferenceParams::refine_passes`].
 pub const MAX_REFINE_PASSES: usize = 4;
 
+impl InferenceParams {
+    /// Checks every field (IoUs in [0, 1], counts ≥ 1, `refine_passes` in
+    /// 1–[`MAX_REFINE_PASSES`], finite thresholds).
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`] naming the field (`inference.…`).
+    pub fn validate(&self) -> Result<(), DetectError> {
+        let bad = |field, message: String| Err(DetectError::InvalidConfig { field, message });
+        for (field, v) in [("inference.rpn_nms_iou", self.rpn_nms_iou), ("inference.final_nms_iou", self.final_nms_iou)]
+        {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(field, format!("{v} is not in [0, 1]"));
+            }
+        }
+        if self.proposals == 0 || self.pre_nms_top == 0 || self.max_detections == 0 {
+            return bad("inference", "proposals, pre_nms_top and max_detections must be ≥ 1".into());
+        }
+        if !(1..=MAX_REFINE_PASSES).contains(&self.refine_passes) {
+            return bad("inference.refine_passes", format!("{} is not in 1–{MAX_REFINE_PASSES}", self.refine_passes));
+        }
+        if !self.min_box_px.is_finite() || !self.min_score.is_finite() {
+            return bad("inference", "min_box_px and min_score must be finite".into());
+        }
+        Ok(())
+    }
+}
+
 impl Default for InferenceParams {
     fn default() -> Self {
         Self {
@@ -286,22 +313,7 @@ impl DenseCapConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return bad("dropout", format!("{} is not in [0, 1)", self.dropout));
         }
-        let p = &self.inference;
-        for (field, v) in [("inference.rpn_nms_iou", p.rpn_nms_iou), ("inference.final_nms_iou", p.final_nms_iou)] {
-            if !(0.0..=1.0).contains(&v) {
-                return bad(field, format!("{v} is not in [0, 1]"));
-            }
-        }
-        if p.proposals == 0 || p.pre_nms_top == 0 || p.max_detections == 0 {
-            return bad("inference", "proposals, pre_nms_top and max_detections must be ≥ 1".into());
-        }
-        if !(1..=MAX_REFINE_PASSES).contains(&p.refine_passes) {
-            return bad("inference.refine_passes", format!("{} is not in 1–{MAX_REFINE_PASSES}", p.refine_passes));
-        }
-        if !p.min_box_px.is_finite() || !p.min_score.is_finite() {
-            return bad("inference", "min_box_px and min_score must be finite".into());
-        }
-        Ok(())
+        self.inference.validate()
     }
 
     /// The network input size `(w, h)` for an image of `width × height`.

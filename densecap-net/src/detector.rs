@@ -13,7 +13,7 @@ use cnn_backbones::MbConvBlock;
 
 use crate::anchors::AnchorGrid;
 use crate::boxes::{BoxXyxy, nms};
-use crate::config::{DenseCapConfig, STRIDE16_BLOCKS};
+use crate::config::{DenseCapConfig, InferenceParams, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 use crate::features::{FeatureExtractor, Features};
 use crate::metrics::Detection;
@@ -416,6 +416,20 @@ impl DenseCap {
         Ok(model)
     }
 
+    /// Sets the test-time parameters (proposal counts, NMS, refinement
+    /// passes) of a trained or loaded model, after checking them; the model
+    /// keeps its old ones on error. Prefer this to writing
+    /// `config.inference` directly.
+    ///
+    /// # Errors
+    /// [`DetectError::InvalidConfig`] naming the bad field
+    /// ([`InferenceParams::validate`]).
+    pub fn set_inference(&mut self, params: InferenceParams) -> Result<(), DetectError> {
+        params.validate()?;
+        self.config.inference = params;
+        Ok(())
+    }
+
     /// An inference copy (no autodiff, dropout off).
     pub fn valid(&self) -> Self {
         Self { config: self.config.clone(), heads: self.heads.valid() }
@@ -536,7 +550,8 @@ mod tests {
         let proposal = BoxXyxy::new(20.0, 20.0, 60.0, 80.0); // 40 px wide
         let one = model.regions_of(&features, vec![proposal]).unwrap();
         assert_eq!((one.boxes[0], &one.deltas[..]), (proposal, &[0.2, 0.0, 0.0, 0.0][..]));
-        model.config.inference.refine_passes = 3;
+        let three_passes = InferenceParams { refine_passes: 3, ..model.config.inference };
+        model.set_inference(three_passes).unwrap();
         let three = model.regions_of(&features, vec![proposal]).unwrap();
         // Two passes moved the box by 8 px each; the third's regression is left for `finish`.
         let moved = three.boxes[0].to_array();
@@ -554,7 +569,16 @@ mod tests {
         let out = model.regions_of(&features, vec![edge]).unwrap();
         assert_eq!((out.boxes[0], &out.deltas[..]), (edge, &[5.0, 0.0, 0.0, 0.0][..]));
         assert!(model.finish(&features, &out, &out.probs, 0).is_empty());
-        model.config.inference.refine_passes = MAX_REFINE_PASSES + 1;
-        assert!(matches!(model.config.validate(), Err(DetectError::InvalidConfig { .. })));
+        for passes in [0, MAX_REFINE_PASSES + 1] {
+            let bad = InferenceParams { refine_passes: passes, ..model.config.inference };
+            let err = model.set_inference(bad).unwrap_err();
+            assert!(matches!(err, DetectError::InvalidConfig { field: "inference.refine_passes", .. }), "{err}");
+            assert_eq!(model.config.inference, three_passes, "a refused setting leaves the model's");
+        }
+        let bad_nms = InferenceParams { final_nms_iou: f32::NAN, ..three_passes };
+        assert!(matches!(
+            model.set_inference(bad_nms),
+            Err(DetectError::InvalidConfig { field: "inference.final_nms_iou", .. })
+        ));
     }
 }

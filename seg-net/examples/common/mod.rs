@@ -63,6 +63,10 @@ pub struct Options {
     /// `scene_sim_eval --model-out`) to combine with instead of training one (implies `--with-detector`).
     #[arg(long, value_name = "DIR")]
     pub detector_model: Option<PathBuf>,
+    /// The detector's box refinements at test time, 1–4 (densecap-net's `InferenceParams::refine_passes`;
+    /// the loaded or trained model's own setting when absent).
+    #[arg(long, value_name = "N")]
+    pub detector_refine_passes: Option<usize>,
     /// Writes the first test frames' segmentations drawn here.
     #[arg(long, value_name = "DIR")]
     pub draw: Option<PathBuf>,
@@ -179,7 +183,7 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
     let test_set = load(test)?;
     let start = Instant::now();
     let device = Device::default();
-    let (extractor, model, epochs) = match &o.detector_model {
+    let (extractor, mut model, epochs) = match &o.detector_model {
         Some(dir) => {
             let model = densecap_net::DenseCap::load(dir, None, &device)
                 .with_context(|| format!("loading the detector model {}", dir.display()))?;
@@ -208,6 +212,9 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
             (extractor, model.valid(), Some(o.detector_epochs))
         }
     };
+    if let Some(passes) = o.detector_refine_passes {
+        model.set_inference(densecap_net::InferenceParams { refine_passes: passes, ..model.config.inference })?;
+    }
     let train_s = start.elapsed().as_secs_f64();
     let r = evaluate(&extractor, &model, &test_set, Classifier::Softmax, external_proposals)?;
     let convert = |dets: &[densecap_net::Detection]| -> Vec<Vec<Detection>> {
@@ -224,7 +231,8 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
     };
     let summary = json!({"informed_map": r.informed_map, "uninformed_map": r.uninformed_map, "f1": r.f1,
                          "train_s": train_s, "epochs": epochs, "model": o.detector_model,
-                         "tuned_blocks": model.config.tuned_blocks});
+                         "tuned_blocks": model.config.tuned_blocks,
+                         "refine_passes": model.config.inference.refine_passes});
     Ok(FrameDetections { informed: convert(&r.informed_detections), uninformed: convert(&r.detections), summary })
 }
 
