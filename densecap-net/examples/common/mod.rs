@@ -26,6 +26,9 @@ pub struct Options {
     /// Adam's base learning rate (`TrainConfig::short`'s 1e-4 when absent).
     #[arg(long, value_name = "RATE", value_parser = positive_rate)]
     pub lr: Option<f64>,
+    /// Multiplies both box-regression loss weights (`LossWeights::mid_box`, `end_box`; the paper's 0.05 and 0.1).
+    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = positive_factor)]
+    pub box_loss_scale: f32,
     /// Trains without horizontal flips.
     #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
     pub flips: bool,
@@ -85,6 +88,11 @@ pub struct Options {
 /// A positive, finite learning rate.
 fn positive_rate(s: &str) -> Result<f64, String> {
     s.parse().ok().filter(|l: &f64| *l > 0.0 && l.is_finite()).ok_or_else(|| format!("{s} is not a positive rate"))
+}
+
+/// A positive, finite factor.
+fn positive_factor(s: &str) -> Result<f32, String> {
+    s.parse().ok().filter(|f: &f32| *f > 0.0 && f.is_finite()).ok_or_else(|| format!("{s} is not a positive factor"))
 }
 
 impl Options {
@@ -198,14 +206,18 @@ pub fn run(
     tc.flips = o.flips;
     tc.rpn_tied_positives = o.tied_positives;
     tc.seed = o.seed;
+    tc.weights.mid_box *= o.box_loss_scale;
+    tc.weights.end_box *= o.box_loss_scale;
     if let Some(lr) = o.lr {
         tc.lr.base = lr;
     }
     let (model, report) = match &o.load_model {
         Some(dir) => {
             let mut model = DenseCap::load(dir, Some(&config), &device)?;
-            model.config.inference.refine_passes = config.inference.refine_passes;
-            model.config.validate()?;
+            model.set_inference(densecap_net::config::InferenceParams {
+                refine_passes: config.inference.refine_passes,
+                ..model.config.inference
+            })?;
             (model, None)
         }
         None => {
@@ -240,7 +252,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
