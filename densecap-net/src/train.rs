@@ -17,7 +17,7 @@
 //!   the classes and background (1), smooth-L1 refinement on the positives
 //!   (0.1, "end box-reg"), logistic end objectness (0.1).
 //! - Box-regression weight decay 5e-5 (L2 on both box layers).
-//! - Adam (β 0.9 / 0.999, ε 1e-8) with [`LrSchedule`].
+//! - Adam (β 0.9 / 0.999, ε 1e-8) with [`crate::schedule::LrSchedule`].
 //!
 //! Deviation from DenseCap, stated: DenseCap feeds the recognition network
 //! the RPN's own sampled boxes and back-propagates through the sampler into
@@ -43,99 +43,9 @@ use crate::detector::{DenseCap, rank_proposals};
 use crate::error::DetectError;
 use crate::features::Features;
 use crate::roi::to_host;
-use crate::schedule::LrSchedule;
 
-/// Loss weights (DenseCap's released defaults; classification 1).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LossWeights {
-    /// RPN box regression ("mid box-reg", 0.05).
-    pub mid_box: f32,
-    /// RPN objectness ("mid objectness", 0.1).
-    pub mid_objectness: f32,
-    /// Final box refinement ("end box-reg", 0.1).
-    pub end_box: f32,
-    /// Final objectness ("end objectness", 0.1).
-    pub end_objectness: f32,
-    /// Classification (1).
-    pub classification: f32,
-    /// L2 weight decay on the box-regression layers (5e-5).
-    pub box_weight_decay: f32,
-}
-
-impl Default for LossWeights {
-    fn default() -> Self {
-        Self {
-            mid_box: 0.05,
-            mid_objectness: 0.1,
-            end_box: 0.1,
-            end_objectness: 0.1,
-            classification: 1.0,
-            box_weight_decay: 5e-5,
-        }
-    }
-}
-
-/// Training options.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Passes over the training images.
-    pub epochs: usize,
-    /// Learning-rate schedule.
-    pub lr: LrSchedule,
-    /// Also train on the mirrored images (a second cached feature map per image).
-    pub flips: bool,
-    /// Seed of the sampling and dropout.
-    pub seed: u64,
-    /// RPN boxes sampled per image (DenseCap: 256).
-    pub rpn_samples: usize,
-    /// Largest positive share of them (0.5).
-    pub rpn_positive_fraction: f32,
-    /// Anchor IoU above which an anchor is positive (0.7).
-    pub rpn_positive_iou: f32,
-    /// Anchor IoU below which an anchor is negative (0.3).
-    pub rpn_negative_iou: f32,
-    /// Each ground truth's best anchor is positive whatever its IoU;
-    /// `true` makes every anchor tied with it positive too (Faster R-CNN's
-    /// rule: a box smaller than the anchors lies inside several of one
-    /// shape, all with the same IoU), `false` only one (DenseCap's).
-    #[serde(default)]
-    pub rpn_tied_positives: bool,
-    /// Regions sampled for the recognition head per image.
-    pub head_samples: usize,
-    /// Largest positive share of them.
-    pub head_positive_fraction: f32,
-    /// IoU at which a proposal takes a ground truth's class (0.5).
-    pub head_positive_iou: f32,
-    /// RPN proposals offered to the head sampler.
-    pub head_proposals: usize,
-    /// Loss weights.
-    pub weights: LossWeights,
-}
-
-impl TrainConfig {
-    /// Defaults for a short CPU run of `epochs` epochs: Adam at 1e-4 (the
-    /// paper's 1e-5 fine-tunes a pretrained head; these heads start from
-    /// scratch) on the paper's schedule compressed to `epochs`
-    /// (`epoch_scale = epochs / 100`: the decay to a tenth ends with the run).
-    pub fn short(epochs: usize) -> Self {
-        Self {
-            epochs,
-            lr: LrSchedule { base: 1e-4, epoch_scale: epochs as f64 / 100.0 },
-            flips: true,
-            seed: 1,
-            rpn_samples: 256,
-            rpn_positive_fraction: 0.5,
-            rpn_positive_iou: 0.7,
-            rpn_negative_iou: 0.3,
-            rpn_tied_positives: false,
-            head_samples: 64,
-            head_positive_fraction: 0.25,
-            head_positive_iou: 0.5,
-            head_proposals: 300,
-            weights: LossWeights::default(),
-        }
-    }
-}
+mod options;
+pub use options::{LossWeights, TrainConfig};
 
 /// One training image: its id and its objects (class, box in image pixels).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -283,8 +193,9 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 /// extended) resumes after its last epoch.
 ///
 /// # Errors
-/// [`DetectError::NoTrainingData`] for a cache without objects, features
-/// that do not fit the model, checkpoint I/O errors.
+/// [`DetectError::InvalidConfig`] for options [`TrainConfig::validate`]
+/// refuses; [`DetectError::NoTrainingData`] for a cache without objects,
+/// features that do not fit the model, checkpoint I/O errors.
 pub fn train(
     model: &mut DenseCap,
     cache: &FeatureCache,
@@ -292,6 +203,7 @@ pub fn train(
     checkpoint: Option<&Path>,
     mut progress: impl FnMut(&TrainProgress),
 ) -> Result<TrainReport, DetectError> {
+    tc.validate()?;
     let objects: usize = cache.items.iter().map(|(t, _)| t.objects.len()).sum();
     if cache.items.is_empty() || objects == 0 {
         return Err(DetectError::NoTrainingData(format!("{} images with {objects} objects", cache.items.len())));

@@ -192,6 +192,12 @@ fn bad_input_is_a_typed_error() {
     let empty = densecap_net::FeatureCache::default();
     let mut m = DenseCap::new(config(), &device.autodiff()).unwrap();
     assert!(matches!(train(&mut m, &empty, &TrainConfig::short(1), None, |_| {}), Err(DetectError::NoTrainingData(_))));
+    // Training options are checked before anything else.
+    let no_head_samples = TrainConfig { head_samples: 0, ..TrainConfig::short(1) };
+    assert!(matches!(
+        train(&mut m, &empty, &no_head_samples, None, |_| {}),
+        Err(DetectError::InvalidConfig { field: "head_samples", .. })
+    ));
 }
 
 #[test]
