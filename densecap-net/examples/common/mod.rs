@@ -29,6 +29,12 @@ pub struct Options {
     /// Multiplies both box-regression loss weights (`LossWeights::mid_box`, `end_box`; the paper's 0.05 and 0.1).
     #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = positive_factor)]
     pub box_loss_scale: f32,
+    /// Regions sampled per image for the recognition head (`TrainConfig::head_samples`; 64 when absent).
+    #[arg(long, value_name = "N")]
+    pub head_samples: Option<usize>,
+    /// Largest positive share of the head's regions, in (0, 1] (`TrainConfig::head_positive_fraction`; 0.25 when absent).
+    #[arg(long, value_name = "F", value_parser = fraction)]
+    pub head_positive_fraction: Option<f32>,
     /// Trains without horizontal flips.
     #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
     pub flips: bool,
@@ -93,6 +99,11 @@ fn positive_rate(s: &str) -> Result<f64, String> {
 /// A positive, finite factor.
 fn positive_factor(s: &str) -> Result<f32, String> {
     s.parse().ok().filter(|f: &f32| *f > 0.0 && f.is_finite()).ok_or_else(|| format!("{s} is not a positive factor"))
+}
+
+/// A share in (0, 1].
+fn fraction(s: &str) -> Result<f32, String> {
+    s.parse().ok().filter(|f: &f32| *f > 0.0 && *f <= 1.0).ok_or_else(|| format!("{s} is not in (0, 1]"))
 }
 
 impl Options {
@@ -208,6 +219,8 @@ pub fn run(
     tc.seed = o.seed;
     tc.weights.mid_box *= o.box_loss_scale;
     tc.weights.end_box *= o.box_loss_scale;
+    tc.head_samples = o.head_samples.unwrap_or(tc.head_samples);
+    tc.head_positive_fraction = o.head_positive_fraction.unwrap_or(tc.head_positive_fraction);
     if let Some(lr) = o.lr {
         tc.lr.base = lr;
     }
@@ -252,7 +265,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "head_samples": tc.head_samples, "head_positive_fraction": tc.head_positive_fraction, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
