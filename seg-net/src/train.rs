@@ -54,6 +54,28 @@ impl TrainConfig {
     pub fn paper(epochs: usize) -> Self {
         Self { epochs, lr: 1e-3, momentum: 0.9, weight_decay: 1e-4, flips: true, seed: 1 }
     }
+
+    /// Checks the options [`train`] relies on: at least one epoch, a
+    /// positive finite rate, momentum in [0, 1), a finite decay ≥ 0.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<(), SegError> {
+        let bad = |field, message: String| Err(SegError::InvalidConfig { field, message });
+        if self.epochs == 0 {
+            return bad("epochs", "must be ≥ 1".into());
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return bad("lr", format!("{} is not a positive finite rate", self.lr));
+        }
+        if !(0.0..1.0).contains(&self.momentum) {
+            return bad("momentum", format!("{} is not in [0, 1)", self.momentum));
+        }
+        if !(self.weight_decay >= 0.0 && self.weight_decay.is_finite()) {
+            return bad("weight_decay", format!("{} is not a finite decay ≥ 0", self.weight_decay));
+        }
+        Ok(())
+    }
 }
 
 /// One view of one frame: front features and labels on the loss grid
@@ -270,7 +292,8 @@ fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) 
 /// count aside) resumes after its last epoch.
 ///
 /// # Errors
-/// [`SegError::NoTrainingData`] for an empty cache; features that do not
+/// [`SegError::InvalidConfig`] for options [`TrainConfig::validate`]
+/// refuses; [`SegError::NoTrainingData`] for an empty cache; features that do not
 /// fit the net; a non-finite loss; checkpoint I/O errors.
 pub fn train(
     net: &mut SegNet,
@@ -279,6 +302,7 @@ pub fn train(
     checkpoint: Option<&Path>,
     mut progress: impl FnMut(&TrainProgress),
 ) -> Result<TrainReport, SegError> {
+    tc.validate()?;
     if cache.frames.is_empty() {
         return Err(SegError::NoTrainingData("no frames cached".into()));
     }
@@ -370,6 +394,25 @@ fn write_state(dir: &Path, s: &CheckpointState) -> Result<(), SegError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_paper_settings_pass_and_bad_ones_are_named() {
+        let ok = TrainConfig::paper(3);
+        assert!(ok.validate().is_ok());
+        let cases = [
+            ("epochs", TrainConfig { epochs: 0, ..ok.clone() }),
+            ("lr", TrainConfig { lr: f64::NAN, ..ok.clone() }),
+            ("lr", TrainConfig { lr: -1e-3, ..ok.clone() }),
+            ("momentum", TrainConfig { momentum: 1.0, ..ok.clone() }),
+            ("weight_decay", TrainConfig { weight_decay: -1e-4, ..ok.clone() }),
+        ];
+        for (want, tc) in &cases {
+            match tc.validate() {
+                Err(SegError::InvalidConfig { field, .. }) => assert_eq!(field, *want),
+                other => panic!("{want}: expected InvalidConfig, got {other:?}"),
+            }
+        }
+    }
 
     #[test]
     fn class_weights_are_one_minus_the_pixel_share_of_unmirrored_views() {
