@@ -24,17 +24,20 @@ pub struct Options {
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub seed: u64,
     /// Adam's base learning rate (`TrainConfig::short`'s 1e-4 when absent).
-    #[arg(long, value_name = "RATE", value_parser = positive_rate)]
+    #[arg(long, value_name = "RATE")]
     pub lr: Option<f64>,
     /// Multiplies both box-regression loss weights (`LossWeights::mid_box`, `end_box`; the paper's 0.05 and 0.1).
-    #[arg(long, value_name = "F", default_value_t = 1.0, value_parser = positive_factor)]
+    #[arg(long, value_name = "F", default_value_t = 1.0)]
     pub box_loss_scale: f32,
     /// Regions sampled per image for the recognition head (`TrainConfig::head_samples`; 64 when absent).
     #[arg(long, value_name = "N")]
     pub head_samples: Option<usize>,
     /// Largest positive share of the head's regions, in (0, 1] (`TrainConfig::head_positive_fraction`; 0.25 when absent).
-    #[arg(long, value_name = "F", value_parser = fraction)]
+    #[arg(long, value_name = "F")]
     pub head_positive_fraction: Option<f32>,
+    /// Width of a separate box-refinement branch in the recognition head, 0 for none (`DenseCapConfig::box_branch`).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub box_branch: usize,
     /// Trains without horizontal flips.
     #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
     pub flips: bool,
@@ -91,25 +94,29 @@ pub struct Options {
     pub json: bool,
 }
 
-/// A positive, finite learning rate.
-fn positive_rate(s: &str) -> Result<f64, String> {
-    s.parse().ok().filter(|l: &f64| *l > 0.0 && l.is_finite()).ok_or_else(|| format!("{s} is not a positive rate"))
-}
-
-/// A positive, finite factor.
-fn positive_factor(s: &str) -> Result<f32, String> {
-    s.parse().ok().filter(|f: &f32| *f > 0.0 && f.is_finite()).ok_or_else(|| format!("{s} is not a positive factor"))
-}
-
-/// A share in (0, 1].
-fn fraction(s: &str) -> Result<f32, String> {
-    s.parse().ok().filter(|f: &f32| *f > 0.0 && *f <= 1.0).ok_or_else(|| format!("{s} is not in (0, 1]"))
-}
-
 impl Options {
     /// The distillation settings when `--distill-epochs` asks for it.
     pub fn distill(&self) -> Option<densecap_net::distill::DistillConfig> {
         self.distill_epochs.map(|epochs| densecap_net::distill::DistillConfig { epochs, ..Default::default() })
+    }
+
+    /// The training settings the flags ask for, checked by
+    /// [`TrainConfig::validate`] (so a bad flag fails before minutes of
+    /// loading and feature caching, naming the field).
+    pub fn train_config(&self) -> Result<TrainConfig> {
+        let mut tc = TrainConfig::short(self.epochs);
+        tc.flips = self.flips;
+        tc.rpn_tied_positives = self.tied_positives;
+        tc.seed = self.seed;
+        tc.weights.mid_box *= self.box_loss_scale;
+        tc.weights.end_box *= self.box_loss_scale;
+        tc.head_samples = self.head_samples.unwrap_or(tc.head_samples);
+        tc.head_positive_fraction = self.head_positive_fraction.unwrap_or(tc.head_positive_fraction);
+        if let Some(lr) = self.lr {
+            tc.lr.base = lr;
+        }
+        tc.validate()?;
+        Ok(tc)
     }
 
     /// The detector config for `classes`.
@@ -120,6 +127,7 @@ impl Options {
         c.depth.external_proposals = self.external;
         c.tuned_blocks = self.tuned_blocks;
         c.feature_stride = self.feature_stride;
+        c.box_branch = self.box_branch;
         c.inference.refine_passes = self.refine_passes;
         if self.small_anchors { c.with_small_anchors() } else { c }
     }
@@ -158,7 +166,10 @@ pub fn run(
     if train_set.is_empty() || test_set.is_empty() {
         bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
     }
+    // Bad flags fail here, before minutes of loading and caching.
+    let tc = o.train_config()?;
     let mut config = o.config(classes.clone());
+    config.validate()?;
     if o.kmeans_anchors {
         let boxes: Vec<densecap_net::BoxXyxy> = train_set
             .iter()
@@ -213,17 +224,6 @@ pub fn run(
         Default::default()
     };
     let cache_s = start.elapsed().as_secs_f64();
-    let mut tc = TrainConfig::short(o.epochs);
-    tc.flips = o.flips;
-    tc.rpn_tied_positives = o.tied_positives;
-    tc.seed = o.seed;
-    tc.weights.mid_box *= o.box_loss_scale;
-    tc.weights.end_box *= o.box_loss_scale;
-    tc.head_samples = o.head_samples.unwrap_or(tc.head_samples);
-    tc.head_positive_fraction = o.head_positive_fraction.unwrap_or(tc.head_positive_fraction);
-    if let Some(lr) = o.lr {
-        tc.lr.base = lr;
-    }
     let (model, report) = match &o.load_model {
         Some(dir) => {
             let mut model = DenseCap::load(dir, Some(&config), &device)?;
@@ -265,7 +265,7 @@ pub fn run(
         "f1": softmax.f1, "coco_ap50": softmax.coco_ap50, "train_s": report.as_ref().map(|_| train_s), "ms_per_image": softmax.ms_per_image,
         "informed_map_released": softmax.informed_map_released,
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
-        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "head_samples": tc.head_samples, "head_positive_fraction": tc.head_positive_fraction, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
+        "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "box_branch": config.box_branch, "head_samples": tc.head_samples, "head_positive_fraction": tc.head_positive_fraction, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);

@@ -48,7 +48,7 @@ pub struct Options {
     #[arg(long)]
     pub no_fill: bool,
     /// SGD learning rate (`TrainConfig`'s 1e-3 when absent).
-    #[arg(long, value_name = "RATE", value_parser = positive_rate)]
+    #[arg(long, value_name = "RATE")]
     pub lr: Option<f64>,
     /// EfficientNet-Lite0 weights (default: where `scripts/fetch-weights.sh` puts them).
     #[arg(long, value_name = "FILE")]
@@ -75,12 +75,30 @@ pub struct Options {
     pub json: bool,
 }
 
-/// A positive, finite learning rate.
-fn positive_rate(s: &str) -> Result<f64, String> {
-    s.parse().ok().filter(|l: &f64| *l > 0.0 && l.is_finite()).ok_or_else(|| format!("{s} is not a positive rate"))
-}
-
 impl Options {
+    /// The training settings the flags ask for, checked by
+    /// [`TrainConfig::validate`] before any frame is loaded.
+    pub fn train_config(&self) -> Result<TrainConfig> {
+        let mut tc = TrainConfig::paper(self.epochs);
+        tc.seed = self.seed;
+        tc.flips = self.flips;
+        if let Some(lr) = self.lr {
+            tc.lr = lr;
+        }
+        tc.validate()?;
+        Ok(tc)
+    }
+
+    /// The detector's training settings (`--detector-epochs`, the seed and
+    /// flips), checked by `densecap_net::TrainConfig::validate`.
+    pub fn detector_train_config(&self) -> Result<densecap_net::TrainConfig> {
+        let mut tc = densecap_net::TrainConfig::short(self.detector_epochs);
+        tc.seed = self.seed;
+        tc.flips = self.flips;
+        tc.validate()?;
+        Ok(tc)
+    }
+
     /// Whether detections are combined (`--with-detector` or `--detector-model`).
     pub fn with_detector(&self) -> bool {
         self.with_detector || self.detector_model.is_some()
@@ -200,9 +218,7 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
             let config = densecap_net::DenseCapConfig::fast(classes.to_vec());
             let extractor = densecap_net::FeatureExtractor::load(&config, &o.weights(), &device)?;
             let cache = densecap_net::eval::cache_frames(&extractor, &load(train)?, o.flips, |_, _| {})?;
-            let mut tc = densecap_net::TrainConfig::short(o.detector_epochs);
-            tc.seed = o.seed;
-            tc.flips = o.flips;
+            let tc = o.detector_train_config()?;
             let mut model = densecap_net::DenseCap::new(config, &device.clone().autodiff())?;
             densecap_net::train::train(&mut model, &cache, &tc, None, |p| {
                 if !o.json && p.step == p.steps {
@@ -265,12 +281,7 @@ fn train_net(
         }
     }
     let cache_s = start.elapsed().as_secs_f64();
-    let mut tc = TrainConfig::paper(o.epochs);
-    tc.seed = o.seed;
-    tc.flips = o.flips;
-    if let Some(lr) = o.lr {
-        tc.lr = lr;
-    }
+    let tc = o.train_config()?;
     let mut net = SegNet::from_pretrained(front, seg_net::model::INIT_SEED, &device.clone().autodiff())?;
     let report = seg_net::train::train(&mut net, &cache, &tc, None, |p| {
         if !o.json && p.step == p.steps {
@@ -284,6 +295,13 @@ fn train_net(
 /// Trains on `train`, scores on `test`, returns the JSON report.
 pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source]) -> Result<Value> {
     let config = o.config(classes.clone())?;
+    // Bad training flags fail here, before minutes of loading.
+    if o.load_model.is_none() {
+        o.train_config()?;
+    }
+    if o.with_detector() && o.detector_model.is_none() {
+        o.detector_train_config()?;
+    }
     let device = Device::default();
     let start = Instant::now();
     let front = FrozenFront::load(&config, &o.weights(), &device)
