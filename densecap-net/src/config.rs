@@ -88,6 +88,10 @@ fn one_refine_pass() -> usize {
     1
 }
 
+/// The widest [`DenseCapConfig::box_branch`] (the shared layer's 1024 is
+/// already DenseCap's; more would only slow the head).
+pub const MAX_BOX_BRANCH: usize = 1024;
+
 /// The most [`InferenceParams::refine_passes`].
 pub const MAX_REFINE_PASSES: usize = 4;
 
@@ -170,6 +174,14 @@ pub struct DenseCapConfig {
     /// saved before this field existed read as 16.
     #[serde(default = "default_feature_stride")]
     pub feature_stride: usize,
+    /// Width of a separate box-refinement branch in the recognition head
+    /// (fc on the RoI features → this many units → LeakyReLU → the 4
+    /// deltas), so the final box loss trains layers of its own instead of
+    /// the shared fc 2048 → 1024 the class scores use. 0 (DenseCap's, and
+    /// the default) refines boxes from the shared layers. Models saved
+    /// before this field existed read as 0.
+    #[serde(default)]
+    pub box_branch: usize,
 }
 
 fn default_feature_stride() -> usize {
@@ -209,6 +221,7 @@ impl DenseCapConfig {
             inference: InferenceParams { proposals: 300, ..InferenceParams::default() },
             tuned_blocks: 0,
             feature_stride: FEATURE_STRIDE,
+            box_branch: 0,
         }
     }
 
@@ -313,6 +326,9 @@ impl DenseCapConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return bad("dropout", format!("{} is not in [0, 1)", self.dropout));
         }
+        if self.box_branch > MAX_BOX_BRANCH {
+            return bad("box_branch", format!("{} is above {MAX_BOX_BRANCH}", self.box_branch));
+        }
         self.inference.validate()
     }
 
@@ -389,5 +405,18 @@ mod tests {
         let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
         json.as_object_mut().unwrap().remove("feature_stride");
         assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().feature_stride, FEATURE_STRIDE);
+    }
+
+    #[test]
+    fn a_box_branch_is_bounded_and_absent_in_older_models() {
+        let mut c = DenseCapConfig::fast(vec!["a".into()]);
+        assert_eq!(c.box_branch, 0);
+        c.box_branch = MAX_BOX_BRANCH;
+        assert!(c.validate().is_ok());
+        c.box_branch = MAX_BOX_BRANCH + 1;
+        assert!(matches!(c.validate(), Err(DetectError::InvalidConfig { field: "box_branch", .. })));
+        let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
+        json.as_object_mut().unwrap().remove("box_branch");
+        assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().box_branch, 0);
     }
 }

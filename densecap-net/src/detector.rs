@@ -96,6 +96,7 @@ impl DenseCap {
                 config.roi_size * config.roi_size * c,
                 config.classes.len(),
                 config.dropout,
+                config.box_branch,
                 device,
             ),
             tuned,
@@ -396,6 +397,7 @@ impl DenseCap {
                 (e.depth != config.depth, "depth options"),
                 (e.tuned_blocks != config.tuned_blocks, "tuned blocks"),
                 (e.feature_stride != config.feature_stride, "feature stride"),
+                (e.box_branch != config.box_branch, "box branch"),
             ];
             let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
             if !differ.is_empty() {

@@ -79,7 +79,9 @@ impl Rpn {
 /// features → fc 2048 → LeakyReLU 0.1 → dropout → fc 1024 → LeakyReLU 0.1
 /// → dropout, then class logits (`classes + 1`, index 0 = background), a
 /// final box refinement (R-CNN `t` relative to the proposal) and an
-/// objectness logit.
+/// objectness logit. With a box branch ([`RecognitionHead::box_fc`]) the
+/// refinement comes from layers of its own on the RoI features instead of
+/// the shared ones.
 #[derive(Module, Debug)]
 pub struct RecognitionHead {
     /// First fully connected layer.
@@ -88,8 +90,12 @@ pub struct RecognitionHead {
     pub fc2: Linear,
     /// Class logits (background first).
     pub classify: Linear,
-    /// Final box refinement (zero-initialised).
+    /// Final box refinement (zero-initialised), on the shared 1024 features
+    /// or, with [`RecognitionHead::box_fc`], on that branch's.
     pub box_reg: Linear,
+    /// The separate box branch's hidden layer (RoI features → its width,
+    /// [`crate::DenseCapConfig::box_branch`]), when there is one.
+    pub box_fc: Option<Linear>,
     /// Final objectness.
     pub objectness: Linear,
     /// Dropout after each hidden layer.
@@ -110,22 +116,25 @@ pub struct HeadOutput {
 }
 
 impl RecognitionHead {
-    /// A fresh head for RoI features of `input` values and `classes` object classes.
-    pub fn new(input: usize, classes: usize, dropout: f64, device: &Device) -> Self {
+    /// A fresh head for RoI features of `input` values and `classes` object
+    /// classes; `box_branch` > 0 gives the box refinement a hidden layer of
+    /// that width of its own (0: from the shared layers, DenseCap's).
+    pub fn new(input: usize, classes: usize, dropout: f64, box_branch: usize, device: &Device) -> Self {
         let small = Initializer::Normal { mean: 0.0, std: 0.01 };
         let hidden = |i, o| {
             LinearConfig::new(i, o)
                 .with_initializer(Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false })
                 .init(device)
         };
-        Self {
-            fc1: hidden(input, HEAD_HIDDEN[0]),
-            fc2: hidden(HEAD_HIDDEN[0], HEAD_HIDDEN[1]),
-            classify: LinearConfig::new(HEAD_HIDDEN[1], classes + 1).with_initializer(small.clone()).init(device),
-            box_reg: LinearConfig::new(HEAD_HIDDEN[1], 4).with_initializer(Initializer::Zeros).init(device),
-            objectness: LinearConfig::new(HEAD_HIDDEN[1], 1).with_initializer(small).init(device),
-            dropout: DropoutConfig::new(dropout).init(),
-        }
+        let fc1 = hidden(input, HEAD_HIDDEN[0]);
+        let fc2 = hidden(HEAD_HIDDEN[0], HEAD_HIDDEN[1]);
+        let classify = LinearConfig::new(HEAD_HIDDEN[1], classes + 1).with_initializer(small.clone()).init(device);
+        let box_in = if box_branch > 0 { box_branch } else { HEAD_HIDDEN[1] };
+        let box_reg = LinearConfig::new(box_in, 4).with_initializer(Initializer::Zeros).init(device);
+        let objectness = LinearConfig::new(HEAD_HIDDEN[1], 1).with_initializer(small).init(device);
+        // Drawn last, so a head without the branch is initialised as before.
+        let box_fc = (box_branch > 0).then(|| hidden(input, box_branch));
+        Self { fc1, fc2, classify, box_reg, box_fc, objectness, dropout: DropoutConfig::new(dropout).init() }
     }
 
     /// Object classes (without background).
@@ -136,13 +145,17 @@ impl RecognitionHead {
     /// `rois`: `[r, s·s, c]` from [`crate::roi::RoiSampler`].
     pub fn forward(&self, rois: Tensor<3>) -> HeadOutput {
         let [r, n, c] = rois.dims();
-        let x = rois.reshape([r, n * c]);
-        let x = self.dropout.forward(leaky_relu(self.fc1.forward(x), LEAKY_SLOPE)); // [r, 2048]
+        let flat = rois.reshape([r, n * c]);
+        let box_reg = match &self.box_fc {
+            Some(fc) => Some(self.box_reg.forward(leaky_relu(fc.forward(flat.clone()), LEAKY_SLOPE))),
+            None => None,
+        };
+        let x = self.dropout.forward(leaky_relu(self.fc1.forward(flat), LEAKY_SLOPE)); // [r, 2048]
         let features = leaky_relu(self.fc2.forward(x), LEAKY_SLOPE); // [r, 1024]
         let x = self.dropout.forward(features.clone());
         HeadOutput {
             class_logits: self.classify.forward(x.clone()),
-            box_reg: self.box_reg.forward(x.clone()),
+            box_reg: box_reg.unwrap_or_else(|| self.box_reg.forward(x.clone())),
             objectness: self.objectness.forward(x).reshape([r]),
             features,
         }

@@ -344,3 +344,55 @@ fn stride8_features_train_detect_and_are_checked() {
     assert!(e.to_string().contains("feature stride"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_separate_box_branch_starts_as_the_shared_head_trains_and_is_part_of_the_model() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let shared_cfg = config();
+    let cfg = DenseCapConfig { box_branch: 64, ..shared_cfg.clone() };
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let frames = frames();
+    let f = extractor.extract(&frames[0].rgb, None, false).unwrap();
+    // The branch is drawn after the shared layers and its deltas start at
+    // zero: an untrained head with it detects exactly what one without does.
+    let shared = DenseCap::new_seeded(shared_cfg.clone(), 7, &device).unwrap();
+    let branched = DenseCap::new_seeded(cfg.clone(), 7, &device).unwrap();
+    assert_eq!(branched.heads.head.box_reg.weight.dims(), [64, 4]);
+    let (a, b) = (shared.detect(&f, &[], None, 0).unwrap(), branched.detect(&f, &[], None, 0).unwrap());
+    assert!(!a.is_empty() && a.len() == b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && x.score == y.score && x.bbox == y.bbox));
+
+    let cache = cache_frames(&extractor, &frames, true, |_, _| {}).unwrap();
+    let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let before: Vec<f32> = model.heads.head.box_fc.as_ref().unwrap().weight.val().into_data().try_to_vec().unwrap();
+    let mut tc = TrainConfig::short(25);
+    tc.lr.base = 2e-4;
+    let report = train(&mut model, &cache, &tc, None, |_| {}).unwrap();
+    assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
+    let model = model.valid();
+    let after: Vec<f32> = model.heads.head.box_fc.as_ref().unwrap().weight.val().into_data().try_to_vec().unwrap();
+    assert!(before.iter().zip(&after).any(|(x, y)| x != y), "the box branch did not train");
+    let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
+    assert!(r.uninformed_map > 0.95 && r.f1 > 0.8, "overfit mAP {} F1 {}", r.uninformed_map, r.f1);
+
+    // Saved and loaded with its branch; a config without one does not load it.
+    let dir = std::env::temp_dir().join(format!("densecap-box-branch-{}", std::process::id()));
+    model.save(&dir).unwrap();
+    let a = model.detect(&f, &[], None, 0).unwrap();
+    let b = DenseCap::load(&dir, Some(&cfg), &device).unwrap().detect(&f, &[], None, 0).unwrap();
+    assert!(!a.is_empty() && a.len() == b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.bbox.x0 - y.bbox.x0).abs() < 1e-3));
+    let e = DenseCap::load(&dir, Some(&shared_cfg), &device).unwrap_err();
+    assert!(e.to_string().contains("box branch"), "{e}");
+    // A config.json edited to drop the branch no longer fits the weights.
+    let mut cfg_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).unwrap()).unwrap();
+    cfg_json["box_branch"] = serde_json::json!(0);
+    std::fs::write(dir.join("config.json"), cfg_json.to_string()).unwrap();
+    assert!(matches!(DenseCap::load(&dir, None, &device), Err(DetectError::ModelMismatch { .. })));
+    std::fs::remove_dir_all(&dir).ok();
+    // Wider than the shared layer: refused.
+    let wide = DenseCapConfig { box_branch: 4096, ..shared_cfg };
+    assert!(matches!(DenseCap::new(wide, &device), Err(DetectError::InvalidConfig { field: "box_branch", .. })));
+}
