@@ -29,10 +29,10 @@ pub struct Options {
     /// Multiplies both box-regression loss weights (`LossWeights::mid_box`, `end_box`; the paper's 0.05 and 0.1).
     #[arg(long, value_name = "F", default_value_t = 1.0)]
     pub box_loss_scale: f32,
-    /// Regions sampled per image for the recognition head (`TrainConfig::head_samples`; 64 when absent).
+    /// Regions sampled per image for the recognition head (`TrainConfig::head_samples`; 128 when absent).
     #[arg(long, value_name = "N")]
     pub head_samples: Option<usize>,
-    /// Largest positive share of the head's regions, in (0, 1] (`TrainConfig::head_positive_fraction`; 0.25 when absent).
+    /// Largest positive share of the head's regions, in (0, 1] (`TrainConfig::head_positive_fraction`; 0.5 when absent).
     #[arg(long, value_name = "F")]
     pub head_positive_fraction: Option<f32>,
     /// Width of a separate box-refinement branch in the recognition head, 0 for none (`DenseCapConfig::box_branch`).

@@ -61,9 +61,11 @@ pub struct TrainConfig {
     /// shape, all with the same IoU), `false` only one (DenseCap's).
     #[serde(default)]
     pub rpn_tied_positives: bool,
-    /// Regions sampled for the recognition head per image.
+    /// Regions sampled for the recognition head per image
+    /// ([`TrainConfig::short`]: 128).
     pub head_samples: usize,
-    /// Largest positive share of them.
+    /// Largest positive share of them ([`TrainConfig::short`]: 0.5,
+    /// DenseCap's).
     pub head_positive_fraction: f32,
     /// IoU at which a proposal takes a ground truth's class (0.5).
     pub head_positive_iou: f32,
@@ -78,6 +80,10 @@ impl TrainConfig {
     /// paper's 1e-5 fine-tunes a pretrained head; these heads start from
     /// scratch) on the paper's schedule compressed to `epochs`
     /// (`epoch_scale = epochs / 100`: the decay to a tenth ends with the run).
+    /// The head sees 128 regions per image, up to half of them positive
+    /// (DenseCap's share): on the scene-sim shelf that beat 64 regions with
+    /// ≤ 25 % positives by +0.015 / +0.039 informed mAP over two seeds, for
+    /// about 1.3 × the epoch time (the densecap-net README).
     pub fn short(epochs: usize) -> Self {
         Self {
             epochs,
@@ -89,8 +95,8 @@ impl TrainConfig {
             rpn_positive_iou: 0.7,
             rpn_negative_iou: 0.3,
             rpn_tied_positives: false,
-            head_samples: 64,
-            head_positive_fraction: 0.25,
+            head_samples: 128,
+            head_positive_fraction: 0.5,
             head_positive_iou: 0.5,
             head_proposals: 300,
             weights: LossWeights::default(),
