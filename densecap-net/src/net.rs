@@ -146,10 +146,8 @@ impl RecognitionHead {
     pub fn forward(&self, rois: Tensor<3>) -> HeadOutput {
         let [r, n, c] = rois.dims();
         let flat = rois.reshape([r, n * c]);
-        let box_reg = match &self.box_fc {
-            Some(fc) => Some(self.box_reg.forward(leaky_relu(fc.forward(flat.clone()), LEAKY_SLOPE))),
-            None => None,
-        };
+        let box_reg =
+            self.box_fc.as_ref().map(|fc| self.box_reg.forward(leaky_relu(fc.forward(flat.clone()), LEAKY_SLOPE)));
         let x = self.dropout.forward(leaky_relu(self.fc1.forward(flat), LEAKY_SLOPE)); // [r, 2048]
         let features = leaky_relu(self.fc2.forward(x), LEAKY_SLOPE); // [r, 1024]
         let x = self.dropout.forward(features.clone());
