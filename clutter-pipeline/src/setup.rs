@@ -73,6 +73,16 @@ pub struct DetectorSetup {
     /// (`densecap_net::anchors::scaled_anchors_with_small`; off when absent).
     #[serde(default)]
     pub small_anchors: bool,
+    /// Width of a separate box-refinement branch in the recognition head
+    /// (`densecap_net::DenseCapConfig::box_branch`; 0, none, when absent).
+    #[serde(default)]
+    pub box_branch: usize,
+    /// Multiplies the detector's two box-regression loss weights
+    /// (`densecap_net::train::LossWeights::mid_box`, `end_box`; 1 when
+    /// absent). The densecap-net README measured a 256-wide box branch with
+    /// 10 here.
+    #[serde(default = "default_box_loss_scale")]
+    pub box_loss_scale: f32,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
@@ -81,6 +91,10 @@ pub struct DetectorSetup {
 
 fn default_feature_stride() -> usize {
     densecap_net::config::FEATURE_STRIDE
+}
+
+fn default_box_loss_scale() -> f32 {
+    1.0
 }
 
 /// The segmenter's part of a setup.
@@ -201,6 +215,10 @@ impl Setup {
         if !(64..=4096).contains(&self.detector.longest_side_px) {
             bail!("detector.longest_side_px = {}: expected 64..=4096", self.detector.longest_side_px);
         }
+        let scale = self.detector.box_loss_scale;
+        if !(scale.is_finite() && scale >= 0.0) {
+            bail!("detector.box_loss_scale = {scale}: expected a finite factor ≥ 0");
+        }
         // The detector's own checks (tuned_blocks among them), its field named as the setup's.
         match self.detector_config().validate() {
             Err(densecap_net::DetectError::InvalidConfig { field, message }) => bail!("detector.{field}: {message}"),
@@ -260,6 +278,7 @@ impl Setup {
         c.depth.external_proposals = self.detector.rgbd_proposals;
         c.tuned_blocks = self.detector.tuned_blocks;
         c.feature_stride = self.detector.feature_stride;
+        c.box_branch = self.detector.box_branch;
         if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -313,6 +332,21 @@ mod tests {
         assert_eq!(fine.anchors[2], (32.0, 32.0));
         let e = format!("{:#}", Setup::parse(&with("\"feature_stride\": 4"), "x.json").unwrap_err());
         assert!(e.contains("detector.feature_stride") && e.contains("x.json"), "{e}");
+    }
+
+    #[test]
+    fn a_box_branch_and_box_loss_scale_are_optional_and_checked() {
+        let plain = Setup::named("picking").unwrap();
+        assert_eq!((plain.detector_config().box_branch, plain.detector.box_loss_scale), (0, 1.0));
+        let with = |extra: &str| {
+            PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {extra}"))
+        };
+        let s = Setup::parse(&with("\"box_branch\": 256, \"box_loss_scale\": 10"), "x.json").unwrap();
+        assert_eq!((s.detector_config().box_branch, s.detector.box_loss_scale), (256, 10.0));
+        let e = format!("{:#}", Setup::parse(&with("\"box_branch\": 5000"), "x.json").unwrap_err());
+        assert!(e.contains("detector.box_branch") && e.contains("x.json"), "{e}");
+        let e = format!("{:#}", Setup::parse(&with("\"box_loss_scale\": -1"), "x.json").unwrap_err());
+        assert!(e.contains("detector.box_loss_scale") && e.contains("x.json"), "{e}");
     }
 
     #[test]
