@@ -83,7 +83,7 @@ impl TrainConfig {
     /// The head sees 128 regions per image, up to half of them positive
     /// (DenseCap's share): on the scene-sim shelf that beat 64 regions with
     /// ≤ 25 % positives by +0.015 / +0.039 informed mAP over two seeds, for
-    /// about 1.3 × the epoch time (the densecap-net README).
+    /// 1.06–1.3 × the epoch time (the densecap-net README).
     pub fn short(epochs: usize) -> Self {
         Self {
             epochs,
