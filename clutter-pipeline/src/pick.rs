@@ -272,6 +272,62 @@ pub fn pick_view(models: &Models, view: &PickView<'_>, cell: Workcell, object: &
     Ok(PickTrace { depth, perception, cell, result })
 }
 
+/// Candidates the wider grasp search returns (the default returns
+/// [`grasp_select::SearchBudget::max_candidates`], 5).
+pub const WIDE_SEARCH_CANDIDATES: usize = 20;
+/// How many times more surface points the wider grasp search samples.
+pub const WIDE_SEARCH_SAMPLES: usize = 4;
+
+/// Grasp selection with the default budget, then reach; when the robot
+/// reaches none of those candidates, one wider search
+/// ([`WIDE_SEARCH_CANDIDATES`] candidates from [`WIDE_SEARCH_SAMPLES`] × the
+/// surface samples) and reach on the candidates it adds. Fills the
+/// `grasp` and `ik_motion` stages.
+///
+/// # Errors
+/// No grasp at all (the default search's error), or none reached after
+/// both searches (naming how many were tried).
+fn select_and_reach<R>(
+    select: impl Fn(&grasp_select::GraspParams) -> anyhow::Result<Vec<grasp_select::GraspCandidate>>,
+    reach: impl Fn(&[grasp_select::GraspCandidate]) -> anyhow::Result<R>,
+    stages: &mut BTreeMap<String, f64>,
+) -> anyhow::Result<R> {
+    let (mut grasp_ms, mut reach_ms) = (0.0, 0.0);
+    let mut params = grasp_select::GraspParams::default();
+    let t = Instant::now();
+    let first = select(&params);
+    grasp_ms += ms(t);
+    let outcome = (|| {
+        let first = first?;
+        let t = Instant::now();
+        let tried = reach(&first);
+        reach_ms += ms(t);
+        let Err(narrow) = tried else { return tried };
+        params.search.max_candidates = WIDE_SEARCH_CANDIDATES;
+        params.search.seal_search_samples *= WIDE_SEARCH_SAMPLES;
+        let t = Instant::now();
+        let wide = select(&params);
+        grasp_ms += ms(t);
+        let fresh: Vec<_> = wide.unwrap_or_default().into_iter().filter(|c| !first.contains(c)).collect();
+        if fresh.is_empty() {
+            return Err(narrow.context(format!("a wider search ({WIDE_SEARCH_CANDIDATES} candidates) found no others")));
+        }
+        let t = Instant::now();
+        let tried = reach(&fresh);
+        reach_ms += ms(t);
+        tried.map_err(|e| {
+            e.context(format!(
+                "neither the {} best candidates nor {} more from a wider search are reached",
+                first.len(),
+                fresh.len()
+            ))
+        })
+    })();
+    stages.insert("grasp".to_owned(), grasp_ms);
+    stages.insert("ik_motion".to_owned(), reach_ms);
+    outcome
+}
+
 #[allow(clippy::too_many_arguments)]
 fn grasp_and_reach(
     view: &PickView<'_>,
@@ -288,7 +344,6 @@ fn grasp_and_reach(
     if mask_pixels == 0 {
         bail!("{object:?} was not found in {} (no pixel labelled as it)", view.name);
     }
-    let t = Instant::now();
     let input = grasp_select::GraspInput {
         mask: &mask,
         depth: &depth.depth,
@@ -296,16 +351,12 @@ fn grasp_and_reach(
         world_from_camera: view.world_from_camera,
         container: &cell.container,
     };
-    let candidates = grasp_select::select_grasps(
-        &input,
-        &grasp_select::ObjectSettings::apc2016(object),
-        &grasp_select::GraspParams::default(),
-    )
-    .with_context(|| format!("no grasp for {object:?} in {}", view.name))?;
-    stages.insert("grasp".to_owned(), ms(t));
-    let t = Instant::now();
-    let (reached, motion_s) = reach(&candidates, cell)?;
-    stages.insert("ik_motion".to_owned(), ms(t));
+    let settings = grasp_select::ObjectSettings::apc2016(object);
+    let select = |params: &grasp_select::GraspParams| {
+        grasp_select::select_grasps(&input, &settings, params)
+            .with_context(|| format!("no grasp for {object:?} in {}", view.name))
+    };
+    let (reached, motion_s) = select_and_reach(select, |c| reach(c, cell), &mut stages)?;
     stages.insert("total".to_owned(), ms(total));
     let c = reached.candidate;
     let p = view.world_from_camera.inverse() * c.contact_world;
@@ -329,4 +380,97 @@ fn grasp_and_reach(
         floor_shift_m: cell.floor_shift_m,
         stages_ms: stages,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Point3, Unit};
+
+    fn candidate(x: f64) -> grasp_select::GraspCandidate {
+        grasp_select::GraspCandidate {
+            contact_world: Point3::new(x, 0.0, 0.0),
+            approach_world: Unit::new_normalize(Vector3::z()),
+            finger_axis_world: Unit::new_normalize(Vector3::z()),
+            heuristic: grasp_select::Heuristic::SealSearch,
+            score: 1.0 - x,
+            parts: grasp_select::ScoreParts {
+                support: 1.0,
+                plane_rms_m: 0.0,
+                blocking_points: 0,
+                hits_container: false,
+                bend_rad: 0.0,
+                heuristic_rank: 0,
+            },
+            seals: true,
+            clear: true,
+        }
+    }
+
+    /// Candidates at x = 0, 0.1, …: the default budget returns
+    /// `max_candidates` of them, the wider one more.
+    fn search(p: &grasp_select::GraspParams) -> anyhow::Result<Vec<grasp_select::GraspCandidate>> {
+        Ok((0..p.search.max_candidates).map(|k| candidate(k as f64 * 0.1)).collect())
+    }
+
+    /// Reaches only candidates at x ≥ `from`, returning the first one's x.
+    fn reach_from(from: f64) -> impl Fn(&[grasp_select::GraspCandidate]) -> anyhow::Result<f64> {
+        move |cs| {
+            cs.iter()
+                .map(|c| c.contact_world.x)
+                .find(|&x| x >= from - 1e-9)
+                .ok_or_else(|| anyhow::anyhow!("none of {} reached", cs.len()))
+        }
+    }
+
+    #[test]
+    fn a_reachable_best_candidate_needs_no_wider_search() {
+        let mut stages = BTreeMap::new();
+        let calls = std::cell::Cell::new(0);
+        let counted = |p: &grasp_select::GraspParams| {
+            calls.set(calls.get() + 1);
+            search(p)
+        };
+        assert_eq!(select_and_reach(counted, reach_from(0.2), &mut stages).unwrap(), 0.2);
+        assert_eq!(calls.get(), 1);
+        assert!(stages.contains_key("grasp") && stages.contains_key("ik_motion"));
+    }
+
+    #[test]
+    fn unreached_best_candidates_widen_the_search_to_new_ones() {
+        let mut stages = BTreeMap::new();
+        // The default five (x ≤ 0.4) are out of reach; the wider search's
+        // sixth is reached, and only the fifteen new ones are tried.
+        let got = select_and_reach(search, reach_from(0.5), &mut stages).unwrap();
+        assert!((got - 0.5).abs() < 1e-12);
+        let tried = std::cell::Cell::new(0);
+        let counting = |cs: &[grasp_select::GraspCandidate]| {
+            tried.set(cs.len());
+            reach_from(0.5)(cs)
+        };
+        select_and_reach(search, counting, &mut stages).unwrap();
+        assert_eq!(tried.get(), WIDE_SEARCH_CANDIDATES - grasp_select::SearchBudget::default().max_candidates);
+    }
+
+    #[test]
+    fn nothing_reached_after_both_searches_says_how_many_were_tried() {
+        let mut stages = BTreeMap::new();
+        let err = select_and_reach(search, reach_from(9.0), &mut stages).unwrap_err();
+        let text = format!("{err:#}");
+        assert!(text.contains("neither the 5 best candidates nor 15 more"), "{text}");
+        assert!(text.contains("none of 15 reached"), "{text}");
+    }
+
+    #[test]
+    fn a_failed_default_search_is_the_error_without_widening() {
+        let mut stages = BTreeMap::new();
+        let calls = std::cell::Cell::new(0);
+        let failing = |_: &grasp_select::GraspParams| -> anyhow::Result<Vec<grasp_select::GraspCandidate>> {
+            calls.set(calls.get() + 1);
+            anyhow::bail!("no seal")
+        };
+        let err = select_and_reach(failing, reach_from(0.0), &mut stages).unwrap_err();
+        assert_eq!(format!("{err:#}"), "no seal");
+        assert_eq!(calls.get(), 1);
+    }
 }
