@@ -79,8 +79,8 @@ pub struct DetectorSetup {
     pub box_branch: usize,
     /// Multiplies the detector's two box-regression loss weights
     /// (`densecap_net::train::LossWeights::mid_box`, `end_box`; 1 when
-    /// absent). The densecap-net README measured a 256-wide box branch with
-    /// 10 here.
+    /// absent). The densecap-net README measured a 256-wide box branch as
+    /// good at 1 as at 10 here.
     #[serde(default = "default_box_loss_scale")]
     pub box_loss_scale: f32,
     /// Training epochs of `clutter train`.
