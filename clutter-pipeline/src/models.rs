@@ -331,8 +331,7 @@ fn train_detector(
     let mut tc = densecap_net::TrainConfig::short(opts.detector_epochs);
     tc.seed = opts.seed;
     tc.flips = opts.flips;
-    tc.weights.mid_box *= setup.detector.box_loss_scale;
-    tc.weights.end_box *= setup.detector.box_loss_scale;
+    tc.weights.scale_box(setup.detector.box_loss_scale);
     let config = setup.detector_config();
     let device = Device::default().autodiff();
     let mut detector = if config.tuned_blocks == 0 {

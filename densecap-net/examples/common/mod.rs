@@ -108,8 +108,7 @@ impl Options {
         tc.flips = self.flips;
         tc.rpn_tied_positives = self.tied_positives;
         tc.seed = self.seed;
-        tc.weights.mid_box *= self.box_loss_scale;
-        tc.weights.end_box *= self.box_loss_scale;
+        tc.weights.scale_box(self.box_loss_scale);
         tc.head_samples = self.head_samples.unwrap_or(tc.head_samples);
         tc.head_positive_fraction = self.head_positive_fraction.unwrap_or(tc.head_positive_fraction);
         if let Some(lr) = self.lr {

@@ -36,6 +36,16 @@ impl Default for LossWeights {
     }
 }
 
+impl LossWeights {
+    /// Multiplies both box-regression weights ([`LossWeights::mid_box`],
+    /// [`LossWeights::end_box`]) by `factor`, the examples'
+    /// `--box-loss-scale`; the other weights and the weight decay stay.
+    pub fn scale_box(&mut self, factor: f32) {
+        self.mid_box *= factor;
+        self.end_box *= factor;
+    }
+}
+
 /// Training options.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -179,6 +189,15 @@ mod tests {
             Err(DetectError::InvalidConfig { field, .. }) => field,
             other => panic!("expected InvalidConfig, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn scaling_the_box_weights_leaves_the_others() {
+        let mut w = LossWeights::default();
+        w.scale_box(10.0);
+        let paper = LossWeights::default();
+        assert_eq!((w.mid_box, w.end_box), (0.5, 1.0));
+        assert_eq!(LossWeights { mid_box: paper.mid_box, end_box: paper.end_box, ..w }, paper);
     }
 
     #[test]
