@@ -74,13 +74,15 @@ pub struct DetectorSetup {
     #[serde(default)]
     pub small_anchors: bool,
     /// Width of a separate box-refinement branch in the recognition head
-    /// (`densecap_net::DenseCapConfig::box_branch`; 0, none, when absent).
-    #[serde(default)]
+    /// (`densecap_net::DenseCapConfig::box_branch`, 0 for none;
+    /// `densecap_net::config::DEFAULT_BOX_BRANCH`, `DenseCapConfig::fast`'s,
+    /// when absent).
+    #[serde(default = "default_box_branch")]
     pub box_branch: usize,
     /// Multiplies the detector's two box-regression loss weights
     /// (`densecap_net::train::LossWeights::mid_box`, `end_box`; 1 when
     /// absent). The densecap-net README measured a 256-wide box branch as
-    /// good at 1 as at 10 here.
+    /// good at 1 as at 10.
     #[serde(default = "default_box_loss_scale")]
     pub box_loss_scale: f32,
     /// Training epochs of `clutter train`.
@@ -91,6 +93,10 @@ pub struct DetectorSetup {
 
 fn default_feature_stride() -> usize {
     densecap_net::config::FEATURE_STRIDE
+}
+
+fn default_box_branch() -> usize {
+    densecap_net::config::DEFAULT_BOX_BRANCH
 }
 
 fn default_box_loss_scale() -> f32 {
@@ -337,12 +343,15 @@ mod tests {
     #[test]
     fn a_box_branch_and_box_loss_scale_are_optional_and_checked() {
         let plain = Setup::named("picking").unwrap();
-        assert_eq!((plain.detector_config().box_branch, plain.detector.box_loss_scale), (0, 1.0));
+        assert_eq!(
+            (plain.detector_config().box_branch, plain.detector.box_loss_scale),
+            (densecap_net::config::DEFAULT_BOX_BRANCH, 1.0)
+        );
         let with = |extra: &str| {
             PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {extra}"))
         };
-        let s = Setup::parse(&with("\"box_branch\": 256, \"box_loss_scale\": 10"), "x.json").unwrap();
-        assert_eq!((s.detector_config().box_branch, s.detector.box_loss_scale), (256, 10.0));
+        let s = Setup::parse(&with("\"box_branch\": 0, \"box_loss_scale\": 10"), "x.json").unwrap();
+        assert_eq!((s.detector_config().box_branch, s.detector.box_loss_scale), (0, 10.0));
         let e = format!("{:#}", Setup::parse(&with("\"box_branch\": 5000"), "x.json").unwrap_err());
         assert!(e.contains("detector.box_branch") && e.contains("x.json"), "{e}");
         let e = format!("{:#}", Setup::parse(&with("\"box_loss_scale\": -1"), "x.json").unwrap_err());

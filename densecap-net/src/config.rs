@@ -92,6 +92,12 @@ fn one_refine_pass() -> usize {
 /// already DenseCap's; more would only slow the head).
 pub const MAX_BOX_BRANCH: usize = 1024;
 
+/// [`DenseCapConfig::fast`]'s box-branch width: on the synthetic shelf a
+/// 256-wide branch lifted COCO AP75 by 0.12–0.13 and every figure the paper
+/// reports over the shared layers (the crate README's tables), for ≈ 1.4 M
+/// more multiply-adds per proposal at stride 16 (the shared layers: ≈ 13 M).
+pub const DEFAULT_BOX_BRANCH: usize = 256;
+
 /// The most [`InferenceParams::refine_passes`].
 pub const MAX_REFINE_PASSES: usize = 4;
 
@@ -177,9 +183,10 @@ pub struct DenseCapConfig {
     /// Width of a separate box-refinement branch in the recognition head
     /// (fc on the RoI features → this many units → LeakyReLU → the 4
     /// deltas), so the final box loss trains layers of its own instead of
-    /// the shared fc 2048 → 1024 the class scores use. 0 (DenseCap's, and
-    /// the default) refines boxes from the shared layers. Models saved
-    /// before this field existed read as 0.
+    /// the shared fc 2048 → 1024 the class scores use.
+    /// [`DenseCapConfig::fast`] uses [`DEFAULT_BOX_BRANCH`]; 0 (DenseCap's,
+    /// and [`DenseCapConfig::paper`]'s) refines boxes from the shared
+    /// layers. Models saved before this field existed read as 0.
     #[serde(default)]
     pub box_branch: usize,
 }
@@ -208,7 +215,8 @@ pub const PAPER_LONGEST_SIDE_PX: usize = 720;
 impl DenseCapConfig {
     /// The CPU default: EfficientNet-Lite0, 720 px, DenseCap anchors, 300
     /// proposals into the head (a third of DenseCap's 1000, for speed on a
-    /// CPU: the head costs ≈ 11 MFLOP per proposal).
+    /// CPU: the head costs ≈ 13 M multiply-adds per proposal), and a
+    /// [`DEFAULT_BOX_BRANCH`]-wide box branch.
     pub fn fast(classes: Vec<String>) -> Self {
         Self {
             backbone: BackboneKind::EfficientNetLite0,
@@ -221,13 +229,19 @@ impl DenseCapConfig {
             inference: InferenceParams { proposals: 300, ..InferenceParams::default() },
             tuned_blocks: 0,
             feature_stride: FEATURE_STRIDE,
-            box_branch: 0,
+            box_branch: DEFAULT_BOX_BRANCH,
         }
     }
 
-    /// The paper's configuration: VGG-16 to conv5_3, 720 px, 1000 proposals.
+    /// The paper's configuration: VGG-16 to conv5_3, 720 px, 1000 proposals,
+    /// boxes refined from the shared head layers (DenseCap's).
     pub fn paper(classes: Vec<String>) -> Self {
-        Self { backbone: BackboneKind::Vgg16, inference: InferenceParams::default(), ..Self::fast(classes) }
+        Self {
+            backbone: BackboneKind::Vgg16,
+            inference: InferenceParams::default(),
+            box_branch: 0,
+            ..Self::fast(classes)
+        }
     }
 
     /// The same detector for inputs whose longest side is `px` (the
@@ -410,7 +424,7 @@ mod tests {
     #[test]
     fn a_box_branch_is_bounded_and_absent_in_older_models() {
         let mut c = DenseCapConfig::fast(vec!["a".into()]);
-        assert_eq!(c.box_branch, 0);
+        assert_eq!((c.box_branch, DenseCapConfig::paper(vec!["a".into()]).box_branch), (DEFAULT_BOX_BRANCH, 0));
         c.box_branch = MAX_BOX_BRANCH;
         assert!(c.validate().is_ok());
         c.box_branch = MAX_BOX_BRANCH + 1;

@@ -349,7 +349,7 @@ fn stride8_features_train_detect_and_are_checked() {
 fn a_separate_box_branch_starts_as_the_shared_head_trains_and_is_part_of_the_model() {
     let Some(w) = weights() else { return };
     let device = Device::default();
-    let shared_cfg = config();
+    let shared_cfg = DenseCapConfig { box_branch: 0, ..config() };
     let cfg = DenseCapConfig { box_branch: 64, ..shared_cfg.clone() };
     let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
     let frames = frames();

@@ -36,7 +36,7 @@ pub struct Options {
     #[arg(long, value_name = "F")]
     pub head_positive_fraction: Option<f32>,
     /// Width of a separate box-refinement branch in the recognition head, 0 for none (`DenseCapConfig::box_branch`).
-    #[arg(long, value_name = "N", default_value_t = 0)]
+    #[arg(long, value_name = "N", default_value_t = densecap_net::config::DEFAULT_BOX_BRANCH)]
     pub box_branch: usize,
     /// Trains without horizontal flips.
     #[arg(long = "no-flips", action = clap::ArgAction::SetFalse)]
