@@ -94,6 +94,42 @@ impl ClassScores {
         &mut self.data[k * n..(k + 1) * n]
     }
 
+    /// The scores a perfect net with a `grid_w × grid_h` output would give
+    /// for `labels`: per grid cell, each class's share of the label pixels
+    /// falling in it (pixel `(x, y)` in cell `(⌊x · grid_w / w⌋, ⌊y ·
+    /// grid_h / h⌋)`). Resized back to the labels' size and arg-maxed, it
+    /// is the resolution ceiling of a segmenter at that output stride: the
+    /// pixel F1 no training can pass (`examples/resolution_ceiling.rs`).
+    ///
+    /// # Errors
+    /// [`SegError::InvalidInput`] for an empty grid or one finer than the
+    /// labels, a label value of `planes` or more, or fewer than two planes.
+    pub fn pooled(labels: &ClassMap, planes: usize, grid_w: u32, grid_h: u32) -> Result<Self, SegError> {
+        let (w, h) = (labels.width() as usize, labels.height() as usize);
+        let (gw, gh) = (grid_w as usize, grid_h as usize);
+        if gw == 0 || gh == 0 || gw > w || gh > h {
+            return Err(SegError::InvalidInput(format!("a {gw}×{gh} grid on {w}×{h} labels")));
+        }
+        if let Some(&v) = labels.as_slice().iter().find(|&&v| v as usize >= planes) {
+            return Err(SegError::InvalidInput(format!("label {v} with {planes} planes")));
+        }
+        let (cols, rows): (Vec<usize>, Vec<usize>) =
+            ((0..w).map(|x| x * gw / w).collect(), (0..h).map(|y| y * gh / h).collect());
+        let mut data = vec![0f32; planes * gw * gh];
+        let mut area = vec![0f32; gw * gh];
+        for (y, row) in labels.as_slice().chunks(w).enumerate() {
+            for (x, &v) in row.iter().enumerate() {
+                let cell = rows[y] * gw + cols[x];
+                data[v as usize * gw * gh + cell] += 1.0;
+                area[cell] += 1.0;
+            }
+        }
+        for plane in data.chunks_mut(gw * gh) {
+            plane.iter_mut().zip(&area).for_each(|(d, a)| *d /= a);
+        }
+        Self::new(grid_w, grid_h, planes, data)
+    }
+
     /// Plane-major values.
     pub fn as_slice(&self) -> &[f32] {
         &self.data
@@ -178,6 +214,20 @@ mod tests {
         assert!(b.plane(0).iter().zip(b.plane(1)).all(|(a, c)| (a + c - 1.0).abs() < 1e-6));
         let n = s.resized(4, 2, Upsample::Nearest);
         assert_eq!(n.plane(1), &[1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn pooled_labels_are_each_cells_class_shares() {
+        // 4 × 2 labels on a 2 × 1 grid: left cell 3 × class 1 + 1 × background, right cell all class 2.
+        let labels = ClassMap::new(4, 2, vec![1, 1, 2, 2, 1, 0, 2, 2]).unwrap();
+        let s = ClassScores::pooled(&labels, 3, 2, 1).unwrap();
+        assert_eq!((s.width(), s.height()), (2, 1));
+        assert_eq!(s.as_slice(), &[0.25, 0.0, 0.75, 0.0, 0.0, 1.0]);
+        // On the full grid it gives the labels back.
+        assert_eq!(ClassScores::pooled(&labels, 3, 4, 2).unwrap().labels(None).unwrap(), labels);
+        assert!(ClassScores::pooled(&labels, 2, 2, 1).is_err(), "label 2 needs 3 planes");
+        assert!(ClassScores::pooled(&labels, 3, 0, 1).is_err());
+        assert!(ClassScores::pooled(&labels, 3, 8, 1).is_err());
     }
 
     #[test]
