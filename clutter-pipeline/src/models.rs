@@ -490,6 +490,7 @@ impl Models {
                 (m.detector.small_anchors != s.detector.small_anchors, "detector anchors"),
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),
                 (m.segmenter.tuned_blocks != s.segmenter.tuned_blocks, "segmenter fine-tuned blocks"),
+                (m.seg_config().max_side_px != s.seg_config().max_side_px, "segmenter input size"),
             ]
             .into_iter()
             .filter_map(|(d, what)| d.then_some(what))

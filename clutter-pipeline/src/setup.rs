@@ -114,6 +114,12 @@ pub struct SegmenterSetup {
     /// default when the field is absent; the fast preset only).
     #[serde(default)]
     pub tuned_blocks: usize,
+    /// Longest image side the segmenter sees, px
+    /// (`seg_net::SegNetConfig::max_side_px`; the preset's 720 when
+    /// absent). Larger inputs give thin objects more pixels at the
+    /// segmenter's stride, at about the square of the side in time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_side_px: Option<u32>,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo`.
@@ -273,6 +279,7 @@ impl Setup {
         };
         c.depth = self.depth_encoding.seg_input();
         c.tuned_blocks = self.segmenter.tuned_blocks;
+        c.max_side_px = self.segmenter.max_side_px.unwrap_or(c.max_side_px);
         c
     }
 
@@ -378,5 +385,16 @@ mod tests {
             let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
             assert!(e.contains("segmenter.tuned_blocks") && e.contains("x.json"), "{e}");
         }
+    }
+
+    #[test]
+    fn the_segmenters_input_size_is_optional_and_checked() {
+        assert_eq!(Setup::named("disaster").unwrap().seg_config().max_side_px, 720);
+        let with = |px: &str| {
+            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"fast\", \"max_side_px\": {px}"))
+        };
+        assert_eq!(Setup::parse(&with("1080"), "x.json").unwrap().seg_config().max_side_px, 1080);
+        let e = format!("{:#}", Setup::parse(&with("8"), "x.json").unwrap_err());
+        assert!(e.contains("segmenter.max_side_px") && e.contains("x.json"), "{e}");
     }
 }

@@ -41,6 +41,9 @@ pub struct Options {
     /// The last N front blocks fine-tuned with the head, 0–6 (`SegNetConfig::tuned_blocks`).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub tune_blocks: usize,
+    /// Longest image side the segmenter sees, px (`SegNetConfig::max_side_px`; the preset's 720 when absent).
+    #[arg(long, value_name = "PX")]
+    pub max_side: Option<u32>,
     /// Trains densecap-net on the same frames and combines its detections (paper rule).
     #[arg(long)]
     pub with_detector: bool,
@@ -121,6 +124,10 @@ impl Options {
             };
         }
         c.tuned_blocks = self.tune_blocks;
+        if let Some(px) = self.max_side {
+            c.max_side_px = px;
+        }
+        c.validate()?;
         Ok(c)
     }
 
