@@ -615,4 +615,25 @@ mod tests {
         assert!(format!("{e:#}").contains("frame 4 of 4 loaded"), "{e:#}");
         std::fs::remove_dir_all(&tmp).ok();
     }
+
+    #[test]
+    fn a_model_for_another_segmenter_input_size_is_refused_by_name() {
+        let picking = Setup::named("picking").unwrap();
+        let mut trained = picking.clone();
+        trained.segmenter.max_side_px = Some(1080);
+        let manifest = ModelManifest {
+            format: MODEL_FORMAT,
+            setup: trained,
+            trained_on: vec![],
+            detector_epochs: 1,
+            segmenter_epochs: 1,
+            times_s: TrainTimes::default(),
+        };
+        let dir = std::env::temp_dir().join(format!("clutter-model-side-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+        let e = format!("{:#}", Models::load(&dir, Some(&picking), Path::new("/nonexistent")).unwrap_err());
+        assert!(e.contains("segmenter input size") && !e.contains("class list"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
