@@ -271,12 +271,14 @@ struct Trained {
     cache_s: f64,
 }
 
-/// Caches the frozen front's features of `train_set` and trains a segmenter on them.
+/// Caches the frozen front's features of `train_set`, drops the frames
+/// (≈ 25 MB each for a 1920 × 1080 workbench view) and trains a segmenter
+/// on the cache.
 fn train_net(
     o: &Options,
     front: &FrozenFront,
     config: &SegNetConfig,
-    train_set: &[Frame],
+    train_set: Vec<Frame>,
 ) -> Result<(SegNet, Trained)> {
     let device = Device::default();
     let start = Instant::now();
@@ -287,6 +289,7 @@ fn train_net(
             eprintln!("features {i}/{}", train_set.len());
         }
     }
+    drop(train_set);
     let cache_s = start.elapsed().as_secs_f64();
     let tc = o.train_config()?;
     let mut net = SegNet::from_pretrained(front, seg_net::model::INIT_SEED, &device.clone().autodiff())?;
@@ -320,6 +323,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
         bail!("need labelled frames in both sets (train {}, test {})", train_set.len(), test_set.len());
     }
     let load_s = start.elapsed().as_secs_f64();
+    let train_frames = train_set.len();
     let (net, trained) = match &o.load_model {
         Some(dir) => {
             let net = SegNet::load(dir, Some(&config), &device)
@@ -327,7 +331,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
             (net, None)
         }
         None => {
-            let (net, trained) = train_net(o, &front, &config, &train_set)?;
+            let (net, trained) = train_net(o, &front, &config, train_set)?;
             (net, Some(trained))
         }
     };
@@ -365,7 +369,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     times.sort_by(f64::total_cmp);
     let seg_informed = informed.finish();
     let mut out = metrics_json(&seg_informed, &classes);
-    out["train_frames"] = if trained.is_some() { json!(train_set.len()) } else { Value::Null };
+    out["train_frames"] = if trained.is_some() { json!(train_frames) } else { Value::Null };
     out["test_frames"] = json!(test_set.len());
     out["ms_per_image"] = json!(times[times.len() / 2]);
     out["uninformed"] = metrics_json(&uninformed.finish(), &classes);
