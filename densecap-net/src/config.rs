@@ -93,7 +93,7 @@ fn one_refine_pass() -> usize {
 pub const MAX_BOX_BRANCH: usize = 1024;
 
 /// [`DenseCapConfig::fast`]'s box-branch width: on the synthetic shelf a
-/// 256-wide branch lifted COCO AP75 by 0.12–0.13 and every figure the paper
+/// 256-wide branch lifted COCO AP75 by 0.11–0.13 and every figure the paper
 /// reports over the shared layers (the crate README's tables), for ≈ 1.4 M
 /// more multiply-adds per proposal at stride 16 (the shared layers: ≈ 13 M).
 pub const DEFAULT_BOX_BRANCH: usize = 256;
