@@ -389,7 +389,8 @@ mod tests {
 
     #[test]
     fn the_segmenters_input_size_is_optional_and_checked() {
-        assert_eq!(Setup::named("disaster").unwrap().seg_config().max_side_px, 720);
+        assert_eq!(Setup::named("picking").unwrap().seg_config().max_side_px, 720);
+        assert_eq!(Setup::named("disaster").unwrap().seg_config().max_side_px, 1080);
         let with = |px: &str| {
             PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"fast\", \"max_side_px\": {px}"))
         };
