@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! scripts/fetch-weights.sh
-//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N] [--stride 8] [--small-anchors] [--refine-passes N]
+//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N] [--stride 8] [--small-anchors] [--refine-passes N] [--box-branch N]
 //! ```
 //! With `--tune-blocks N` the last N backbone blocks belong to the trained
 //! part (`DenseCapConfig::tuned_blocks`): "backbone" is then the frozen part
@@ -46,6 +46,9 @@ struct Args {
     /// Box refinements by the head, 1–4 (`InferenceParams::refine_passes`; each pass past the first counts in the head's time).
     #[arg(long, value_name = "N", default_value_t = 1)]
     refine_passes: usize,
+    /// Width of the head's box branch, 0 for none (`DenseCapConfig::box_branch`; `fast`'s when absent).
+    #[arg(long, value_name = "N")]
+    box_branch: Option<usize>,
     /// Prints one JSON object.
     #[arg(long)]
     json: bool,
@@ -64,6 +67,7 @@ fn main() -> Result<()> {
     config.tuned_blocks = args.tune_blocks;
     config.feature_stride = args.stride;
     config.inference.refine_passes = args.refine_passes;
+    config.box_branch = args.box_branch.unwrap_or(config.box_branch);
     if args.small_anchors {
         config = config.with_small_anchors();
     }
@@ -102,7 +106,7 @@ fn main() -> Result<()> {
         "ms_720x405": median(total), "backbone_ms": median(backbone), "rpn_ms": median(rpn), "head_ms": median(head),
         "runs": runs, "threads": threads, "tuned_blocks": model.config.tuned_blocks,
         "feature_stride": model.config.feature_stride, "anchors": model.config.anchors.len(),
-        "refine_passes": model.config.inference.refine_passes,
+        "refine_passes": model.config.inference.refine_passes, "box_branch": model.config.box_branch,
     });
     if args.json {
         println!("{out}");
