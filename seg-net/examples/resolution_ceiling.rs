@@ -52,9 +52,10 @@ fn main() -> Result<()> {
     let mut labels = Vec::new();
     for &s in a.scenes.indices() {
         let scene = ApcScene::open(data.unit_dir(s, a.unit.as_deref())?)?;
+        // Only the label images: colour and depth are not needed here.
         for i in 0..scene.frames().len() {
-            if let Some(f) = scene.labelled_frame(i, &classes)? {
-                labels.push(f.labels);
+            if scene.is_labelled(i)? {
+                labels.push(scene.class_labels(i, classes.len())?);
             }
         }
     }
