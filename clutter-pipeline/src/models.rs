@@ -491,6 +491,7 @@ impl Models {
                 (m.segmenter.preset != s.segmenter.preset, "segmenter preset"),
                 (m.segmenter.tuned_blocks != s.segmenter.tuned_blocks, "segmenter fine-tuned blocks"),
                 (m.seg_config().max_side_px != s.seg_config().max_side_px, "segmenter input size"),
+                (m.seg_config().context != s.seg_config().context, "segmenter context"),
             ]
             .into_iter()
             .filter_map(|(d, what)| d.then_some(what))
@@ -617,23 +618,27 @@ mod tests {
     }
 
     #[test]
-    fn a_model_for_another_segmenter_input_size_is_refused_by_name() {
+    fn a_model_for_another_segmenter_input_size_or_context_is_refused_by_name() {
         let picking = Setup::named("picking").unwrap();
-        let mut trained = picking.clone();
-        trained.segmenter.max_side_px = Some(1080);
-        let manifest = ModelManifest {
-            format: MODEL_FORMAT,
-            setup: trained,
-            trained_on: vec![],
-            detector_epochs: 1,
-            segmenter_epochs: 1,
-            times_s: TrainTimes::default(),
-        };
         let dir = std::env::temp_dir().join(format!("clutter-model-side-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
-        let e = format!("{:#}", Models::load(&dir, Some(&picking), Path::new("/nonexistent")).unwrap_err());
-        assert!(e.contains("segmenter input size") && !e.contains("class list"), "{e}");
+        let mut larger = picking.clone();
+        larger.segmenter.max_side_px = Some(1080);
+        let mut context = picking.clone();
+        context.segmenter.context = Some(picking.seg_config().context + 8);
+        for (trained, what) in [(larger, "segmenter input size"), (context, "segmenter context")] {
+            let manifest = ModelManifest {
+                format: MODEL_FORMAT,
+                setup: trained,
+                trained_on: vec![],
+                detector_epochs: 1,
+                segmenter_epochs: 1,
+                times_s: TrainTimes::default(),
+            };
+            std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+            let e = format!("{:#}", Models::load(&dir, Some(&picking), Path::new("/nonexistent")).unwrap_err());
+            assert!(e.contains(what) && !e.contains("class list"), "{e}");
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -120,6 +120,11 @@ pub struct SegmenterSetup {
     /// segmenter's stride, at about the square of the side in time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_side_px: Option<u32>,
+    /// Width of the segmenter's stride-32 context projection, 0 for none
+    /// (`seg_net::SegNetConfig::context`; the preset's when absent; the
+    /// fast preset only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub context: Option<usize>,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo`.
@@ -280,6 +285,7 @@ impl Setup {
         c.depth = self.depth_encoding.seg_input();
         c.tuned_blocks = self.segmenter.tuned_blocks;
         c.max_side_px = self.segmenter.max_side_px.unwrap_or(c.max_side_px);
+        c.context = self.segmenter.context.unwrap_or(c.context);
         c
     }
 
@@ -397,5 +403,20 @@ mod tests {
         assert_eq!(Setup::parse(&with("1080"), "x.json").unwrap().seg_config().max_side_px, 1080);
         let e = format!("{:#}", Setup::parse(&with("8"), "x.json").unwrap_err());
         assert!(e.contains("segmenter.max_side_px") && e.contains("x.json"), "{e}");
+    }
+
+    #[test]
+    fn the_segmenters_context_is_optional_and_checked() {
+        let preset = seg_net::SegNetConfig::fast(vec![]).context;
+        assert_eq!(Setup::named("picking").unwrap().seg_config().context, preset);
+        let with = |preset: &str, n: &str| {
+            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"{preset}\", \"context\": {n}"))
+        };
+        assert_eq!(Setup::parse(&with("fast", "32"), "x.json").unwrap().seg_config().context, 32);
+        assert_eq!(Setup::parse(&with("fast", "0"), "x.json").unwrap().seg_config().context, 0);
+        for (p, n) in [("fast", "100000"), ("faithful", "16")] {
+            let e = format!("{:#}", Setup::parse(&with(p, n), "x.json").unwrap_err());
+            assert!(e.contains("segmenter.context") && e.contains("x.json"), "{e}");
+        }
     }
 }

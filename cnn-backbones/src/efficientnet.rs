@@ -71,6 +71,12 @@ pub const STRIDE16_BLOCKS: usize = blocks_through_stride(16);
 pub const STRIDE8_CHANNELS: usize = channels_through_stride(8);
 /// Channels of the deepest stride-16 features ([`channels_through_stride`]`(16)`, 112).
 pub const STRIDE16_CHANNELS: usize = channels_through_stride(16);
+/// Blocks up to and including the deepest stride-32 one, i.e. all 16
+/// ([`blocks_through_stride`]`(32)`).
+pub const STRIDE32_BLOCKS: usize = blocks_through_stride(32);
+/// Channels of the deepest stride-32 features, the last block's output
+/// ([`channels_through_stride`]`(32)`, 320).
+pub const STRIDE32_CHANNELS: usize = channels_through_stride(32);
 
 const STEM_CHANNELS: usize = 32;
 const HEAD_CHANNELS: usize = 1280;
@@ -498,6 +504,7 @@ mod tests {
         }
         assert_eq!((STRIDE8_BLOCKS, STRIDE16_BLOCKS), (5, 11));
         assert_eq!((STRIDE8_CHANNELS, STRIDE16_CHANNELS), (40, 112));
+        assert_eq!((STRIDE32_BLOCKS, STRIDE32_CHANNELS), (16, 320));
         assert_eq!(blocks_through_stride(1), 0);
         assert_eq!(channels_through_stride(1), STEM_CHANNELS);
     }

@@ -63,7 +63,8 @@ pub use backbone::{
 };
 pub use efficientnet::{
     BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, STRIDE8_BLOCKS, STRIDE8_CHANNELS,
-    STRIDE16_BLOCKS, STRIDE16_CHANNELS, block_geometry, blocks_through_stride, channels_through_stride,
+    STRIDE16_BLOCKS, STRIDE16_CHANNELS, STRIDE32_BLOCKS, STRIDE32_CHANNELS, block_geometry, blocks_through_stride,
+    channels_through_stride,
 };
 pub use error::{BackboneError, KeyMismatch, WeightsError};
 pub use layers::BatchNormMode;

@@ -5,7 +5,8 @@
 //! scripts/fetch-weights.sh
 //! RAYON_NUM_THREADS=2 cargo run --release -p seg-net --example bench -- --json
 //! ```
-//! Prints `{"fast_ms", "faithful_ms", "fast_front_ms", "fast_head_ms", …}`:
+//! Prints `{"fast_ms", "faithful_ms", "fast_front_ms", "fast_head_ms", …}`
+//! (`--context N`: the fast net with another stride-32 context width):
 //! medians over `--runs N` (5; the faithful one 2) untrained nets with
 //! 39 classes + background on a synthetic frame (the time does not depend on
 //! the weights' values).
@@ -36,6 +37,7 @@ fn time(config: &SegNetConfig, runs: usize, rgb: &RgbImage, hha: &RgbImage) -> R
         let t = Instant::now();
         let f = front.extract(rgb, Some(hha), false)?;
         let _ = f.tensor.to_data(); // force the lazy work
+        let _ = f.context.as_ref().map(|c| c.to_data());
         let t1 = t.elapsed().as_secs_f64() * 1e3;
         let s = net.segment(&f)?;
         std::hint::black_box(&s);
@@ -54,6 +56,10 @@ struct Args {
     /// Timed runs of the fast configuration after one warm-up (the faithful one a third).
     #[arg(long, value_name = "N", default_value_t = 5)]
     runs: usize,
+    /// Width of the fast configuration's stride-32 context projection, 0 for none
+    /// (`SegNetConfig::context`; the preset's when absent), for same-run ratios.
+    #[arg(long, value_name = "N")]
+    context: Option<usize>,
     /// Prints one JSON line.
     #[arg(long)]
     json: bool,
@@ -74,12 +80,14 @@ fn main() -> Result<()> {
     };
     let (rgb, hha) = (pattern(0)?, pattern(91)?);
     let classes: Vec<String> = (0..39).map(|i| format!("object_{i}")).collect();
-    let fast = time(&SegNetConfig::fast(classes.clone()), runs, &rgb, &hha)?;
+    let mut fast_config = SegNetConfig::fast(classes.clone());
+    fast_config.context = args.context.unwrap_or(fast_config.context);
+    let fast = time(&fast_config, runs, &rgb, &hha)?;
     let faithful = time(&SegNetConfig::faithful(classes), runs.div_ceil(3).max(1), &rgb, &hha)?;
     let out = json!({
         "fast_ms": fast.0, "fast_front_ms": fast.1, "fast_head_ms": fast.2,
         "faithful_ms": faithful.0, "faithful_front_ms": faithful.1, "faithful_head_ms": faithful.2,
-        "size": [w, h], "runs": runs,
+        "size": [w, h], "runs": runs, "fast_context": fast_config.context,
     });
     if json_out {
         println!("{out}")

@@ -107,6 +107,15 @@ pub struct SegNetConfig {
     /// activations entering them ([`SegNetConfig::tuned_input_channels`]).
     #[serde(default)]
     pub tuned_blocks: usize,
+    /// Width of the stride-32 context: EfficientNet-Lite0's last block (320
+    /// channels per branch, [`SegNetConfig::context_channels`]) through a
+    /// trained 1 × 1 conv + PReLU to this many channels at stride 32,
+    /// resized bilinearly to the stride-8 grid and concatenated behind the
+    /// other features. 0 (configs saved before the field) for none; at most
+    /// [`MAX_CONTEXT`]; the faithful front has none. It comes from the
+    /// frozen pretrained blocks even when some are fine-tuned.
+    #[serde(default)]
+    pub context: usize,
 }
 
 /// Stride of the fast front's output.
@@ -120,8 +129,10 @@ pub const FAITHFUL_CHANNELS: [usize; 2] = [256, 96];
 /// EfficientNet-Lite0 blocks up to the fast front's stride-8 level (5,
 /// stage 2's output) and its stride-16 level (11, stage 4's output;
 /// [`cnn_backbones::blocks_through_stride`]).
-pub use cnn_backbones::{STRIDE8_BLOCKS, STRIDE16_BLOCKS};
-use cnn_backbones::{STRIDE8_CHANNELS, STRIDE16_CHANNELS};
+pub use cnn_backbones::{STRIDE8_BLOCKS, STRIDE16_BLOCKS, STRIDE32_BLOCKS};
+use cnn_backbones::{STRIDE8_CHANNELS, STRIDE16_CHANNELS, STRIDE32_CHANNELS};
+/// Widest stride-32 context projection ([`SegNetConfig::context`]).
+pub const MAX_CONTEXT: usize = 1024;
 /// Most fine-tunable blocks: every block between the stride-8 and the
 /// stride-16 level (stages 3 and 4).
 pub const MAX_TUNED_BLOCKS: usize = STRIDE16_BLOCKS - STRIDE8_BLOCKS;
@@ -138,6 +149,7 @@ impl SegNetConfig {
             upsample: Upsample::Bilinear,
             max_side_px: 720,
             tuned_blocks: 0,
+            context: 0,
         }
     }
 
@@ -151,6 +163,7 @@ impl SegNetConfig {
             upsample: Upsample::Nearest,
             max_side_px: 720,
             tuned_blocks: 0,
+            context: 0,
         }
     }
 
@@ -173,11 +186,12 @@ impl SegNetConfig {
         }
     }
 
-    /// Channels the trained layers see.
+    /// Channels the trained layers' first conv sees: the front's stride-8
+    /// features and the context projection.
     pub fn feature_channels(&self) -> usize {
         let branches = self.branches();
         match self.front {
-            FrontKind::EfficientNetLite0 => branches * FAST_BRANCH_CHANNELS,
+            FrontKind::EfficientNetLite0 => branches * FAST_BRANCH_CHANNELS + self.context,
             FrontKind::Faithful { .. } => {
                 FAITHFUL_CHANNELS[0] + if self.depth.is_used() { FAITHFUL_CHANNELS[1] } else { 0 }
             }
@@ -189,11 +203,21 @@ impl SegNetConfig {
         if self.depth.is_used() { 2 } else { 1 }
     }
 
-    /// Channels of the frozen features the trained part takes directly
-    /// ([`crate::FrontFeatures::tensor`]): all of [`SegNetConfig::feature_channels`]
+    /// Channels of the frozen stride-8 features the trained part takes
+    /// directly ([`crate::FrontFeatures::tensor`]): all of the front's
     /// without fine-tuned blocks, the stride-8 part of each branch with them.
     pub fn frozen_channels(&self) -> usize {
-        if self.tuned_blocks == 0 { self.feature_channels() } else { self.branches() * STRIDE8_CHANNELS }
+        match self.front {
+            FrontKind::EfficientNetLite0 if self.tuned_blocks > 0 => self.branches() * STRIDE8_CHANNELS,
+            _ => self.feature_channels() - self.context,
+        }
+    }
+
+    /// Channels of the frozen stride-32 features the context projection
+    /// reads ([`crate::FrontFeatures::context`]: 320 per branch), or `None`
+    /// without context ([`SegNetConfig::context`] 0).
+    pub fn context_channels(&self) -> Option<usize> {
+        (self.context > 0).then(|| self.branches() * STRIDE32_CHANNELS)
     }
 
     /// Channels entering the first fine-tuned block (per branch), or `None`
@@ -248,6 +272,12 @@ impl SegNetConfig {
         if self.tuned_blocks > MAX_TUNED_BLOCKS {
             return bad("tuned_blocks", format!("{} (need 0 … {MAX_TUNED_BLOCKS})", self.tuned_blocks));
         }
+        if self.context > 0 && self.front != FrontKind::EfficientNetLite0 {
+            return bad("context", format!("{} (the faithful front has no stride-32 features)", self.context));
+        }
+        if self.context > MAX_CONTEXT {
+            return bad("context", format!("{} (need 0 … {MAX_CONTEXT})", self.context));
+        }
         if let DepthInput::RawDepth { min_m, max_m } = self.depth
             && !(min_m.is_finite() && max_m.is_finite() && 0.0 <= min_m && min_m < max_m)
         {
@@ -290,9 +320,23 @@ mod tests {
         assert!(matches!(tuned(7).validate(), Err(SegError::InvalidConfig { field: "tuned_blocks", .. })));
         let faithful_tuned = SegNetConfig { tuned_blocks: 1, ..SegNetConfig::faithful(vec!["a".into()]) };
         assert!(matches!(faithful_tuned.validate(), Err(SegError::InvalidConfig { field: "tuned_blocks", .. })));
-        // Older config files (no tuned_blocks) read as frozen.
+        // Context: 320 frozen channels per branch, the projection's width on top of the front's.
+        let ctx = SegNetConfig { context: 64, ..SegNetConfig::fast(vec!["a".into()]) };
+        ctx.validate().unwrap();
+        assert_eq!((ctx.context_channels(), ctx.frozen_channels(), ctx.feature_channels()), (Some(640), 304, 368));
+        let ctx_tuned = SegNetConfig { tuned_blocks: 3, ..ctx.clone() };
+        assert_eq!((ctx_tuned.frozen_channels(), ctx_tuned.feature_channels()), (80, 368));
+        let raw_ctx = SegNetConfig { depth: DepthInput::None, ..ctx.clone() };
+        assert_eq!((raw_ctx.context_channels(), raw_ctx.feature_channels()), (Some(320), 216));
+        assert_eq!(fast.context_channels(), None);
+        let faithful_ctx = SegNetConfig { context: 8, ..SegNetConfig::faithful(vec!["a".into()]) };
+        assert!(matches!(faithful_ctx.validate(), Err(SegError::InvalidConfig { field: "context", .. })));
+        let wide = SegNetConfig { context: MAX_CONTEXT + 1, ..ctx };
+        assert!(matches!(wide.validate(), Err(SegError::InvalidConfig { field: "context", .. })));
+        // Older config files (no tuned_blocks, no context) read as frozen, without context.
         let mut json: serde_json::Value = serde_json::to_value(&fast).unwrap();
         json.as_object_mut().unwrap().remove("tuned_blocks");
+        json.as_object_mut().unwrap().remove("context");
         assert_eq!(serde_json::from_value::<SegNetConfig>(json).unwrap(), fast);
     }
 }

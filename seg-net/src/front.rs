@@ -23,7 +23,8 @@ use cnn_backbones::{
 use rgbd_fusion::{CameraIntrinsics, DepthImage, RgbImage};
 
 use crate::config::{
-    DepthInput, FAITHFUL_CHANNELS, FrontKind, MAX_TUNED_BLOCKS, STRIDE8_BLOCKS, STRIDE16_BLOCKS, SegNetConfig,
+    DepthInput, FAITHFUL_CHANNELS, FrontKind, MAX_TUNED_BLOCKS, STRIDE8_BLOCKS, STRIDE16_BLOCKS, STRIDE32_BLOCKS,
+    SegNetConfig,
 };
 use crate::error::SegError;
 
@@ -88,6 +89,19 @@ fn pool(x: Tensor<4>, k: usize) -> Tensor<4> {
     MaxPool2dConfig::new([k, k]).init().forward(x)
 }
 
+/// What one pass of the fast front gives ([`FrozenFront::fast_pass`]).
+struct FastPass {
+    stride8: Tensor<4>,
+    tuned_input: Option<Tensor<4>>,
+    context: Option<Tensor<4>>,
+}
+
+/// `[b, c, h, w]` → `[1, b·c, h, w]` (the first item's channels first).
+fn batch_to_channels(x: Tensor<4>) -> Tensor<4> {
+    let [b, c, h, w] = x.dims();
+    x.reshape([1, b * c, h, w])
+}
+
 #[derive(Debug)]
 enum Nets {
     Fast(Box<EfficientNetLite0>),
@@ -106,6 +120,10 @@ pub struct FrontFeatures {
     /// `[branches, c, h/16, w/16]` (c = [`SegNetConfig::tuned_input_channels`];
     /// stride 8 when all of stage 3 is tuned); `None` otherwise.
     pub tuned_input: Option<Tensor<4>>,
+    /// With context ([`SegNetConfig::context`]): the last block's output of
+    /// each branch, `[1, c, h/32, w/32]` (c = [`SegNetConfig::context_channels`],
+    /// RGB channels first); `None` otherwise.
+    pub context: Option<Tensor<4>>,
     /// Network input size `(w, h)`.
     pub input_size: (usize, usize),
     /// Original image size `(w, h)`.
@@ -194,18 +212,22 @@ impl FrozenFront {
         Ok(if flip { x.flip([3]) } else { x })
     }
 
-    /// EfficientNet stage 2 (stride 8) and stage 4 (stride 16, upsampled to
-    /// the stride-8 grid), concatenated: `[1, 152, h/8, w/8]`.
-    fn fast_branch(net: &EfficientNetLite0, x: Tensor<4>) -> Result<Tensor<4>, SegError> {
-        let [s8, s16] = net.forward_taps(x, [STRIDE8_BLOCKS, STRIDE16_BLOCKS])?; // [b, 40, h/8, w/8], [b, 112, h/16, w/16]
-        Ok(concat_upsampled(s8, s16)?)
-    }
-
-    /// With `tuned` fine-tuned blocks: stage 2's output (stride 8, 40
-    /// channels) and the activations entering the tuned blocks, `[b, c, h', w']`.
-    fn fast_split(net: &EfficientNetLite0, x: Tensor<4>, tuned: usize) -> Result<(Tensor<4>, Tensor<4>), SegError> {
-        let [s8, below] = net.forward_taps(x, [STRIDE8_BLOCKS, STRIDE16_BLOCKS - tuned])?;
-        Ok((s8, below))
+    /// The fast front on a batch `[b, 3, h, w]` (one item per branch): the
+    /// stride-8 features (stage 2's output, with stage 4's upsampled behind
+    /// it without tuned blocks: `[b, 40 or 152, h/8, w/8]`), the activations
+    /// entering the tuned blocks and the last block's output (stride 32),
+    /// the latter two when the config asks for them.
+    fn fast_pass(&self, net: &EfficientNetLite0, x: Tensor<4>) -> Result<FastPass, SegError> {
+        let (t, context) = (self.config.tuned_blocks, self.config.context > 0);
+        let mid = STRIDE16_BLOCKS - t;
+        let last = if context { STRIDE32_BLOCKS } else { mid };
+        let [s8, s16, s32] = net.forward_taps(x, [STRIDE8_BLOCKS, mid, last])?; // [b, 40, h/8, w/8], [b, c, h/16, w/16], …
+        let context = context.then_some(s32); // [b, 320, h/32, w/32]
+        Ok(if t == 0 {
+            FastPass { stride8: concat_upsampled(s8, s16)?, tuned_input: None, context }
+        } else {
+            FastPass { stride8: s8, tuned_input: Some(s16), context }
+        })
     }
 
     /// Front features of `rgb` and, with a depth branch, its 3-channel
@@ -237,7 +259,7 @@ impl FrozenFront {
             (true, d) => d,
             (false, _) => None,
         };
-        let mut tuned_input = None;
+        let (mut tuned_input, mut context) = (None, None);
         let tensor = match &self.nets {
             Nets::Fast(net) => {
                 // RGB and depth image through the shared frozen weights as one batch: [b, 3, h, w].
@@ -245,16 +267,10 @@ impl FrozenFront {
                 if let Some(d) = depth {
                     inputs.push(self.input(d, flip)?);
                 }
-                let b = inputs.len();
-                let x = if self.config.tuned_blocks == 0 {
-                    Self::fast_branch(net, Tensor::cat(inputs, 0))? // [b, 152, h/8, w/8]
-                } else {
-                    let (s8, below) = Self::fast_split(net, Tensor::cat(inputs, 0), self.config.tuned_blocks)?;
-                    tuned_input = Some(below); // [b, c, h/16, w/16]
-                    s8 // [b, 40, h/8, w/8]
-                };
-                let [_, c, fh, fw] = x.dims();
-                x.reshape([1, b * c, fh, fw]) // [1, c·b, h/8, w/8]: RGB channels first
+                let pass = self.fast_pass(net, Tensor::cat(inputs, 0))?;
+                tuned_input = pass.tuned_input; // [b, c, h/16, w/16]
+                context = pass.context.map(batch_to_channels); // [1, 320·b, h/32, w/32]
+                batch_to_channels(pass.stride8) // [1, c·b, h/8, w/8]: RGB channels first
             }
             Nets::Faithful(nets) => {
                 let (rgb_net, depth_net) = nets.as_ref();
@@ -272,6 +288,7 @@ impl FrozenFront {
         Ok(FrontFeatures {
             tensor,
             tuned_input,
+            context,
             input_size: self.config.input_size(rgb.width(), rgb.height()),
             image_size: (rgb.width(), rgb.height()),
             flipped: flip,

@@ -14,7 +14,7 @@ use rgbd_fusion::RgbImage;
 use crate::config::{STRIDE16_BLOCKS, SegNetConfig, Upsample};
 use crate::error::SegError;
 use crate::front::{FrontFeatures, FrozenFront};
-use crate::net::SegHead;
+use crate::net::{ContextProjection, SegHead};
 use crate::probs::ClassScores;
 
 /// Seed of [`SegNet::new`]'s initialisation.
@@ -99,6 +99,7 @@ impl SegNet {
         let head = cnn_backbones::layers::build_seeded(device, seed, || {
             let mut head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
             head.tuned = tuned;
+            head.context = config.context_channels().map(|c| ContextProjection::new(c, config.context, device));
             head
         });
         Ok(Self { config, head })
@@ -119,9 +120,24 @@ impl SegNet {
     }
 
     /// Checks front output shapes (`frozen` = [`FrontFeatures::tensor`]'s,
-    /// `tuned` = [`FrontFeatures::tuned_input`]'s) against this net.
-    pub(crate) fn check_shapes(&self, frozen: [usize; 4], tuned: Option<[usize; 4]>) -> Result<(), SegError> {
+    /// `tuned` = [`FrontFeatures::tuned_input`]'s, `context` =
+    /// [`FrontFeatures::context`]'s) against this net.
+    pub(crate) fn check_shapes(
+        &self,
+        frozen: [usize; 4],
+        tuned: Option<[usize; 4]>,
+        context: Option<[usize; 4]>,
+    ) -> Result<(), SegError> {
         let mismatch = |message: String| Err(SegError::ModelMismatch { path: "<features>".into(), message });
+        match (context, self.config.context_channels()) {
+            (None, None) => {}
+            (Some(t), Some(c)) if t[..2] == [1, c] => {}
+            (Some(t), Some(c)) => return mismatch(format!("the context is {t:?}, the net takes {c} channels")),
+            (Some(_), None) => return mismatch("features with stride-32 context, the net takes none".into()),
+            (None, Some(_)) => {
+                return mismatch("the net reads stride-32 context: features from its own front needed".into());
+            }
+        }
         if frozen[1] != self.config.frozen_channels() {
             return mismatch(format!(
                 "features have {} channels, the net takes {}{}",
@@ -151,7 +167,11 @@ impl SegNet {
     /// [`SegError::ModelMismatch`] for another channel count, or features
     /// of a front that stops elsewhere (fine-tuned blocks or not).
     pub fn check_features(&self, f: &FrontFeatures) -> Result<(), SegError> {
-        self.check_shapes(f.tensor.dims(), f.tuned_input.as_ref().map(|t| t.dims()))
+        self.check_shapes(
+            f.tensor.dims(),
+            f.tuned_input.as_ref().map(|t| t.dims()),
+            f.context.as_ref().map(|t| t.dims()),
+        )
     }
 
     /// Logits at the front's stride, `[1, planes, h/s, w/s]`.
@@ -160,7 +180,7 @@ impl SegNet {
     /// As [`SegNet::check_features`].
     pub fn logits(&self, f: &FrontFeatures) -> Result<Tensor<4>, SegError> {
         self.check_features(f)?;
-        Ok(self.head.forward(self.head.trunk(f.tensor.clone(), f.tuned_input.clone())))
+        Ok(self.head.forward(self.head.trunk(f.tensor.clone(), f.tuned_input.clone(), f.context.clone())))
     }
 
     /// Per-pixel class probabilities at the original image size (undoing
@@ -222,6 +242,7 @@ impl SegNet {
                 (e.upsample != config.upsample, "upsampling"),
                 (e.max_side_px != config.max_side_px, "input size"),
                 (e.tuned_blocks != config.tuned_blocks, "tuned blocks"),
+                (e.context != config.context, "stride-32 context"),
             ];
             let differ: Vec<&str> = what.iter().filter(|w| w.0).map(|w| w.1).collect();
             if !differ.is_empty() {

@@ -32,6 +32,39 @@ pub struct SegHead {
     /// The front's fine-tuned blocks, shared by the branches (empty when
     /// the whole front is frozen).
     pub tuned: Vec<MbConvBlock>,
+    /// The stride-32 context projection ([`crate::SegNetConfig::context`]).
+    pub context: Option<ContextProjection>,
+}
+
+/// 1 × 1 conv + PReLU from the front's stride-32 features to the context
+/// channels ([`crate::SegNetConfig::context`]).
+#[derive(Module, Debug)]
+pub struct ContextProjection {
+    /// `context_channels → context`, 1 × 1.
+    pub conv: Conv2d,
+    /// Its PReLU.
+    pub act: PRelu,
+}
+
+impl ContextProjection {
+    /// A fresh projection `c_in → width` (He-initialised).
+    pub fn new(c_in: usize, width: usize, device: &Device) -> Self {
+        let he = Initializer::KaimingNormal { gain: 2f64.sqrt(), fan_out_only: false };
+        Self {
+            conv: conv(c_in, width, 1, 1, he, device),
+            act: PReluConfig::new().with_num_parameters(width).init(device),
+        }
+    }
+
+    /// `[1, c_in, h', w']` → `[1, width, h, w]`: projected at stride 32,
+    /// then resized bilinearly (half-pixel centres) to `[h, w]`.
+    pub fn forward(&self, x: Tensor<4>, [h, w]: [usize; 2]) -> Tensor<4> {
+        let y = self.act.forward(self.conv.forward(x)); // [1, width, h/32, w/32]
+        interpolate(
+            y,
+            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h, w]),
+        )
+    }
 }
 
 fn conv(c_in: usize, c_out: usize, k: usize, dilation: usize, init: Initializer, device: &Device) -> Conv2d {
@@ -57,6 +90,7 @@ impl SegHead {
             dropout1: DropoutConfig::new(c.dropout[0]).init(),
             dropout2: DropoutConfig::new(c.dropout[1]).init(),
             tuned: Vec::new(),
+            context: None,
         }
     }
 
@@ -74,22 +108,35 @@ impl SegHead {
     /// without tuned blocks; with them, `tuned_input` (`[b, c, h', w']`, one
     /// item per branch) through the blocks, resized (bilinear) to `frozen`'s
     /// stride-8 grid and placed after each branch's stride-8 channels —
-    /// the frozen front's layout, `[1, 152·b, h/8, w/8]`. Shapes are the
-    /// caller's to check ([`crate::SegNet::check_features`]).
-    pub fn trunk(&self, frozen: Tensor<4>, tuned_input: Option<Tensor<4>>) -> Tensor<4> {
-        let Some(x) = tuned_input.filter(|_| !self.tuned.is_empty()) else {
-            return frozen;
+    /// the frozen front's layout, `[1, 152·b, h/8, w/8]`; with a context
+    /// projection, `context` (`[1, 320·b, h/32, w/32]`) projected and
+    /// resized behind all of that. Shapes are the caller's to check
+    /// ([`crate::SegNet::check_features`]).
+    pub fn trunk(&self, frozen: Tensor<4>, tuned_input: Option<Tensor<4>>, context: Option<Tensor<4>>) -> Tensor<4> {
+        let x = match tuned_input.filter(|_| !self.tuned.is_empty()) {
+            None => frozen,
+            Some(x) => {
+                let y = self.tuned.iter().fold(x, |x, b| b.forward(x)); // [b, 112, h/16, w/16]
+                let [b, _, _, _] = y.dims();
+                let [_, c, h, w] = frozen.dims();
+                let y = interpolate(
+                    y,
+                    InterpolateOptions::new(InterpolateMode::Bilinear)
+                        .with_align_corners(false)
+                        .with_output_size([h, w]),
+                );
+                let x = Tensor::cat(vec![frozen.reshape([b, c / b, h, w]), y], 1); // [b, 152, h/8, w/8]
+                let [_, cb, _, _] = x.dims();
+                x.reshape([1, b * cb, h, w])
+            }
         };
-        let y = self.tuned.iter().fold(x, |x, b| b.forward(x)); // [b, 112, h/16, w/16]
-        let [b, _, _, _] = y.dims();
-        let [_, c, h, w] = frozen.dims();
-        let y = interpolate(
-            y,
-            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h, w]),
-        );
-        let x = Tensor::cat(vec![frozen.reshape([b, c / b, h, w]), y], 1); // [b, 152, h/8, w/8]
-        let [_, cb, _, _] = x.dims();
-        x.reshape([1, b * cb, h, w])
+        match (&self.context, context) {
+            (Some(p), Some(ctx)) => {
+                let [_, _, h, w] = x.dims();
+                Tensor::cat(vec![x, p.forward(ctx, [h, w])], 1) // [1, 152·b + context, h/8, w/8]
+            }
+            _ => x,
+        }
     }
 
     /// `features`: `[n, c, h, w]` → logits `[n, planes, h, w]`.

@@ -87,16 +87,19 @@ pub struct CachedView {
     dims: [usize; 4],
     /// The activations entering the fine-tuned blocks, if the net has them.
     tuned_input: Option<(Arc<[f32]>, [usize; 4])>,
+    /// The stride-32 context, if the net reads it.
+    context: Option<(Arc<[f32]>, [usize; 4])>,
     labels: Arc<[i64]>,
     label_dims: [usize; 2],
     flipped: bool,
 }
 
 impl CachedView {
-    /// The features (and the tuned blocks' input) back on `device`.
-    fn tensors(&self, device: &Device) -> (Tensor<4>, Option<Tensor<4>>) {
+    /// The features, the tuned blocks' input and the context back on `device`.
+    fn tensors(&self, device: &Device) -> (Tensor<4>, Option<Tensor<4>>, Option<Tensor<4>>) {
         let tensor = |data: &Arc<[f32]>, dims| Tensor::from_data(TensorData::new(data.to_vec(), dims), device);
-        (tensor(&self.features, self.dims), self.tuned_input.as_ref().map(|(d, dims)| tensor(d, *dims)))
+        let optional = |t: &Option<(Arc<[f32]>, [usize; 4])>| t.as_ref().map(|(d, dims)| tensor(d, *dims));
+        (tensor(&self.features, self.dims), optional(&self.tuned_input), optional(&self.context))
     }
 
     /// Whether this is the mirrored view.
@@ -174,14 +177,18 @@ impl FeatureCache {
             } else {
                 subsample(labels, self.loss_stride)
             };
-            let tuned_input = match &f.tuned_input {
-                Some(t) => Some((to_host(t)?.into(), t.dims())),
-                None => None,
+            let host = |t: &Option<Tensor<4>>| -> Result<_, SegError> {
+                Ok(match t {
+                    Some(t) => Some((Arc::<[f32]>::from(to_host(t)?), t.dims())),
+                    None => None,
+                })
             };
+            let (tuned_input, context) = (host(&f.tuned_input)?, host(&f.context)?);
             views.push(CachedView {
                 features: to_host(&f.tensor)?.into(),
                 dims: f.tensor.dims(),
                 tuned_input,
+                context,
                 labels: l.into(),
                 label_dims,
                 flipped: flip,
@@ -193,8 +200,12 @@ impl FeatureCache {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        let tuned = |v: &CachedView| v.tuned_input.as_ref().map_or(0, |t| t.0.len());
-        self.frames.iter().flatten().map(|v| (v.features.len() + tuned(v)) * 4 + v.labels.len() * 8).sum()
+        let len = |t: &Option<(Arc<[f32]>, _)>| t.as_ref().map_or(0, |t| t.0.len());
+        self.frames
+            .iter()
+            .flatten()
+            .map(|v| (v.features.len() + len(&v.tuned_input) + len(&v.context)) * 4 + v.labels.len() * 8)
+            .sum()
     }
 
     /// A cache of frames `frames` (indices into [`FeatureCache::frames`], in
@@ -270,8 +281,8 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
 /// The weighted NLL of one view (module doc).
 fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) -> Tensor<1> {
-    let (frozen, tuned_input) = view.tensors(device);
-    let logits = net.head.forward(net.head.trunk(frozen, tuned_input)); // [1, p, h/s, w/s]
+    let (frozen, tuned_input, context) = view.tensors(device);
+    let logits = net.head.forward(net.head.trunk(frozen, tuned_input, context)); // [1, p, h/s, w/s]
     let [lh, lw] = view.label_dims;
     let p = logits.dims()[1];
     // Softmax at the front's stride, resampled as inference does: [1, p, lh, lw].
@@ -351,7 +362,7 @@ pub fn train(
         let mut sum = 0f64;
         for (k, &(i, v)) in order.iter().enumerate() {
             let view = &cache.frames[i][v];
-            net.check_shapes(view.dims, view.tuned_input.as_ref().map(|t| t.1))?;
+            net.check_shapes(view.dims, view.tuned_input.as_ref().map(|t| t.1), view.context.as_ref().map(|t| t.1))?;
             let loss = view_loss(net, view, &weights, &device);
             let value = to_host(&loss)?.first().copied().unwrap_or(f32::NAN);
             if !value.is_finite() {
@@ -420,6 +431,7 @@ mod tests {
             features: Arc::from([]),
             dims: [1, 0, 0, 0],
             tuned_input: None,
+            context: None,
             label_dims: [1, labels.len()],
             labels: labels.into(),
             flipped,
@@ -437,6 +449,7 @@ mod tests {
             features: Arc::from([]),
             dims: [1, 0, 0, 0],
             tuned_input: None,
+            context: None,
             label_dims: [1, labels.len()],
             labels: labels.into(),
             flipped: false,

@@ -97,7 +97,9 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     assert_eq!(below.tuned_input.as_ref().unwrap().dims(), [2, 80, h8.div_ceil(2), w8.div_ceil(2)]);
     // Before training, the trunk is the frozen front's output.
     let net = SegNet::from_pretrained(&front, 1, &device.clone().autodiff()).unwrap();
-    let trunk = |n: &SegNet, f: &seg_net::FrontFeatures| values(n.head.trunk(f.tensor.clone(), f.tuned_input.clone()));
+    let trunk = |n: &SegNet, f: &seg_net::FrontFeatures| {
+        values(n.head.trunk(f.tensor.clone(), f.tuned_input.clone(), f.context.clone()))
+    };
     let whole_v = values(whole.tensor.clone());
     assert!(close(&whole_v, &trunk(&net.valid(), &below)));
     // Two blocks (part of stage 4) start at 112 channels; the trunk still equals the front.
@@ -140,5 +142,65 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     // A fine-tuned model is not the frozen one asked for.
     let e = SegNet::load(&dir, Some(&frozen_cfg), &device).unwrap_err();
     assert!(matches!(&e, SegError::ModelMismatch { message, .. } if message.contains("tuned blocks")), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn stride32_context_is_the_last_block_trains_and_round_trips() {
+    let Some((weights, data)) = inputs() else { return };
+    let device = Device::default();
+    let plain_cfg = SegNetConfig { max_side_px: 320, ..SegNetConfig::fast(apc_classes(&data)) };
+    let cfg = SegNetConfig { context: 16, ..plain_cfg.clone() };
+    let plain = FrozenFront::load(&plain_cfg, &weights, &device).unwrap();
+    let front = FrozenFront::load(&cfg, &weights, &device).unwrap();
+    let frames = load_toolbox_frames(data.join("apc2016-shelf-bin-b"), &cfg.classes, Some(0..2)).unwrap();
+    let hha = |i: usize| encode_depth(cfg.depth, &frames[i].depth, &frames[i].cam).unwrap();
+    let without = plain.extract(&frames[0].rgb, hha(0).as_ref(), false).unwrap();
+    let with = front.extract(&frames[0].rgb, hha(0).as_ref(), false).unwrap();
+    // The stride-8 features are the plain front's; the context is both
+    // branches' last block (320 channels each) at stride 32.
+    assert!(without.context.is_none());
+    assert_eq!(values(with.tensor.clone()), values(without.tensor.clone()));
+    let [_, _, h8, w8] = with.tensor.dims();
+    assert_eq!(with.context.as_ref().unwrap().dims(), [1, 640, h8.div_ceil(4), w8.div_ceil(4)]);
+    // The trunk puts the projection behind the front's 304 channels, at stride 8.
+    let net = SegNet::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let trunk = net.valid().head.trunk(with.tensor.clone(), None, with.context.clone());
+    assert_eq!(trunk.dims(), [1, 304 + 16, h8, w8]);
+    let head_part = values(trunk.narrow(1, 0, 304));
+    assert!(close(&head_part, &values(with.tensor.clone())));
+    // Features without context do not fit a context net, nor the other way round.
+    let plain_net = SegNet::new(plain_cfg.clone(), &device).unwrap();
+    assert!(matches!(net.valid().segment(&without), Err(SegError::ModelMismatch { .. })));
+    assert!(matches!(plain_net.segment(&with), Err(SegError::ModelMismatch { .. })));
+
+    let projection = |n: &SegNet| values(n.head.context.as_ref().unwrap().conv.weight.val());
+    let before = projection(&net);
+    let mut cache = FeatureCache::new(cfg.planes(), 2);
+    let plain_bytes = {
+        let mut c = FeatureCache::new(cfg.planes(), 2);
+        c.add(&plain, &frames[0].rgb, hha(0).as_ref(), &frames[0].labels, false).unwrap();
+        c.bytes()
+    };
+    for (i, f) in frames.iter().enumerate() {
+        cache.add(&front, &f.rgb, hha(i).as_ref(), &f.labels, true).unwrap();
+    }
+    // Each view holds the context on top of the plain features: 640 channels at 1/16 of the pixels.
+    let context_floats = 640 * h8.div_ceil(4) * w8.div_ceil(4);
+    assert_eq!(cache.bytes(), 4 * (plain_bytes + 4 * context_floats));
+    let mut net = net;
+    let report = train(&mut net, &cache, &TrainConfig::paper(3), None, |_| {}).unwrap();
+    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
+    let after = projection(&net);
+    assert!(before.iter().zip(&after).any(|(a, b)| a != b), "the context projection did not train");
+
+    let net = net.valid();
+    let dir = std::env::temp_dir().join(format!("seg-net-context-{}", std::process::id()));
+    net.save(&dir).unwrap();
+    let loaded = SegNet::load(&dir, Some(&cfg), &device).unwrap();
+    assert_eq!(projection(&loaded), after);
+    assert_eq!(net.segment(&with).unwrap(), loaded.segment(&with).unwrap());
+    let e = SegNet::load(&dir, Some(&plain_cfg), &device).unwrap_err();
+    assert!(matches!(&e, SegError::ModelMismatch { message, .. } if message.contains("context")), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

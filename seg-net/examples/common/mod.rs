@@ -41,6 +41,10 @@ pub struct Options {
     /// The last N front blocks fine-tuned with the head, 0–6 (`SegNetConfig::tuned_blocks`).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub tune_blocks: usize,
+    /// Width of the stride-32 context projection, 0 for none (`SegNetConfig::context`;
+    /// the preset's when absent).
+    #[arg(long, value_name = "N")]
+    pub context: Option<usize>,
     /// Longest image side the segmenter sees, px (`SegNetConfig::max_side_px`; the preset's 720 when absent).
     #[arg(long, value_name = "PX")]
     pub max_side: Option<u32>,
@@ -124,6 +128,9 @@ impl Options {
             };
         }
         c.tuned_blocks = self.tune_blocks;
+        if let Some(n) = self.context {
+            c.context = n;
+        }
         if let Some(px) = self.max_side {
             c.max_side_px = px;
         }
