@@ -10,6 +10,7 @@
 //! | frozen depth front | the same network on HHA (152 ch) | conv 3→96 11×11 + 4× pool |
 //! | front weights | real ImageNet weights | **random (He, seeded)**: the OverFeat weights the paper used cannot be had |
 //! | fine-tuning | optionally the last 1–6 stride-16 blocks ([`SegNetConfig::tuned_blocks`]; 0 by default) | none |
+//! | stride-32 context | optionally the last block (320 ch per branch) through a trained 1 × 1 conv ([`SegNetConfig::context`]; 0 by default: +0.02 uninformed F1 and IoU on the synthetic shelf for +17 % inference time) | none |
 //! | trained layers | 3 × 3 (dilated 2) → 128, → 64, 3 × 3 → C, at stride 8 | 11 × 11 → 128, → 64, → C, at stride 4 |
 //! | output | bilinear to the image | nearest-neighbour to the image (as published) |
 //! | trained multiply-adds, 720 × 405 | ≈ 2 G | ≈ 120 G |
