@@ -42,6 +42,29 @@ fn close(a: &[f32], b: &[f32]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-4 * x.abs().max(1.0))
 }
 
+/// Trains `net` for 3 epochs on `cache` (the loss must fall), saves it,
+/// reloads it as `cfg` and checks the reloaded net has the trained values
+/// of `probe` and segments `f` as the trained one: the reloaded net and
+/// its directory (`name` in the temporary folder).
+fn train_save_reload(
+    mut net: SegNet,
+    cache: &FeatureCache,
+    cfg: &SegNetConfig,
+    f: &seg_net::FrontFeatures,
+    probe: impl Fn(&SegNet) -> Vec<f32>,
+    name: &str,
+) -> (SegNet, PathBuf) {
+    let report = train(&mut net, cache, &TrainConfig::paper(3), None, |_| {}).unwrap();
+    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
+    let net = net.valid();
+    let dir = std::env::temp_dir().join(format!("seg-net-{name}-{}", std::process::id()));
+    net.save(&dir).unwrap();
+    let loaded = SegNet::load(&dir, Some(cfg), &Device::default()).unwrap();
+    assert_eq!(probe(&loaded), probe(&net));
+    assert_eq!(net.segment(f).unwrap(), loaded.segment(f).unwrap());
+    (loaded, dir)
+}
+
 #[test]
 fn three_real_frames_teach_the_fourth() {
     let Some((weights, data)) = inputs() else { return };
@@ -123,18 +146,8 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     for (i, f) in frames.iter().enumerate() {
         cache.add(&front, &f.rgb, hha(i).as_ref(), &f.labels, true).unwrap();
     }
-    let mut net = net;
-    let report = train(&mut net, &cache, &TrainConfig::paper(3), None, |_| {}).unwrap();
-    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
-    let after = depthwise(&net);
-    assert!(before.iter().zip(&after).any(|(a, b)| a != b), "the tuned blocks did not train");
-
-    let net = net.valid();
-    let dir = std::env::temp_dir().join(format!("seg-net-tuned-{}", std::process::id()));
-    net.save(&dir).unwrap();
-    let loaded = SegNet::load(&dir, Some(&cfg), &device).unwrap();
-    assert_eq!(depthwise(&loaded), after);
-    assert_eq!(net.segment(&below).unwrap(), loaded.segment(&below).unwrap());
+    let (loaded, dir) = train_save_reload(net, &cache, &cfg, &below, depthwise, "tuned");
+    assert!(before.iter().zip(&depthwise(&loaded)).any(|(a, b)| a != b), "the tuned blocks did not train");
     // The whole segmenter runs from images.
     let seg = Segmenter::new(front, &loaded).unwrap();
     let scores = seg.segment(&frames[1].rgb, hha(1).as_ref()).unwrap();
@@ -188,18 +201,8 @@ fn stride32_context_is_the_last_block_trains_and_round_trips() {
     // Each view holds the context on top of the plain features: 640 channels at 1/16 of the pixels.
     let context_floats = 640 * h8.div_ceil(4) * w8.div_ceil(4);
     assert_eq!(cache.bytes(), 4 * (plain_bytes + 4 * context_floats));
-    let mut net = net;
-    let report = train(&mut net, &cache, &TrainConfig::paper(3), None, |_| {}).unwrap();
-    assert!(report.epoch_loss[2] < report.epoch_loss[0], "{:?}", report.epoch_loss);
-    let after = projection(&net);
-    assert!(before.iter().zip(&after).any(|(a, b)| a != b), "the context projection did not train");
-
-    let net = net.valid();
-    let dir = std::env::temp_dir().join(format!("seg-net-context-{}", std::process::id()));
-    net.save(&dir).unwrap();
-    let loaded = SegNet::load(&dir, Some(&cfg), &device).unwrap();
-    assert_eq!(projection(&loaded), after);
-    assert_eq!(net.segment(&with).unwrap(), loaded.segment(&with).unwrap());
+    let (loaded, dir) = train_save_reload(net, &cache, &cfg, &with, projection, "context");
+    assert!(before.iter().zip(&projection(&loaded)).any(|(a, b)| a != b), "the context projection did not train");
     let e = SegNet::load(&dir, Some(&plain_cfg), &device).unwrap_err();
     assert!(matches!(&e, SegError::ModelMismatch { message, .. } if message.contains("context")), "{e}");
     std::fs::remove_dir_all(&dir).ok();
