@@ -92,8 +92,10 @@ pub fn size_with_longest_side(width: u32, height: u32, longest_px: usize) -> (us
     (((width as f64 * s).round() as usize).max(1), ((height as f64 * s).round() as usize).max(1))
 }
 
-/// `x` resized bilinearly with half-pixel centres (`align_corners` off) to `[h, w]`.
-fn resize_bilinear(x: Tensor<4>, [h, w]: [usize; 2]) -> Tensor<4> {
+/// `x` (`[n, c, h', w']`) resized bilinearly with half-pixel centres
+/// (`align_corners` off) to `[n, c, h, w]`: how every feature map here is
+/// brought onto a finer grid.
+pub fn resize_bilinear(x: Tensor<4>, [h, w]: [usize; 2]) -> Tensor<4> {
     interpolate(
         x,
         InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h, w]),

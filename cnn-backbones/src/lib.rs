@@ -59,7 +59,8 @@ pub mod vgg;
 pub mod weights;
 
 pub use backbone::{
-    Backbone, FeatureLevel, FeatureMap, InputNormalization, concat_upsampled, deepest_at_stride, size_with_longest_side,
+    Backbone, FeatureLevel, FeatureMap, InputNormalization, concat_upsampled, deepest_at_stride, resize_bilinear,
+    size_with_longest_side,
 };
 pub use efficientnet::{
     BlockGeometry, EfficientNetConfig, EfficientNetLite0, MbConvBlock, STRIDE8_BLOCKS, STRIDE8_CHANNELS,

@@ -4,10 +4,8 @@
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Dropout, DropoutConfig, Initializer, PRelu, PReluConfig, PaddingConfig2d};
-use burn::tensor::module::interpolate;
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor};
-use cnn_backbones::MbConvBlock;
+use cnn_backbones::{MbConvBlock, resize_bilinear};
 
 use crate::config::HeadConfig;
 
@@ -60,10 +58,7 @@ impl ContextProjection {
     /// then resized bilinearly (half-pixel centres) to `[h, w]`.
     pub fn forward(&self, x: Tensor<4>, [h, w]: [usize; 2]) -> Tensor<4> {
         let y = self.act.forward(self.conv.forward(x)); // [1, width, h/32, w/32]
-        interpolate(
-            y,
-            InterpolateOptions::new(InterpolateMode::Bilinear).with_align_corners(false).with_output_size([h, w]),
-        )
+        resize_bilinear(y, [h, w])
     }
 }
 
@@ -119,12 +114,7 @@ impl SegHead {
                 let y = self.tuned.iter().fold(x, |x, b| b.forward(x)); // [b, 112, h/16, w/16]
                 let [b, _, _, _] = y.dims();
                 let [_, c, h, w] = frozen.dims();
-                let y = interpolate(
-                    y,
-                    InterpolateOptions::new(InterpolateMode::Bilinear)
-                        .with_align_corners(false)
-                        .with_output_size([h, w]),
-                );
+                let y = resize_bilinear(y, [h, w]);
                 let x = Tensor::cat(vec![frozen.reshape([b, c / b, h, w]), y], 1); // [b, 152, h/8, w/8]
                 let [_, cb, _, _] = x.dims();
                 x.reshape([1, b * cb, h, w])
