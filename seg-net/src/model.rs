@@ -25,6 +25,33 @@ pub const CONFIG_FILE: &str = "config.json";
 /// File of the trained weights in a model directory.
 pub const WEIGHTS_FILE: &str = "head.bpk";
 
+/// A [`SegError::ModelMismatch`] about front features.
+fn features_mismatch(message: String) -> SegError {
+    SegError::ModelMismatch { path: "<features>".into(), message }
+}
+
+/// What [`check_part`] says about one optional part of the front's output.
+struct OptionalPart {
+    what: &'static str,
+    unexpected: &'static str,
+    missing: &'static str,
+}
+
+/// Checks an optional part of the front's output (`got`, its dims) against
+/// what the net takes (`want`: `[items, channels]`, or `None` when it
+/// takes none of it).
+fn check_part(got: Option<[usize; 4]>, want: Option<[usize; 2]>, part: OptionalPart) -> Result<(), SegError> {
+    match (got, want) {
+        (None, None) => Ok(()),
+        (Some(t), Some(w)) if t[..2] == w => Ok(()),
+        (Some(t), Some([n, c])) => {
+            Err(features_mismatch(format!("{} is {t:?}, the net takes {n} items of {c} channels", part.what)))
+        }
+        (Some(_), None) => Err(features_mismatch(part.unexpected.into())),
+        (None, Some(_)) => Err(features_mismatch(part.missing.into())),
+    }
+}
+
 /// A tensor's values on the host.
 pub(crate) fn to_host<const D: usize>(t: &Tensor<D>) -> Result<Vec<f32>, SegError> {
     t.to_data().try_to_vec::<f32>().map_err(|e| SegError::InvalidInput(format!("tensor read-back: {e:?}")))
@@ -128,37 +155,33 @@ impl SegNet {
         tuned: Option<[usize; 4]>,
         context: Option<[usize; 4]>,
     ) -> Result<(), SegError> {
-        let mismatch = |message: String| Err(SegError::ModelMismatch { path: "<features>".into(), message });
-        match (context, self.config.context_channels()) {
-            (None, None) => {}
-            (Some(t), Some(c)) if t[..2] == [1, c] => {}
-            (Some(t), Some(c)) => return mismatch(format!("the context is {t:?}, the net takes {c} channels")),
-            (Some(_), None) => return mismatch("features with stride-32 context, the net takes none".into()),
-            (None, Some(_)) => {
-                return mismatch("the net reads stride-32 context: features from its own front needed".into());
-            }
-        }
-        if frozen[1] != self.config.frozen_channels() {
-            return mismatch(format!(
+        let c = &self.config;
+        check_part(
+            context,
+            c.context_channels().map(|ch| [1, ch]),
+            OptionalPart {
+                what: "the stride-32 context",
+                unexpected: "features with stride-32 context, the net takes none",
+                missing: "the net reads stride-32 context: features from its own front needed",
+            },
+        )?;
+        if frozen[1] != c.frozen_channels() {
+            return Err(features_mismatch(format!(
                 "features have {} channels, the net takes {}{}",
                 frozen[1],
-                self.config.frozen_channels(),
-                if self.config.tuned_blocks > 0 { " (it fine-tunes blocks of the front)" } else { "" }
-            ));
+                c.frozen_channels(),
+                if c.tuned_blocks > 0 { " (it fine-tunes blocks of the front)" } else { "" }
+            )));
         }
-        match (tuned, self.config.tuned_input_channels()) {
-            (None, None) => Ok(()),
-            (Some(t), Some(c)) if t[0] == self.config.branches() && t[1] == c => Ok(()),
-            (Some(t), Some(c)) => mismatch(format!(
-                "the tuned blocks' input is {:?}, the net takes {} items of {c} channels",
-                t,
-                self.config.branches()
-            )),
-            (Some(_), None) => mismatch("features for fine-tuned blocks, the net tunes none".into()),
-            (None, Some(_)) => {
-                mismatch("the net fine-tunes blocks of the front: features from its own front needed".into())
-            }
-        }
+        check_part(
+            tuned,
+            c.tuned_input_channels().map(|ch| [c.branches(), ch]),
+            OptionalPart {
+                what: "the tuned blocks' input",
+                unexpected: "features for fine-tuned blocks, the net tunes none",
+                missing: "the net fine-tunes blocks of the front: features from its own front needed",
+            },
+        )
     }
 
     /// Checks that `f` came from a front of this config.
