@@ -28,10 +28,16 @@ use crate::dataset::DataSet;
 use crate::eval::{Figures, Scorer};
 use crate::models::{Models, TrainOptions, TrainStage, load_frames, train_models};
 use crate::pick::{PickTrace, PickView, pick, pick_view};
-use crate::report::{depth_picture, detections_picture, grasp_picture, labels_picture, save, write_report};
+use crate::recording::{RecordedView, Recording, SensorImage};
+use crate::report::{
+    MIN_DETECTION_SCORE, depth_picture, detections_picture, grasp_picture, labels_picture, save, write_report,
+};
 use crate::setup::Setup;
 use crate::synthetic::render_fused;
 use crate::workcell::Workcell;
+
+/// The rerun recording's file name in the report folder (`--rrd`).
+pub const RECORDING_FILE: &str = "recording.rrd";
 
 /// The real bin's folder name in the shared data.
 pub const REAL_BIN: &str = "apc2016-shelf-bin-b";
@@ -140,6 +146,8 @@ pub struct DemoSummary {
     pub galleries: Vec<(String, Vec<(String, String)>)>,
     /// The stage checks.
     pub checks: serde_json::Value,
+    /// The rerun recording in the report folder, when one was asked for.
+    pub recording: Option<String>,
     /// Wall time per demo step, s.
     pub steps_s: std::collections::BTreeMap<String, f64>,
     /// Whole demo wall time, s.
@@ -157,6 +165,9 @@ pub struct DemoOptions {
     pub weights: PathBuf,
     /// The shared data folder.
     pub shared_data: PathBuf,
+    /// Also write `OUT/recording.rrd`, a rerun recording of every pick's
+    /// stages (module [`crate::recording`]; needs the `rerun` feature).
+    pub recording: bool,
 }
 
 /// Progress of the demo: a step name, then `(done, total)` within it.
@@ -193,9 +204,13 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
     let out = &opts.out;
     let img = out.join("img");
     std::fs::create_dir_all(&img).with_context(|| format!("creating {}", img.display()))?;
-    for stale in ["report.html", "summary.json"] {
+    for stale in ["report.html", "summary.json", RECORDING_FILE] {
         let _ = std::fs::remove_file(out.join(stale));
     }
+    let setup = Setup::named("picking")?;
+    // Before anything long: a build without the feature fails here.
+    let mut rrd =
+        if opts.recording { Some(Recording::create(&out.join(RECORDING_FILE), &setup.classes)?) } else { None };
     let real_dir = opts.shared_data.join(REAL_BIN);
     anyhow::ensure!(
         real_dir.is_dir(),
@@ -220,7 +235,6 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
     let t = Instant::now();
     let synth_root = synthetic_data(out, &plan, progress)?;
     step("synthetic data", t);
-    let setup = Setup::named("picking")?;
     let synth = DataSet::open(&synth_root)?;
     let real = DataSet::open(&real_dir)?;
     anyhow::ensure!(
@@ -281,7 +295,7 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
         progress("synthetic picks", k, plan.synthetic_picks);
         let scenes = (plan.synthetic_frames / plan.views_per_scene) as u64;
         let scene_seed = plan.scene_seed + k as u64 % scenes;
-        let (row, gallery) = synthetic_pick(&models, &img, scene_seed, 5000 + k as u64, k == 0)?;
+        let (row, gallery) = synthetic_pick(&models, &img, scene_seed, 5000 + k as u64, k == 0, rrd.as_mut())?;
         picks.push(row);
         galleries.extend(gallery);
     }
@@ -292,13 +306,21 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
         progress("real picks", k, real_test.len());
         let frame: usize = real.frames[i].name.trim_start_matches("frame-").parse()?;
         for (j, object) in scene.info().objects.clone().iter().enumerate() {
-            let (row, gallery) = real_pick(&models, &scene, &img, frame, object, k == 0 && j == 0)?;
+            let (row, gallery) = real_pick(&models, &scene, &img, frame, object, k == 0 && j == 0, rrd.as_mut())?;
             picks.push(row);
             galleries.extend(gallery);
         }
     }
     step("real picks", t);
+    let recording = match rrd {
+        Some(r) => {
+            r.finish()?;
+            Some(RECORDING_FILE.to_owned())
+        }
+        None => None,
+    };
     let summary = DemoSummary {
+        recording,
         plan,
         model_dir: model_dir.display().to_string(),
         trained_now,
@@ -354,8 +376,11 @@ fn stage_gallery(
     ));
     items.push((save(img, &format!("{prefix}-hha.png"), &trace.depth.image)?, "HHA of the filled depth".into()));
     items.push((
-        save(img, &format!("{prefix}-detections.png"), &detections_picture(rgb, &p.detections, 0.3))?,
-        format!("detections (score ≥ 0.3): {} boxes", p.detections.iter().filter(|d| d.score >= 0.3).count()),
+        save(img, &format!("{prefix}-detections.png"), &detections_picture(rgb, &p.detections, MIN_DETECTION_SCORE))?,
+        format!(
+            "detections (score ≥ {MIN_DETECTION_SCORE}): {} boxes",
+            p.detections.iter().filter(|d| d.score >= MIN_DETECTION_SCORE).count()
+        ),
     ));
     let known: Option<Vec<usize>> = None;
     items.push((
@@ -379,6 +404,7 @@ fn synthetic_pick(
     scene_seed: u64,
     seed: u64,
     gallery: bool,
+    rrd: Option<&mut Recording>,
 ) -> anyhow::Result<(PickRow, Gallery)> {
     let v = render_fused(SceneKind::Shelf, scene_seed, seed)?;
     let up = &v.frame.units[0];
@@ -425,6 +451,25 @@ fn synthetic_pick(
     let picture =
         grasp_picture(&up.color, &trace.perception.mask(class), v.camera(), &v.world_from_camera(), grasp_of(&trace));
     save(img, &row.picture, &picture)?;
+    if let Some(rrd) = rrd {
+        let mut sensors: Vec<(String, SensorImage<'_>)> = v
+            .frame
+            .units
+            .iter()
+            .enumerate()
+            .map(|(k, u)| (format!("sr300_{k}_raw_depth"), SensorImage::Depth(&u.depth_sensor)))
+            .collect();
+        sensors.push(("stereo_depth".into(), SensorImage::Depth(&v.stereo)));
+        sensors.push(("fused_depth".into(), SensorImage::Depth(&v.fused)));
+        let view = RecordedView {
+            title: format!("synthetic {name}, {}", obj.class_name),
+            rgb: &up.color,
+            cam: v.camera(),
+            world_from_camera: v.world_from_camera(),
+            sensors,
+        };
+        rrd.log_pick(&view, &trace)?;
+    }
     let gallery = if gallery {
         let mut extra = Vec::new();
         for (k, u) in v.frame.units.iter().enumerate() {
@@ -450,6 +495,7 @@ fn real_pick(
     frame: usize,
     object: &str,
     gallery: bool,
+    rrd: Option<&mut Recording>,
 ) -> anyhow::Result<(PickRow, Gallery)> {
     let trace = pick(models, scene.dir(), frame, object)?;
     let index = scene.frames().iter().position(|f| *f == format!("frame-{frame:06}")).context("frame")?;
@@ -464,6 +510,17 @@ fn real_pick(
         row.on_object = Some(truth.get(r.grasp.pixel[0], r.grasp.pixel[1]) == Some((class + 1) as u16));
     }
     save(img, &row.picture, &grasp_picture(&rgb, &trace.perception.mask(class), &cam, &pose, grasp_of(&trace)))?;
+    if let Some(rrd) = rrd {
+        let raw = scene.raw_depth(index)?;
+        let view = RecordedView {
+            title: format!("real {name}, {object}"),
+            rgb: &rgb,
+            cam: &cam,
+            world_from_camera: pose,
+            sensors: vec![("sr300_raw_depth".into(), SensorImage::Depth(&raw))],
+        };
+        rrd.log_pick(&view, &trace)?;
+    }
     let gallery = if gallery {
         let raw = scene.raw_depth(index)?;
         let extra = vec![

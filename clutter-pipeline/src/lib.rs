@@ -12,7 +12,8 @@
 //! [`workcell`] and [`pick`] (container placement, grasp, UR10 IK and a
 //! checked motion), [`synthetic`] (the dual-SR300 + stereo front end on
 //! scene-sim frames), [`run`], [`eval`], [`split`], [`mod@bench`], [`demo`] and
-//! [`report`] (the `clutter` commands), [`checks`] (stage checks against
+//! [`report`] (the `clutter` commands), [`recording`] (a rerun `.rrd` of
+//! every stage, feature `rerun`), [`checks`] (stage checks against
 //! known answers).
 //!
 //! ```no_run
@@ -40,6 +41,7 @@ pub mod models;
 pub mod perceive;
 pub mod pick;
 pub mod prepare;
+pub mod recording;
 pub mod report;
 pub mod run;
 pub mod setup;

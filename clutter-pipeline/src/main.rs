@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -45,6 +46,10 @@ enum Command {
         /// EfficientNet-Lite0 weights (default: the cache; fetched when missing).
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// Also write `OUT/recording.rrd`: every pick's stages for the rerun
+        /// viewer (a build with `--features rerun`).
+        #[arg(long)]
+        rrd: bool,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -103,6 +108,10 @@ enum Command {
         /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// Write a rerun recording of every stage to this `.rrd` file (also
+        /// when the pick fails; a build with `--features rerun`).
+        #[arg(long)]
+        rrd: Option<PathBuf>,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -125,6 +134,10 @@ enum Command {
         /// EfficientNet-Lite0 weights.
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// Also write `OUT/recording.rrd`: each frame's perception for the
+        /// rerun viewer (a build with `--features rerun`).
+        #[arg(long)]
+        rrd: bool,
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
@@ -396,14 +409,46 @@ struct PickArgs {
     object: String,
     model: PathBuf,
     weights: Option<PathBuf>,
+    rrd: Option<PathBuf>,
     json: bool,
+}
+
+/// Logs `trace` (a pick in frame `frame` of `scene`) to a new rerun recording `path`.
+fn record_pick(
+    path: &std::path::Path,
+    classes: &[String],
+    scene: &std::path::Path,
+    frame: usize,
+    object: &str,
+    trace: &clutter_pipeline::pick::PickTrace,
+) -> anyhow::Result<()> {
+    use clutter_pipeline::recording::{RecordedView, Recording, SensorImage};
+    let rec = clutter_pipeline::pick::read_frame(scene, frame, classes)?;
+    let mut recording = Recording::create(path, classes)?;
+    let view = RecordedView {
+        title: format!("{}/{}, {object}", scene.display(), rec.name),
+        rgb: &rec.rgb,
+        cam: &rec.cam,
+        world_from_camera: rec.world_from_camera,
+        sensors: vec![("registered_depth".into(), SensorImage::Depth(&rec.depth))],
+    };
+    recording.log_pick(&view, trace)?;
+    recording.finish()?;
+    Ok(())
 }
 
 fn pick(a: PickArgs) -> anyhow::Result<()> {
     let setup = clutter_pipeline::setup::Setup::named(&a.setup)?;
+    if let Some(path) = &a.rrd {
+        // A build without the feature says so before the nets load.
+        clutter_pipeline::recording::check_available(path)?;
+    }
     let weights = a.weights.unwrap_or_else(clutter_pipeline::models::default_weights);
     let models = clutter_pipeline::models::Models::load(&a.model, Some(&setup), &weights)?;
     let trace = clutter_pipeline::pick::pick(&models, &a.scene, a.frame, &a.object)?;
+    if let Some(path) = &a.rrd {
+        record_pick(path, &setup.classes, &a.scene, a.frame, &a.object, &trace)?;
+    }
     let r = trace.result.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"))?;
     if a.json {
         println!("{}", serde_json::to_string(r)?);
@@ -448,7 +493,7 @@ fn ensure_weights(path: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn demo(out: PathBuf, full: bool, weights: Option<PathBuf>, json: bool) -> anyhow::Result<()> {
+fn demo(out: PathBuf, full: bool, weights: Option<PathBuf>, rrd: bool, json: bool) -> anyhow::Result<()> {
     let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
     ensure_weights(&weights)?;
     let opts = clutter_pipeline::demo::DemoOptions {
@@ -456,6 +501,7 @@ fn demo(out: PathBuf, full: bool, weights: Option<PathBuf>, json: bool) -> anyho
         full,
         weights,
         shared_data: clutter_pipeline::shared_data_dir(),
+        recording: rrd,
     };
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(
@@ -500,18 +546,30 @@ fn run_cmd(
     model: &std::path::Path,
     out: &std::path::Path,
     weights: Option<PathBuf>,
+    rrd: bool,
     json: bool,
 ) -> anyhow::Result<()> {
     let setup = clutter_pipeline::setup::Setup::named(setup)?;
+    let rrd_path = out.join(clutter_pipeline::demo::RECORDING_FILE);
+    let mut recording = if rrd {
+        clutter_pipeline::recording::check_available(&rrd_path)?;
+        std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+        Some(clutter_pipeline::recording::Recording::create(&rrd_path, &setup.classes)?)
+    } else {
+        None
+    };
     let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
     let models = clutter_pipeline::models::Models::load(model, Some(&setup), &weights)?;
     let bar = indicatif::ProgressBar::new(1);
-    let s = clutter_pipeline::run::run_recording(&models, scene, out, |d, n| {
+    let s = clutter_pipeline::run::run_recording(&models, scene, out, recording.as_mut(), |d, n| {
         bar.set_length(n as u64);
         bar.set_position(d as u64);
     });
     bar.finish_and_clear();
     let s = s?;
+    if let Some(r) = recording {
+        r.finish()?;
+    }
     if json {
         println!("{}", serde_json::to_string(&s)?);
     } else {
@@ -587,8 +645,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             weights,
             json,
         })?,
-        Command::Pick { setup, scene, frame, object, model, weights, json } => {
-            pick(PickArgs { setup, scene, frame, object, model, weights, json })?
+        Command::Pick { setup, scene, frame, object, model, weights, rrd, json } => {
+            pick(PickArgs { setup, scene, frame, object, model, weights, rrd, json })?
         }
         Command::Split { data, folds, seed, groups, json } => split(&data, folds, seed, groups, json)?,
         Command::Annotate { data, port, host, classes } => {
@@ -599,8 +657,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 classes,
             })?
         }
-        Command::Run { setup, scene, model, out, weights, json } => {
-            run_cmd(&setup, &scene, &model, &out, weights, json)?
+        Command::Run { setup, scene, model, out, weights, rrd, json } => {
+            run_cmd(&setup, &scene, &model, &out, weights, rrd, json)?
         }
         Command::Bench { epochs, synthetic_frames, weights, json } => {
             let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
@@ -615,7 +673,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 print!("{}", r.markdown());
             }
         }
-        Command::Demo { out, full, weights, json } => demo(out, full, weights, json)?,
+        Command::Demo { out, full, weights, rrd, json } => demo(out, full, weights, rrd, json)?,
     }
     Ok(())
 }

@@ -18,6 +18,9 @@ use crate::eval::Figures;
 /// Depth range of the false-colour pictures, m.
 pub const DEPTH_RANGE_M: (f32, f32) = (0.2, 1.2);
 
+/// Detections below this score are not drawn (pictures, overlays, the rerun recording).
+pub const MIN_DETECTION_SCORE: f32 = 0.3;
+
 /// Writes `img` as `dir/name` and returns `name`.
 ///
 /// # Errors
@@ -229,6 +232,14 @@ pub fn write_report(dir: &Path, summary: &DemoSummary) -> anyhow::Result<()> {
           (contact error = distance of the chosen contact from the object's true surface). Real: each object of the bin in each held-out frame \
           (on the object = the grasp pixel lies on its labelled region).</p>";
     h += &picks_html(&s.picks);
+    if let Some(rrd) = &s.recording {
+        let _ = write!(
+            h,
+            "<p>Every stage of every pick, in 2-D and 3-D (camera, point cloud, grasp, arm) on a <code>pick</code> \
+             timeline: <a href=\"{0}\">{0}</a>, for the rerun viewer 0.36 (<code>rerun {0}</code>).</p>",
+            esc(rrd)
+        );
+    }
     for (title, items) in &s.galleries {
         h += &gallery_html(title, items);
     }

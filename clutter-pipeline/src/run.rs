@@ -16,6 +16,7 @@ use crate::dataset::DataSet;
 use crate::eval::{Figures, Scorer};
 use crate::models::{Models, load_frames};
 use crate::prepare::{crop_view, prepare_depth};
+use crate::recording::{RecordedView, Recording};
 use crate::report::{detections_picture, labels_picture, save};
 
 /// One detection in `detections.json`.
@@ -44,7 +45,9 @@ pub struct RunSummary {
 
 /// Runs `models`' setup over every frame of the recording `dir`, writing
 /// `out/segm/frame-N.segm.png`, `out/overlay/frame-N.png` and
-/// `out/detections.json`; `progress(done, total)`.
+/// `out/detections.json`, and each frame's perception to `recording` when
+/// one is given (at its frame number; the camera at its `cam.info.txt`
+/// pose, else at the world origin); `progress(done, total)`.
 ///
 /// # Errors
 /// An unreadable recording or frame, objects the model does not know, I/O errors.
@@ -52,6 +55,7 @@ pub fn run_recording(
     models: &Models,
     dir: &Path,
     out: &Path,
+    mut recording: Option<&mut Recording>,
     mut progress: impl FnMut(usize, usize),
 ) -> anyhow::Result<RunSummary> {
     let setup = &models.manifest.setup;
@@ -89,7 +93,20 @@ pub fn run_recording(
             data: p.labels.as_slice().iter().map(|&v| (v as u8).saturating_mul(TOOLBOX_LABEL_SCALE)).collect(),
         };
         write_gray8_png(out.join("segm").join(format!("{name}.segm.png")), &labels)?;
-        let overlay = detections_picture(&labels_picture(&rgb, &p.labels), &p.detections, 0.3);
+        if let Some(r) = recording.as_deref_mut() {
+            let pose = scene.info().world_from_camera.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
+            let view = RecordedView {
+                title: format!("{}/{name}", dir.display()),
+                rgb: &rgb,
+                cam: &cam,
+                world_from_camera: pose.unwrap_or_else(nalgebra::Isometry3::identity),
+                sensors: vec![],
+            };
+            let number: i64 = name.trim_start_matches("frame-").parse().unwrap_or(i as i64);
+            r.log_frame(&view, number, &prepared, &p)?;
+        }
+        let overlay =
+            detections_picture(&labels_picture(&rgb, &p.labels), &p.detections, crate::report::MIN_DETECTION_SCORE);
         save(&out.join("overlay"), &format!("{name}.png"), &overlay)?;
         detections.extend(p.detections.iter().map(|d| RunDetection {
             frame: name.clone(),

@@ -128,13 +128,34 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
     std::fs::write(&color, &bytes[..bytes.len() / 3]).unwrap();
     fails_with(&pick("7", chenille, broken.to_str().unwrap(), m, "picking"), "frame-000007");
 
+    // `--rrd`: a rerun recording of the pick's stages, or (a build without
+    // the `rerun` feature) one error line before the nets load.
+    let rrd = tmp.join("pick.rrd");
+    let mut with_rrd = pick("8", chenille, b, m, "picking").to_vec();
+    with_rrd.extend(["--rrd".to_owned(), rrd.display().to_string()]);
+    if cfg!(feature = "rerun") {
+        let args: Vec<&str> = with_rrd.iter().map(String::as_str).collect();
+        let o = clutter(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(std::fs::metadata(&rrd).unwrap().len() > 100_000, "an image, a depth map and a point cloud");
+        assert!(!tmp.join("pick.rrd.partial").exists());
+    } else {
+        fails_with(&with_rrd, "built without the `rerun` feature");
+        assert!(!rrd.exists());
+    }
+
     // `clutter run` over a recording of the three held-out frames: labels, overlays, detections, figures.
     let held_out = tmp.join("held-out");
     copy_frames(&bin, &held_out, &[7, 8, 9]);
     let run_out = tmp.join("run");
     let (h, r) = (held_out.to_str().unwrap(), run_out.to_str().unwrap());
-    let o = clutter(&["run", "--setup", "picking", "--scene", h, "--model", m, "--out", r, "--json"]);
+    let mut run_args = vec!["run", "--setup", "picking", "--scene", h, "--model", m, "--out", r, "--json"];
+    if cfg!(feature = "rerun") {
+        run_args.push("--rrd");
+    }
+    let o = clutter(&run_args);
     assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(run_out.join("recording.rrd").is_file(), cfg!(feature = "rerun"));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["frames"], 3);
     // Informed on its own training bin's other views: every object found.
