@@ -502,7 +502,7 @@ fn real_pick(
     let rgb = scene.color(index)?;
     let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
     let name = format!("frame-{frame:06}");
-    let pose = scene.info().world_from_camera.iter().find(|(n, _)| *n == name).context("camera pose")?.1;
+    let pose = *scene.info().camera_pose(&name).context("camera pose")?;
     let class = models.classes().iter().position(|n| n == object).context("object")?;
     let truth = scene.class_labels(index, models.classes().len())?;
     let mut row = row_of("real", format!("frame-{frame:06}"), object, &trace, format!("real-{frame}-{object}.png"));

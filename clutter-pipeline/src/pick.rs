@@ -74,11 +74,8 @@ pub fn read_frame(dir: &Path, frame: usize, classes: &[String]) -> anyhow::Resul
     }
     let cam = scene.color_intrinsics(rgb.width(), rgb.height())?;
     let info = scene.info();
-    let world_from_camera = info
-        .world_from_camera
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, p)| *p)
+    let world_from_camera = *info
+        .camera_pose(&name)
         .with_context(|| format!("{}/cam.info.txt has no camera pose for {name}", dir.display()))?;
     let known = scene.object_class_ids(classes).with_context(what)?;
     Ok(RecordedFrame {

@@ -94,7 +94,7 @@ pub fn run_recording(
         };
         write_gray8_png(out.join("segm").join(format!("{name}.segm.png")), &labels)?;
         if let Some(r) = recording.as_deref_mut() {
-            let pose = scene.info().world_from_camera.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
+            let pose = scene.info().camera_pose(name).copied();
             let view = RecordedView {
                 title: format!("{}/{name}", dir.display()),
                 rgb: &rgb,

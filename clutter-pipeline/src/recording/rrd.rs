@@ -59,6 +59,11 @@ fn segmentation_image(labels: &ClassMap) -> rerun::SegmentationImage {
     )
 }
 
+/// The detections drawn: those scoring at least [`MIN_DETECTION_SCORE`].
+fn shown(dets: &[Detection]) -> impl Iterator<Item = &Detection> {
+    dets.iter().filter(|d| d.score >= MIN_DETECTION_SCORE)
+}
+
 fn f32x3(v: nalgebra::Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
@@ -140,10 +145,9 @@ impl Recording {
         self.rec.set_time_sequence("frame", frame);
         self.step += 1;
         self.log_perception(view, depth, perception)?;
-        let name = |c: usize| self.classes.get(c).map_or("?", String::as_str);
         let mut text = format!("# {}\n\n", view.title);
-        for d in perception.detections.iter().filter(|d| d.score >= MIN_DETECTION_SCORE) {
-            text += &format!("- {} {:.2} at {:.0?}\n", name(d.class), d.score, d.bbox);
+        for d in shown(&perception.detections) {
+            text += &format!("- {} {:.2} at {:.0?}\n", self.class_name(d.class), d.score, d.bbox);
         }
         self.rec.log("pick", &rerun::TextDocument::new(text).with_media_type(rerun::MediaType::markdown()))?;
         Ok(())
@@ -180,15 +184,19 @@ impl Recording {
         Ok(())
     }
 
+    /// Name of 0-based `class` ("?" for one outside the list).
+    fn class_name(&self, class: usize) -> &str {
+        self.classes.get(class).map_or("?", String::as_str)
+    }
+
     fn boxes(&self, dets: &[Detection]) -> rerun::Boxes2D {
-        let kept: Vec<&Detection> = dets.iter().filter(|d| d.score >= MIN_DETECTION_SCORE).collect();
-        let name = |c: usize| self.classes.get(c).map_or("?", String::as_str);
+        let kept: Vec<&Detection> = shown(dets).collect();
         rerun::Boxes2D::from_mins_and_sizes(
             kept.iter().map(|d| [d.bbox[0], d.bbox[1]]),
             kept.iter().map(|d| [d.bbox[2] - d.bbox[0], d.bbox[3] - d.bbox[1]]),
         )
         .with_class_ids(kept.iter().map(|d| u16::try_from(d.class + 1).unwrap_or(u16::MAX)))
-        .with_labels(kept.iter().map(|d| format!("{} {:.2}", name(d.class), d.score)))
+        .with_labels(kept.iter().map(|d| format!("{} {:.2}", self.class_name(d.class), d.score)))
     }
 
     fn log_result(&self, view: &RecordedView<'_>, trace: &PickTrace) -> anyhow::Result<()> {
