@@ -506,18 +506,27 @@ impl Models {
                 );
             }
         }
-        let setup = &manifest.setup;
+        let trained = &manifest.setup;
         let device = Device::default();
-        let det_config = setup.detector_config();
+        let det_config = trained.detector_config();
         let detector = densecap_net::DenseCap::load(dir.join("detector"), Some(&det_config), &device)?;
         let extractor = densecap_net::FeatureExtractor::load(&det_config, weights, &device)
             .with_context(|| weights_context(weights))?;
-        let seg_config = setup.seg_config();
+        let seg_config = trained.seg_config();
         let net = seg_net::SegNet::load(dir.join("segmenter"), Some(&seg_config), &device)?;
         let front =
             seg_net::FrozenFront::load(&seg_config, weights, &device).with_context(|| weights_context(weights))?;
         let segmenter = seg_net::Segmenter::new(front, &net)?;
-        Ok(Self { manifest, extractor, detector, segmenter })
+        let mut models = Self { manifest, extractor, detector, segmenter };
+        if let Some(s) = setup {
+            // Test-time only, so the caller's setup decides, not the training one.
+            let inference = densecap_net::InferenceParams {
+                refine_passes: s.detector.refine_passes,
+                ..models.detector.config.inference
+            };
+            models.detector.set_inference(inference)?;
+        }
+        Ok(models)
     }
 
     /// The class list.

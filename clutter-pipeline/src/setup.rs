@@ -85,6 +85,13 @@ pub struct DetectorSetup {
     /// good at 1 as at 10.
     #[serde(default = "default_box_loss_scale")]
     pub box_loss_scale: f32,
+    /// Passes of the recognition head's box refinement at test time
+    /// (`densecap_net::InferenceParams::refine_passes`, 1–4; DenseCap's 1
+    /// when absent). Test time only: a model trained under one count runs
+    /// under another. The densecap-net README measured 2 passes at
+    /// +0.008 to +0.022 mAP for about +95 ms per 720 × 405 image.
+    #[serde(default = "default_refine_passes")]
+    pub refine_passes: usize,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
@@ -101,6 +108,10 @@ fn default_box_branch() -> usize {
 
 fn default_box_loss_scale() -> f32 {
     1.0
+}
+
+fn default_refine_passes() -> usize {
+    densecap_net::InferenceParams::default().refine_passes
 }
 
 /// The segmenter's part of a setup.
@@ -298,6 +309,7 @@ impl Setup {
         c.tuned_blocks = self.detector.tuned_blocks;
         c.feature_stride = self.detector.feature_stride;
         c.box_branch = self.detector.box_branch;
+        c.inference.refine_passes = self.detector.refine_passes;
         if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -369,6 +381,21 @@ mod tests {
         assert!(e.contains("detector.box_branch") && e.contains("x.json"), "{e}");
         let e = format!("{:#}", Setup::parse(&with("\"box_loss_scale\": -1"), "x.json").unwrap_err());
         assert!(e.contains("detector.box_loss_scale") && e.contains("x.json"), "{e}");
+    }
+
+    #[test]
+    fn refinement_passes_are_optional_and_checked() {
+        let plain = Setup::named("picking").unwrap();
+        assert_eq!((plain.detector.refine_passes, plain.detector_config().inference.refine_passes), (1, 1));
+        let with = |n: &str| {
+            PICKING_JSON
+                .replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, \"refine_passes\": {n}"))
+        };
+        assert_eq!(Setup::parse(&with("2"), "x.json").unwrap().detector_config().inference.refine_passes, 2);
+        for bad in ["0", "5"] {
+            let e = format!("{:#}", Setup::parse(&with(bad), "x.json").unwrap_err());
+            assert!(e.contains("detector.inference.refine_passes") && e.contains("x.json"), "{e}");
+        }
     }
 
     #[test]
