@@ -56,92 +56,12 @@ enum Command {
     },
     /// Train the detector and the segmenter of a setup on a labelled
     /// toolbox-layout folder (real or scene-sim) and write a model folder.
-    Train {
-        /// A toolbox-layout folder or a scene-sim data set root.
-        #[arg(long)]
-        data: PathBuf,
-        /// Model folder to write (training resumes from its checkpoints).
-        #[arg(long)]
-        out: PathBuf,
-        /// `picking`, `disaster` or a setup JSON file.
-        #[arg(long, default_value = "picking")]
-        setup: String,
-        /// Labelled frames to train on, e.g. `0-6` or `0-2,5` (0-based; default all).
-        #[arg(long)]
-        frames: Option<String>,
-        /// Detector epochs (default: the setup's).
-        #[arg(long)]
-        detector_epochs: Option<usize>,
-        /// Segmenter epochs (default: the setup's).
-        #[arg(long)]
-        segmenter_epochs: Option<usize>,
-        /// Seed of sampling, shuffling and dropout.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Do not train on mirrored views.
-        #[arg(long)]
-        no_flips: bool,
-        /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
-        #[arg(long)]
-        weights: Option<PathBuf>,
-        /// Print the manifest as JSON.
-        #[arg(long)]
-        json: bool,
-    },
+    Train(TrainArgs),
     /// Pick one object in a recorded frame: perception, suction grasp, UR10 motion.
-    Pick {
-        /// `picking` or a setup JSON file (the model must have been trained for it).
-        #[arg(long, default_value = "picking")]
-        setup: String,
-        /// The toolbox-layout recording.
-        #[arg(long)]
-        scene: PathBuf,
-        /// Frame number N of `frame-N`.
-        #[arg(long)]
-        frame: usize,
-        /// Object to pick (a class name of the setup).
-        #[arg(long)]
-        object: String,
-        /// Model folder written by `clutter train`.
-        #[arg(long)]
-        model: PathBuf,
-        /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
-        #[arg(long)]
-        weights: Option<PathBuf>,
-        /// Write a rerun recording of every stage to this `.rrd` file (also
-        /// when the pick fails; a build with `--features rerun`).
-        #[arg(long)]
-        rrd: Option<PathBuf>,
-        /// Print one JSON object.
-        #[arg(long)]
-        json: bool,
-    },
+    Pick(PickArgs),
     /// Run a setup's perception over every frame of a recording: label
     /// images, overlays, detections (and the figures when it has labels).
-    Run {
-        /// `disaster`, `picking` or a setup JSON file (the model must have been trained for it).
-        #[arg(long, default_value = "disaster")]
-        setup: String,
-        /// The toolbox-layout recording.
-        #[arg(long)]
-        scene: PathBuf,
-        /// Model folder written by `clutter train`.
-        #[arg(long)]
-        model: PathBuf,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-        /// EfficientNet-Lite0 weights.
-        #[arg(long)]
-        weights: Option<PathBuf>,
-        /// Also write `OUT/recording.rrd`: each frame's perception for the
-        /// rerun viewer (a build with `--features rerun`).
-        #[arg(long)]
-        rrd: bool,
-        /// Print the summary as one JSON object.
-        #[arg(long)]
-        json: bool,
-    },
+    Run(RunArgs),
     /// The paper's runtime table on this machine: training and test time per module.
     Bench {
         /// Training epochs per net for the timing (on the real bin's frames 0–6).
@@ -159,46 +79,7 @@ enum Command {
     },
     /// Cross-validate both nets on iterative stratified folds and print the
     /// paper's tables (detection mAP, localisation F1, pixel F1, per object).
-    Eval {
-        /// A toolbox-layout folder or a scene-sim data set root.
-        #[arg(long)]
-        data: PathBuf,
-        /// Number of folds.
-        #[arg(long, default_value_t = 5)]
-        folds: usize,
-        /// Per-object pixel F1 in the informed setting (objects in the container known).
-        #[arg(long)]
-        informed: bool,
-        /// `picking`, `disaster` or a setup JSON file.
-        #[arg(long, default_value = "picking")]
-        setup: String,
-        /// Detector epochs per fold (default: the setup's).
-        #[arg(long)]
-        detector_epochs: Option<usize>,
-        /// Segmenter epochs per fold (default: the setup's).
-        #[arg(long)]
-        segmenter_epochs: Option<usize>,
-        /// Seed of the folds and the training.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Do not train on mirrored views.
-        #[arg(long)]
-        no_flips: bool,
-        /// Keep each scene's frames in one fold (`scene`), or split frames
-        /// one by one (`frame`); default: by scene when the set has at least
-        /// as many scenes as folds.
-        #[arg(long, value_enum)]
-        groups: Option<Groups>,
-        /// Folder for the per-fold models (default: a temporary one, removed after).
-        #[arg(long)]
-        work: Option<PathBuf>,
-        /// EfficientNet-Lite0 weights.
-        #[arg(long)]
-        weights: Option<PathBuf>,
-        /// Print the report as one JSON object instead of Markdown.
-        #[arg(long)]
-        json: bool,
-    },
+    Eval(EvalArgs),
     /// Split a data set into folds by iterative stratification (Sechidis et
     /// al. 2011; each frame's label set = the objects in it).
     Split {
@@ -296,16 +177,37 @@ impl Drop for StageBars {
     }
 }
 
+#[derive(clap::Args)]
 struct TrainArgs {
+    /// A toolbox-layout folder or a scene-sim data set root.
+    #[arg(long)]
     data: PathBuf,
+    /// Model folder to write (training resumes from its checkpoints).
+    #[arg(long)]
     out: PathBuf,
+    /// `picking`, `disaster` or a setup JSON file.
+    #[arg(long, default_value = "picking")]
     setup: String,
+    /// Labelled frames to train on, e.g. `0-6` or `0-2,5` (0-based; default all).
+    #[arg(long)]
     frames: Option<String>,
+    /// Detector epochs (default: the setup's).
+    #[arg(long)]
     detector_epochs: Option<usize>,
+    /// Segmenter epochs (default: the setup's).
+    #[arg(long)]
     segmenter_epochs: Option<usize>,
+    /// Seed of sampling, shuffling and dropout.
+    #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Do not train on mirrored views.
+    #[arg(long)]
     no_flips: bool,
+    /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
+    #[arg(long)]
     weights: Option<PathBuf>,
+    /// Print the manifest as JSON.
+    #[arg(long)]
     json: bool,
 }
 
@@ -346,18 +248,45 @@ fn train(a: TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[derive(clap::Args)]
 struct EvalArgs {
+    /// A toolbox-layout folder or a scene-sim data set root.
+    #[arg(long)]
     data: PathBuf,
+    /// Number of folds.
+    #[arg(long, default_value_t = 5)]
     folds: usize,
+    /// Per-object pixel F1 in the informed setting (objects in the container known).
+    #[arg(long)]
     informed: bool,
-    no_flips: bool,
+    /// `picking`, `disaster` or a setup JSON file.
+    #[arg(long, default_value = "picking")]
     setup: String,
+    /// Detector epochs per fold (default: the setup's).
+    #[arg(long)]
     detector_epochs: Option<usize>,
+    /// Segmenter epochs per fold (default: the setup's).
+    #[arg(long)]
     segmenter_epochs: Option<usize>,
+    /// Seed of the folds and the training.
+    #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Do not train on mirrored views.
+    #[arg(long)]
+    no_flips: bool,
+    /// Keep each scene's frames in one fold (`scene`), or split frames
+    /// one by one (`frame`); default: by scene when the set has at least
+    /// as many scenes as folds.
+    #[arg(long, value_enum)]
     groups: Option<Groups>,
+    /// Folder for the per-fold models (default: a temporary one, removed after).
+    #[arg(long)]
     work: Option<PathBuf>,
+    /// EfficientNet-Lite0 weights.
+    #[arg(long)]
     weights: Option<PathBuf>,
+    /// Print the report as one JSON object instead of Markdown.
+    #[arg(long)]
     json: bool,
 }
 
@@ -402,14 +331,32 @@ fn eval(a: EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+#[derive(clap::Args)]
 struct PickArgs {
+    /// `picking` or a setup JSON file (the model must have been trained for it).
+    #[arg(long, default_value = "picking")]
     setup: String,
+    /// The toolbox-layout recording.
+    #[arg(long)]
     scene: PathBuf,
+    /// Frame number N of `frame-N`.
+    #[arg(long)]
     frame: usize,
+    /// Object to pick (a class name of the setup).
+    #[arg(long)]
     object: String,
+    /// Model folder written by `clutter train`.
+    #[arg(long)]
     model: PathBuf,
+    /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
+    #[arg(long)]
     weights: Option<PathBuf>,
+    /// Write a rerun recording of every stage to this `.rrd` file (also
+    /// when the pick fails; a build with `--features rerun`).
+    #[arg(long)]
     rrd: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
     json: bool,
 }
 
@@ -540,16 +487,36 @@ fn demo(out: PathBuf, full: bool, weights: Option<PathBuf>, rrd: bool, json: boo
     Ok(())
 }
 
-fn run_cmd(
-    setup: &str,
-    scene: &std::path::Path,
-    model: &std::path::Path,
-    out: &std::path::Path,
+#[derive(clap::Args)]
+struct RunArgs {
+    /// `disaster`, `picking` or a setup JSON file (the model must have been trained for it).
+    #[arg(long, default_value = "disaster")]
+    setup: String,
+    /// The toolbox-layout recording.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Model folder written by `clutter train`.
+    #[arg(long)]
+    model: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// EfficientNet-Lite0 weights.
+    #[arg(long)]
     weights: Option<PathBuf>,
+    /// Also write `OUT/recording.rrd`: each frame's perception for the
+    /// rerun viewer (a build with `--features rerun`).
+    #[arg(long)]
     rrd: bool,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
     json: bool,
-) -> anyhow::Result<()> {
-    let setup = clutter_pipeline::setup::Setup::named(setup)?;
+}
+
+fn run_cmd(a: RunArgs) -> anyhow::Result<()> {
+    let RunArgs { setup, scene, model, out, weights, rrd, json } = a;
+    let (scene, model, out) = (scene.as_path(), model.as_path(), out.as_path());
+    let setup = clutter_pipeline::setup::Setup::named(&setup)?;
     let rrd_path = out.join(clutter_pipeline::demo::RECORDING_FILE);
     let mut recording = if rrd {
         clutter_pipeline::recording::check_available(&rrd_path)?;
@@ -595,59 +562,9 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Train {
-            data,
-            out,
-            setup,
-            frames,
-            detector_epochs,
-            segmenter_epochs,
-            seed,
-            no_flips,
-            weights,
-            json,
-        } => train(TrainArgs {
-            data,
-            out,
-            setup,
-            frames,
-            detector_epochs,
-            segmenter_epochs,
-            seed,
-            no_flips,
-            weights,
-            json,
-        })?,
-        Command::Eval {
-            data,
-            folds,
-            informed,
-            no_flips,
-            setup,
-            detector_epochs,
-            segmenter_epochs,
-            seed,
-            groups,
-            work,
-            weights,
-            json,
-        } => eval(EvalArgs {
-            data,
-            folds,
-            informed,
-            no_flips,
-            setup,
-            detector_epochs,
-            segmenter_epochs,
-            seed,
-            groups,
-            work,
-            weights,
-            json,
-        })?,
-        Command::Pick { setup, scene, frame, object, model, weights, rrd, json } => {
-            pick(PickArgs { setup, scene, frame, object, model, weights, rrd, json })?
-        }
+        Command::Train(a) => train(a)?,
+        Command::Eval(a) => eval(a)?,
+        Command::Pick(a) => pick(a)?,
         Command::Split { data, folds, seed, groups, json } => split(&data, folds, seed, groups, json)?,
         Command::Annotate { data, port, host, classes } => {
             clutter_pipeline::annotate::serve(&clutter_pipeline::annotate::AnnotateOptions {
@@ -657,9 +574,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 classes,
             })?
         }
-        Command::Run { setup, scene, model, out, weights, rrd, json } => {
-            run_cmd(&setup, &scene, &model, &out, weights, rrd, json)?
-        }
+        Command::Run(a) => run_cmd(a)?,
         Command::Bench { epochs, synthetic_frames, weights, json } => {
             let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
             let work = std::env::temp_dir().join(format!("clutter-bench-{}", std::process::id()));
@@ -676,4 +591,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo { out, full, weights, rrd, json } => demo(out, full, weights, rrd, json)?,
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{CommandFactory as _, Parser as _};
+
+    use super::{Cli, Command};
+
+    #[test]
+    fn the_command_line_is_well_formed_and_fills_its_defaults() {
+        Cli::command().debug_assert();
+        let cli = Cli::try_parse_from(["clutter", "train", "--data", "d", "--out", "m", "--frames", "0-6"]).unwrap();
+        let Command::Train(a) = cli.command else { panic!("not train") };
+        assert_eq!((a.setup.as_str(), a.frames.as_deref(), a.seed, a.no_flips), ("picking", Some("0-6"), 1, false));
+        let cli = Cli::try_parse_from(["clutter", "run", "--scene", "s", "--model", "m", "--out", "o"]).unwrap();
+        let Command::Run(a) = cli.command else { panic!("not run") };
+        assert_eq!((a.setup.as_str(), a.rrd), ("disaster", false));
+        let e = Cli::try_parse_from(["clutter", "pick", "--scene", "s", "--frame", "x"]).err().unwrap();
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
+    }
 }
