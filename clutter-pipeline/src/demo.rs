@@ -265,7 +265,7 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
         m.trained_on == expected
             && m.detector_epochs == plan.detector_epochs
             && m.segmenter_epochs == plan.segmenter_epochs
-            && m.setup == setup
+            && m.setup.trains_like(&setup)
     });
     let trained_now = cached.is_none();
     let manifest = match cached {

@@ -89,7 +89,9 @@ pub struct DetectorSetup {
     /// (`densecap_net::InferenceParams::refine_passes`, 1–4; DenseCap's 1
     /// when absent). Test time only: a model trained under one count runs
     /// under another. The densecap-net README measured 2 passes at
-    /// +0.008 to +0.022 mAP for about +95 ms per 720 × 405 image.
+    /// +0.008 to +0.022 mAP for about +95 ms per 720 × 405 image with
+    /// long-trained models; the demo's short-trained model lost
+    /// localisation F1 with them (this crate's README).
     #[serde(default = "default_refine_passes")]
     pub refine_passes: usize,
     /// Training epochs of `clutter train`.
@@ -312,6 +314,20 @@ impl Setup {
         c.inference.refine_passes = self.detector.refine_passes;
         if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
+
+    /// Whether models trained under `self` are the models `other` would
+    /// train: equal but for the fields only test time reads (the head's
+    /// refinement passes, the combination rule, informed perception and
+    /// grasp planning), so changing those never calls for retraining.
+    pub fn trains_like(&self, other: &Setup) -> bool {
+        let training = |s: &Setup| {
+            let mut s = s.clone();
+            s.detector.refine_passes = default_refine_passes();
+            (s.combine, s.informed, s.grasp) = (seg_net::CombineRule::Released, false, false);
+            s
+        };
+        training(self) == training(other)
+    }
 }
 
 #[cfg(test)]
@@ -396,6 +412,19 @@ mod tests {
             let e = format!("{:#}", Setup::parse(&with(bad), "x.json").unwrap_err());
             assert!(e.contains("detector.inference.refine_passes") && e.contains("x.json"), "{e}");
         }
+    }
+
+    #[test]
+    fn test_time_fields_do_not_change_what_a_setup_trains() {
+        let picking = Setup::named("picking").unwrap();
+        let mut other = picking.clone();
+        (other.detector.refine_passes, other.informed, other.grasp) = (2, !picking.informed, !picking.grasp);
+        assert!(other.trains_like(&picking) && picking.trains_like(&other));
+        other.detector.box_branch += 1;
+        assert!(!other.trains_like(&picking));
+        let mut epochs = picking.clone();
+        epochs.detector.demo_epochs += 1;
+        assert!(!epochs.trains_like(&picking));
     }
 
     #[test]
