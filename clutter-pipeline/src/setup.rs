@@ -334,6 +334,16 @@ impl Setup {
 mod tests {
     use super::*;
 
+    /// The shipped picking setup with `fields` (JSON members) added to its detector.
+    fn with_detector(fields: &str) -> String {
+        PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {fields}"))
+    }
+
+    /// The shipped picking setup with its segmenter's preset set to `preset` and `fields` added.
+    fn with_segmenter(preset: &str, fields: &str) -> String {
+        PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"{preset}\", {fields}"))
+    }
+
     #[test]
     fn shipped_setups_parse() {
         let p = Setup::named("picking").unwrap();
@@ -370,14 +380,12 @@ mod tests {
     fn feature_stride_and_small_anchors_are_optional_and_checked() {
         let plain = Setup::named("picking").unwrap().detector_config();
         assert_eq!((plain.feature_stride, plain.anchors.len()), (16, 12));
-        let with = |extra: &str| {
-            PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {extra}"))
-        };
-        let fine =
-            Setup::parse(&with("\"feature_stride\": 8, \"small_anchors\": true"), "x.json").unwrap().detector_config();
+        let fine = Setup::parse(&with_detector("\"feature_stride\": 8, \"small_anchors\": true"), "x.json")
+            .unwrap()
+            .detector_config();
         assert_eq!((fine.feature_stride, fine.anchors.len()), (8, 15));
         assert_eq!(fine.anchors[2], (32.0, 32.0));
-        let e = format!("{:#}", Setup::parse(&with("\"feature_stride\": 4"), "x.json").unwrap_err());
+        let e = format!("{:#}", Setup::parse(&with_detector("\"feature_stride\": 4"), "x.json").unwrap_err());
         assert!(e.contains("detector.feature_stride") && e.contains("x.json"), "{e}");
     }
 
@@ -388,14 +396,11 @@ mod tests {
             (plain.detector_config().box_branch, plain.detector.box_loss_scale),
             (densecap_net::config::DEFAULT_BOX_BRANCH, 1.0)
         );
-        let with = |extra: &str| {
-            PICKING_JSON.replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, {extra}"))
-        };
-        let s = Setup::parse(&with("\"box_branch\": 0, \"box_loss_scale\": 10"), "x.json").unwrap();
+        let s = Setup::parse(&with_detector("\"box_branch\": 0, \"box_loss_scale\": 10"), "x.json").unwrap();
         assert_eq!((s.detector_config().box_branch, s.detector.box_loss_scale), (0, 10.0));
-        let e = format!("{:#}", Setup::parse(&with("\"box_branch\": 5000"), "x.json").unwrap_err());
+        let e = format!("{:#}", Setup::parse(&with_detector("\"box_branch\": 5000"), "x.json").unwrap_err());
         assert!(e.contains("detector.box_branch") && e.contains("x.json"), "{e}");
-        let e = format!("{:#}", Setup::parse(&with("\"box_loss_scale\": -1"), "x.json").unwrap_err());
+        let e = format!("{:#}", Setup::parse(&with_detector("\"box_loss_scale\": -1"), "x.json").unwrap_err());
         assert!(e.contains("detector.box_loss_scale") && e.contains("x.json"), "{e}");
     }
 
@@ -403,10 +408,7 @@ mod tests {
     fn refinement_passes_are_optional_and_checked() {
         let plain = Setup::named("picking").unwrap();
         assert_eq!((plain.detector.refine_passes, plain.detector_config().inference.refine_passes), (1, 1));
-        let with = |n: &str| {
-            PICKING_JSON
-                .replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, \"refine_passes\": {n}"))
-        };
+        let with = |n: &str| with_detector(&format!("\"refine_passes\": {n}"));
         assert_eq!(Setup::parse(&with("2"), "x.json").unwrap().detector_config().inference.refine_passes, 2);
         for bad in ["0", "5"] {
             let e = format!("{:#}", Setup::parse(&with(bad), "x.json").unwrap_err());
@@ -430,18 +432,13 @@ mod tests {
     #[test]
     fn fine_tuned_blocks_are_optional_and_checked() {
         assert_eq!(Setup::named("picking").unwrap().detector_config().tuned_blocks, 0);
-        let with = |n: &str| {
-            PICKING_JSON
-                .replace("\"longest_side_px\": 720", &format!("\"longest_side_px\": 720, \"tuned_blocks\": {n}"))
-        };
+        let with = |n: &str| with_detector(&format!("\"tuned_blocks\": {n}"));
         assert_eq!(Setup::parse(&with("3"), "x.json").unwrap().detector_config().tuned_blocks, 3);
         let e = format!("{:#}", Setup::parse(&with("9"), "x.json").unwrap_err());
         assert!(e.contains("detector.tuned_blocks") && e.contains("x.json"), "{e}");
         // The segmenter's, likewise.
         assert_eq!(Setup::named("picking").unwrap().seg_config().tuned_blocks, 0);
-        let seg = |preset: &str, n: &str| {
-            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"{preset}\", \"tuned_blocks\": {n}"))
-        };
+        let seg = |preset: &str, n: &str| with_segmenter(preset, &format!("\"tuned_blocks\": {n}"));
         assert_eq!(Setup::parse(&seg("fast", "3"), "x.json").unwrap().seg_config().tuned_blocks, 3);
         for bad in [seg("fast", "7"), seg("faithful", "1")] {
             let e = format!("{:#}", Setup::parse(&bad, "x.json").unwrap_err());
@@ -453,9 +450,7 @@ mod tests {
     fn the_segmenters_input_size_is_optional_and_checked() {
         assert_eq!(Setup::named("picking").unwrap().seg_config().max_side_px, 720);
         assert_eq!(Setup::named("disaster").unwrap().seg_config().max_side_px, 1080);
-        let with = |px: &str| {
-            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"fast\", \"max_side_px\": {px}"))
-        };
+        let with = |px: &str| with_segmenter("fast", &format!("\"max_side_px\": {px}"));
         assert_eq!(Setup::parse(&with("1080"), "x.json").unwrap().seg_config().max_side_px, 1080);
         let e = format!("{:#}", Setup::parse(&with("8"), "x.json").unwrap_err());
         assert!(e.contains("segmenter.max_side_px") && e.contains("x.json"), "{e}");
@@ -465,9 +460,7 @@ mod tests {
     fn the_segmenters_context_is_optional_and_checked() {
         let preset = seg_net::SegNetConfig::fast(vec![]).context;
         assert_eq!(Setup::named("picking").unwrap().seg_config().context, preset);
-        let with = |preset: &str, n: &str| {
-            PICKING_JSON.replace("\"preset\": \"fast\"", &format!("\"preset\": \"{preset}\", \"context\": {n}"))
-        };
+        let with = |preset: &str, n: &str| with_segmenter(preset, &format!("\"context\": {n}"));
         assert_eq!(Setup::parse(&with("fast", "32"), "x.json").unwrap().seg_config().context, 32);
         assert_eq!(Setup::parse(&with("fast", "0"), "x.json").unwrap().seg_config().context, 0);
         for (p, n) in [("fast", "100000"), ("faithful", "16")] {
