@@ -26,7 +26,7 @@ use serde::Serialize;
 
 use crate::dataset::DataSet;
 use crate::eval::{Figures, Scorer};
-use crate::models::{Models, TrainOptions, TrainStage, load_frames, train_models};
+use crate::models::{ModelManifest, Models, TrainOptions, TrainStage, load_frames, train_models};
 use crate::pick::{PickTrace, PickView, pick, pick_view};
 use crate::recording::{RecordedView, Recording, SensorImage};
 use crate::report::{
@@ -252,28 +252,10 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
         classes: Some(setup.classes.clone()),
     };
     train_set.frames.extend(real.frames[REAL_TRAIN_FRAMES].iter().cloned());
-    let train_idx: Vec<usize> = (0..train_set.frames.len()).collect();
 
     let t = Instant::now();
     let model_dir = out.join("models").join(if opts.full { "full" } else { "quick" });
-    let mut topts = TrainOptions::for_setup(&setup);
-    (topts.detector_epochs, topts.segmenter_epochs, topts.flips) =
-        (plan.detector_epochs, plan.segmenter_epochs, plan.flips);
-    topts.weights = opts.weights.clone();
-    let expected: Vec<String> = train_set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
-    let cached = Models::read_manifest(&model_dir).ok().filter(|m| {
-        m.trained_on == expected
-            && m.detector_epochs == plan.detector_epochs
-            && m.segmenter_epochs == plan.segmenter_epochs
-            && m.setup.trains_like(&setup)
-    });
-    let trained_now = cached.is_none();
-    let manifest = match cached {
-        Some(m) => m,
-        None => train_models(&setup, &train_set, &train_idx, &topts, &model_dir, |s: TrainStage, d, n| {
-            progress(s.label(), d, n)
-        })?,
-    };
+    let (manifest, trained_now) = cached_or_trained(&setup, &plan, opts, &train_set, &model_dir, progress)?;
     step("training", t);
     let t = Instant::now();
     let models = Models::load(&model_dir, Some(&setup), &opts.weights)?;
@@ -289,28 +271,12 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
     step("scoring", t);
 
     let t = Instant::now();
-    let mut picks = Vec::new();
-    let mut galleries = Vec::new();
-    for k in 0..plan.synthetic_picks {
-        progress("synthetic picks", k, plan.synthetic_picks);
-        let scenes = (plan.synthetic_frames / plan.views_per_scene) as u64;
-        let scene_seed = plan.scene_seed + k as u64 % scenes;
-        let (row, gallery) = synthetic_pick(&models, &img, scene_seed, 5000 + k as u64, k == 0, rrd.as_mut())?;
-        picks.push(row);
-        galleries.extend(gallery);
-    }
+    let (mut picks, mut galleries) = synthetic_picks(&models, &plan, &img, rrd.as_mut(), progress)?;
     step("synthetic picks", t);
     let t = Instant::now();
-    let scene = ApcScene::open(&real_dir)?;
-    for (k, &i) in real_test.iter().enumerate() {
-        progress("real picks", k, real_test.len());
-        let frame: usize = real.frames[i].name.trim_start_matches("frame-").parse()?;
-        for (j, object) in scene.info().objects.clone().iter().enumerate() {
-            let (row, gallery) = real_pick(&models, &scene, &img, frame, object, k == 0 && j == 0, rrd.as_mut())?;
-            picks.push(row);
-            galleries.extend(gallery);
-        }
-    }
+    let (real_picks, real_galleries) = real_picks(&models, &real_dir, &real, &real_test, &img, rrd.as_mut(), progress)?;
+    picks.extend(real_picks);
+    galleries.extend(real_galleries);
     step("real picks", t);
     let recording = match rrd {
         Some(r) => {
@@ -355,6 +321,84 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
 }
 
 type Gallery = Option<(String, Vec<(String, String)>)>;
+
+/// The model cached in `model_dir` when it was trained on `train_set` with
+/// this plan and a setup that trains like `setup`, else a freshly trained
+/// one; `true` when it trained now.
+fn cached_or_trained(
+    setup: &Setup,
+    plan: &DemoPlan,
+    opts: &DemoOptions,
+    train_set: &DataSet,
+    model_dir: &Path,
+    progress: &mut DemoProgress<'_>,
+) -> anyhow::Result<(ModelManifest, bool)> {
+    let expected: Vec<String> = train_set.frames.iter().map(|f| format!("{}/{}", f.dir.display(), f.name)).collect();
+    let cached = Models::read_manifest(model_dir).ok().filter(|m| {
+        m.trained_on == expected
+            && m.detector_epochs == plan.detector_epochs
+            && m.segmenter_epochs == plan.segmenter_epochs
+            && m.setup.trains_like(setup)
+    });
+    if let Some(manifest) = cached {
+        return Ok((manifest, false));
+    }
+    let mut topts = TrainOptions::for_setup(setup);
+    (topts.detector_epochs, topts.segmenter_epochs, topts.flips) =
+        (plan.detector_epochs, plan.segmenter_epochs, plan.flips);
+    topts.weights = opts.weights.clone();
+    let train_idx: Vec<usize> = (0..train_set.frames.len()).collect();
+    let manifest =
+        train_models(setup, train_set, &train_idx, &topts, model_dir, |s: TrainStage, d, n| progress(s.label(), d, n))?;
+    Ok((manifest, true))
+}
+
+/// Picks rows and their galleries.
+type Picks = (Vec<PickRow>, Vec<(String, Vec<(String, String)>)>);
+
+/// The plan's synthetic picks: fresh viewpoints of the data set's scenes.
+fn synthetic_picks(
+    models: &Models,
+    plan: &DemoPlan,
+    img: &Path,
+    mut rrd: Option<&mut Recording>,
+    progress: &mut DemoProgress<'_>,
+) -> anyhow::Result<Picks> {
+    let (mut picks, mut galleries) = (Vec::new(), Vec::new());
+    let scenes = (plan.synthetic_frames / plan.views_per_scene) as u64;
+    for k in 0..plan.synthetic_picks {
+        progress("synthetic picks", k, plan.synthetic_picks);
+        let scene_seed = plan.scene_seed + k as u64 % scenes;
+        let (row, gallery) = synthetic_pick(models, img, scene_seed, 5000 + k as u64, k == 0, rrd.as_deref_mut())?;
+        picks.push(row);
+        galleries.extend(gallery);
+    }
+    Ok((picks, galleries))
+}
+
+/// Every object of the real bin picked in each held-out frame.
+fn real_picks(
+    models: &Models,
+    real_dir: &Path,
+    real: &DataSet,
+    real_test: &[usize],
+    img: &Path,
+    mut rrd: Option<&mut Recording>,
+    progress: &mut DemoProgress<'_>,
+) -> anyhow::Result<Picks> {
+    let (mut picks, mut galleries) = (Vec::new(), Vec::new());
+    let scene = ApcScene::open(real_dir)?;
+    for (k, &i) in real_test.iter().enumerate() {
+        progress("real picks", k, real_test.len());
+        let frame: usize = real.frames[i].name.trim_start_matches("frame-").parse()?;
+        for (j, object) in scene.info().objects.iter().enumerate() {
+            let (row, gallery) = real_pick(models, &scene, img, frame, object, k == 0 && j == 0, rrd.as_deref_mut())?;
+            picks.push(row);
+            galleries.extend(gallery);
+        }
+    }
+    Ok((picks, galleries))
+}
 
 /// Pictures of every stage of one pick.
 fn stage_gallery(
