@@ -259,15 +259,9 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
     step("training", t);
     let t = Instant::now();
     let models = Models::load(&model_dir, Some(&setup), &opts.weights)?;
-    let mut synthetic = Scorer::default();
-    let test_idx = synth_test;
-    for (k, chunk) in test_idx.chunks(4).enumerate() {
-        progress("scoring synthetic frames", k * 4, test_idx.len());
-        synthetic.add(&models, &load_frames(&setup, &synth, chunk, (k * 4) as u64, |_, _| {})?)?;
-    }
     let real_test: Vec<usize> = (REAL_TRAIN_FRAMES.end..real.frames.len()).collect();
-    let mut real_scores = Scorer::default();
-    real_scores.add(&models, &load_frames(&setup, &real, &real_test, 0, |_, _| {})?)?;
+    let synthetic = held_out_figures(&models, &setup, &synth, &synth_test, progress)?;
+    let real_figures = held_out_figures(&models, &setup, &real, &real_test, progress)?;
     step("scoring", t);
 
     let t = Instant::now();
@@ -297,8 +291,8 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
             + manifest.times_s.segmenter_features
             + manifest.times_s.segmenter_train
             + manifest.times_s.load,
-        synthetic: synthetic.figures(&setup.classes),
-        real: real_scores.figures(&setup.classes),
+        synthetic,
+        real: real_figures,
         picks: picks
             .into_iter()
             .map(|mut p| {
@@ -321,6 +315,23 @@ pub fn run_demo(opts: &DemoOptions, progress: &mut DemoProgress<'_>) -> anyhow::
 }
 
 type Gallery = Option<(String, Vec<(String, String)>)>;
+
+/// The paper's figures of `models` on the frames `test` of `data`, scored
+/// four at a time.
+fn held_out_figures(
+    models: &Models,
+    setup: &Setup,
+    data: &DataSet,
+    test: &[usize],
+    progress: &mut DemoProgress<'_>,
+) -> anyhow::Result<Figures> {
+    let mut scorer = Scorer::default();
+    for (k, chunk) in test.chunks(4).enumerate() {
+        progress("scoring held-out frames", k * 4, test.len());
+        scorer.add(models, &load_frames(setup, data, chunk, (k * 4) as u64, |_, _| {})?)?;
+    }
+    Ok(scorer.figures(&setup.classes))
+}
 
 /// The model cached in `model_dir` when it was trained on `train_set` with
 /// this plan and a setup that trains like `setup`, else a freshly trained
