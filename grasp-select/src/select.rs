@@ -254,14 +254,8 @@ impl Ctx<'_> {
     }
 }
 
-/// Checks the input and builds the selection context: the eroded mask, the
-/// target's and the other objects' points, the container's walls, the
-/// heuristic order and the object height.
-fn prepare<'a>(
-    input: &'a GraspInput<'a>,
-    object: &ObjectSettings,
-    params: &'a GraspParams,
-) -> Result<(Ctx<'a>, Vec<Heuristic>, f64)> {
+/// Sizes agree, the mask and poses are finite and the parameters valid.
+fn check_input(input: &GraspInput<'_>, params: &GraspParams) -> Result<()> {
     let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
     if input.mask.len() != w * h {
         return Err(GraspError::SizeMismatch(format!("mask has {} values, depth is {w}x{h}", input.mask.len())));
@@ -275,18 +269,37 @@ fn prepare<'a>(
     if !isometry_is_finite(&input.world_from_camera) || !isometry_is_finite(&input.container.world_from_container) {
         return Err(GraspError::NonFinite("pose".into()));
     }
-    params.validate()?;
-    let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
-    // The mask's bounding box: target and surface points lie inside it.
-    let (mut bx0, mut by0, mut bx1, mut by1) = (w, h, 0, 0);
-    for (y, row) in raw.chunks_exact(w).enumerate() {
+    params.validate()
+}
+
+/// The inclusive bounding box `(x0, y0, x1, y1)` of the set pixels of a
+/// row-major mask `w` wide, `None` when none is set.
+fn mask_bounds(mask: &[bool], w: usize) -> Option<(usize, usize, usize, usize)> {
+    if w == 0 {
+        return None;
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (y, row) in mask.chunks_exact(w).enumerate() {
         if let (Some(a), Some(b)) = (row.iter().position(|&v| v), row.iter().rposition(|&v| v)) {
-            (bx0, bx1, by0, by1) = (bx0.min(a), bx1.max(b), by0.min(y), by1.max(y));
+            (x0, x1, y0, y1) = (x0.min(a), x1.max(b), y0.min(y), y1.max(y));
         }
     }
-    if bx0 > bx1 {
-        return Err(GraspError::EmptyMask);
-    }
+    (x0 <= x1).then_some((x0, y0, x1, y1))
+}
+
+/// Checks the input and builds the selection context: the eroded mask, the
+/// target's and the other objects' points, the container's walls, the
+/// heuristic order and the object height.
+fn prepare<'a>(
+    input: &'a GraspInput<'a>,
+    object: &ObjectSettings,
+    params: &'a GraspParams,
+) -> Result<(Ctx<'a>, Vec<Heuristic>, f64)> {
+    let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
+    check_input(input, params)?;
+    let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
+    // Target and surface points lie inside the mask's bounding box.
+    let (bx0, by0, bx1, by1) = mask_bounds(&raw, w).ok_or(GraspError::EmptyMask)?;
     let mut mask = erode(&raw, w, h, (bx0, by0, bx1, by1), object.erode_px);
     if !mask.iter().any(|&b| b) {
         mask = raw.clone();
@@ -508,4 +521,23 @@ pub fn evaluate_grasps(
             Ok(c)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mask_bounds;
+
+    #[test]
+    fn mask_bounds_are_the_inclusive_box_of_the_set_pixels() {
+        // 5 x 4 mask with pixels set at (1, 1), (3, 1) and (2, 2).
+        let mut mask = vec![false; 20];
+        for (x, y) in [(1, 1), (3, 1), (2, 2)] {
+            mask[y * 5 + x] = true;
+        }
+        assert_eq!(mask_bounds(&mask, 5), Some((1, 1, 3, 2)));
+        mask[19] = true; // (4, 3), the last pixel
+        assert_eq!(mask_bounds(&mask, 5), Some((1, 1, 4, 3)));
+        assert_eq!(mask_bounds(&[false; 20], 5), None);
+        assert_eq!(mask_bounds(&[], 0), None);
+    }
 }
