@@ -238,8 +238,35 @@ pub fn object_class(setup: &Setup, object: &str) -> anyhow::Result<usize> {
         bail!("setup {:?} plans no grasps (grasp = false)", setup.name);
     }
     setup.classes.iter().position(|c| c == object).with_context(|| {
-        format!("unknown object {object:?}: the model's setup {:?} lists {} classes", setup.name, setup.classes.len())
+        let hint = match closest_names(object, &setup.classes).as_slice() {
+            [] => String::new(),
+            names => {
+                format!(" (did you mean {}?)", names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" or "))
+            }
+        };
+        format!(
+            "unknown object {object:?}{hint}: the model's setup {:?} lists {} classes",
+            setup.name,
+            setup.classes.len()
+        )
     })
+}
+
+/// Similarity (normalised Levenshtein, 1 = equal) from which a class name
+/// is offered for a mistyped one.
+const SUGGEST_SIMILARITY: f64 = 0.6;
+
+/// Up to three of `names` at least [`SUGGEST_SIMILARITY`] like `name`
+/// (case ignored), the most similar first.
+fn closest_names<'a>(name: &str, names: &'a [String]) -> Vec<&'a str> {
+    let name = name.to_lowercase();
+    let mut scored: Vec<(f64, &str)> = names
+        .iter()
+        .map(|n| (strsim::normalized_levenshtein(&name, &n.to_lowercase()), n.as_str()))
+        .filter(|&(s, _)| s >= SUGGEST_SIMILARITY)
+        .collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    scored.into_iter().take(3).map(|(_, n)| n).collect()
 }
 
 /// Picks `object` in `view` with the container `cell`: depth fill and
@@ -418,6 +445,24 @@ mod tests {
                 .find(|&x| x >= from - 1e-9)
                 .ok_or_else(|| anyhow::anyhow!("none of {} reached", cs.len()))
         }
+    }
+
+    #[test]
+    fn a_mistyped_object_name_is_refused_with_the_closest_classes() {
+        let setup = Setup::named("picking").unwrap();
+        assert_eq!(
+            object_class(&setup, "kleenex_tissue_box").ok(),
+            setup.classes.iter().position(|c| c == "kleenex_tissue_box")
+        );
+        // One letter dropped, and capitals: the intended class first.
+        let e = object_class(&setup, "Kleenex_tisue_box").unwrap_err().to_string();
+        assert!(e.starts_with("unknown object \"Kleenex_tisue_box\" (did you mean \"kleenex_tissue_box\""), "{e}");
+        assert!(e.ends_with("the model's setup \"picking\" lists 39 classes"), "{e}");
+        // Nothing like any class: no suggestion.
+        let e = object_class(&setup, "rubber_duck").unwrap_err().to_string();
+        assert_eq!(e, "unknown object \"rubber_duck\": the model's setup \"picking\" lists 39 classes");
+        let names = ["abc".to_owned(), "abd".to_owned(), "xyz".to_owned()];
+        assert_eq!(closest_names("abc", &names), ["abc", "abd"]);
     }
 
     #[test]
