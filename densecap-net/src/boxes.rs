@@ -185,6 +185,33 @@ pub fn boxes_of_labels(labels: &[u32], width: u32) -> Vec<(u32, BoxXyxy)> {
     ext.into_iter().map(|(l, e)| (l, BoxXyxy::from_pixel_range(e[0], e[1], e[2], e[3]))).collect()
 }
 
+/// Box voting: the `scores`-weighted mean of the `boxes` overlapping
+/// `boxes[kept]` at IoU ≥ `iou` (`boxes[kept]` itself included). Boxes with
+/// a NaN or non-positive score do not vote; `boxes[kept]` is returned
+/// unchanged when no box votes.
+///
+/// # Panics
+/// When `kept` is out of range or `scores` is shorter than `boxes`.
+pub fn vote_box(boxes: &[BoxXyxy], scores: &[f32], kept: usize, iou: f32) -> BoxXyxy {
+    let target = boxes[kept];
+    let (mut sum, mut weight) = ([0.0f64; 4], 0.0f64);
+    for (b, &s) in boxes.iter().zip(scores) {
+        if s > 0.0 && b.iou(&target) >= iou {
+            let s = f64::from(s);
+            for (acc, v) in sum.iter_mut().zip([b.x0, b.y0, b.x1, b.y1]) {
+                *acc += s * f64::from(v);
+            }
+            weight += s;
+        }
+    }
+    if weight > 0.0 {
+        let m = sum.map(|v| (v / weight) as f32);
+        BoxXyxy::new(m[0], m[1], m[2], m[3])
+    } else {
+        target
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +225,26 @@ mod tests {
         assert_eq!(a.iou(&BoxXyxy::new(20.0, 20.0, 30.0, 30.0)), 0.0);
         // Contained box: 4 / 100.
         assert!((a.iou(&BoxXyxy::new(1.0, 1.0, 3.0, 3.0)) - 0.04).abs() < 1e-6);
+    }
+
+    #[test]
+    fn voting_averages_the_overlapping_boxes_by_score() {
+        let boxes = [
+            BoxXyxy::new(0.0, 0.0, 10.0, 10.0),   // kept, score 0.6
+            BoxXyxy::new(2.0, 0.0, 12.0, 10.0),   // IoU 80 / 120: votes with 0.2
+            BoxXyxy::new(5.0, 0.0, 15.0, 10.0),   // IoU 1 / 3: below 0.5
+            BoxXyxy::new(20.0, 20.0, 30.0, 30.0), // disjoint, however high its score
+            BoxXyxy::new(0.0, 0.0, 10.0, 10.0),   // NaN score: no vote
+        ];
+        let scores = [0.6, 0.2, 0.9, 0.95, f32::NAN];
+        let v = vote_box(&boxes, &scores, 0, 0.5);
+        // x0 = (0.6·0 + 0.2·2) / 0.8, x1 = (0.6·10 + 0.2·12) / 0.8.
+        for (got, want) in v.to_array().iter().zip([0.5, 0.0, 10.5, 10.0]) {
+            assert!((got - want).abs() < 1e-6, "{v:?}");
+        }
+        // A lone box, and a box nobody can vote for, stay as they are.
+        assert_eq!(vote_box(&boxes[3..4], &[0.9], 0, 0.5), boxes[3]);
+        assert_eq!(vote_box(&boxes[..1], &[0.0], 0, 0.5), boxes[0]);
     }
 
     #[test]

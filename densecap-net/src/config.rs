@@ -82,7 +82,17 @@ pub struct InferenceParams {
     /// localisation; classes stay those of the first pass). 1–4.
     #[serde(default = "one_refine_pass")]
     pub refine_passes: usize,
+    /// Box voting (Gidaris and Komodakis, ICCV 2015): each box kept by the
+    /// final NMS is replaced by the score-weighted mean of its class's
+    /// candidate boxes that overlap it at IoU ≥ [`BOX_VOTE_IOU`] (itself
+    /// included); scores and classes unchanged. Off (DenseCap) when absent.
+    #[serde(default)]
+    pub box_voting: bool,
 }
+
+/// The overlap from which a candidate box votes for a kept one
+/// ([`InferenceParams::box_voting`]).
+pub const BOX_VOTE_IOU: f32 = 0.5;
 
 fn one_refine_pass() -> usize {
     1
@@ -139,6 +149,7 @@ impl Default for InferenceParams {
             max_detections: 100,
             min_score: 1e-3,
             refine_passes: 1,
+            box_voting: false,
         }
     }
 }
@@ -432,5 +443,16 @@ mod tests {
         let mut json: serde_json::Value = serde_json::to_value(DenseCapConfig::fast(vec!["a".into()])).unwrap();
         json.as_object_mut().unwrap().remove("box_branch");
         assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().box_branch, 0);
+    }
+
+    #[test]
+    fn box_voting_is_off_by_default_and_in_older_models() {
+        let c = DenseCapConfig::fast(vec!["a".into()]);
+        assert!(!c.inference.box_voting && !DenseCapConfig::paper(vec!["a".into()]).inference.box_voting);
+        let mut json: serde_json::Value = serde_json::to_value(&c).unwrap();
+        json["inference"]["box_voting"] = true.into();
+        assert!(serde_json::from_value::<DenseCapConfig>(json.clone()).unwrap().inference.box_voting);
+        json["inference"].as_object_mut().unwrap().remove("box_voting");
+        assert!(!serde_json::from_value::<DenseCapConfig>(json).unwrap().inference.box_voting);
     }
 }

@@ -12,8 +12,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use cnn_backbones::MbConvBlock;
 
 use crate::anchors::AnchorGrid;
-use crate::boxes::{BoxXyxy, nms};
-use crate::config::{DenseCapConfig, InferenceParams, STRIDE16_BLOCKS};
+use crate::boxes::{BoxXyxy, nms, vote_box};
+use crate::config::{BOX_VOTE_IOU, DenseCapConfig, InferenceParams, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 use crate::features::{FeatureExtractor, Features};
 use crate::metrics::Detection;
@@ -331,7 +331,11 @@ impl DenseCap {
             }
             for k in nms(&cand_boxes, &cand_scores, self.config.inference.final_nms_iou, usize::MAX) {
                 let i = cand_rows[k];
-                let mut b = cand_boxes[k];
+                let mut b = if self.config.inference.box_voting {
+                    vote_box(&cand_boxes, &cand_scores, k, BOX_VOTE_IOU)
+                } else {
+                    cand_boxes[k]
+                };
                 if features.flipped {
                     b = b.flipped_x(iw);
                 }
@@ -530,6 +534,40 @@ mod tests {
         let c = DenseCap::new_seeded(config(), INIT_SEED + 1, &device).unwrap();
         assert_eq!(weights(&a), weights(&b));
         assert_ne!(weights(&a), weights(&c));
+    }
+
+    #[test]
+    fn box_voting_moves_each_kept_box_to_its_class_candidates_mean() {
+        let device = Device::default();
+        let mut config = DenseCapConfig::fast(vec!["a".into(), "b".into()]);
+        config.longest_side_px = 160;
+        let mut model = DenseCap::new(config.clone(), &device).unwrap();
+        let features = Features {
+            tensor: Tensor::zeros([1, config.frozen_channels(), 8, 10], &device),
+            fine: None,
+            input_size: (160, 128),
+            image_size: (160, 128),
+            flipped: false,
+        };
+        // Two class-"a" candidates (IoU 80 / 120, so NMS keeps the first) and
+        // a class-"b" one on the second box; rows: background, a, b.
+        let boxes = vec![
+            BoxXyxy::new(20.0, 20.0, 60.0, 60.0),
+            BoxXyxy::new(28.0, 20.0, 68.0, 60.0),
+            BoxXyxy::new(28.0, 20.0, 68.0, 60.0),
+        ];
+        let probs = vec![0.4, 0.6, 0.0, 0.8, 0.2, 0.0, 0.1, 0.0, 0.9];
+        let regions = Regions { boxes, probs, deltas: vec![0.0; 12], features: Vec::new(), classes: 2 };
+        let close = |b: BoxXyxy, want: [f32; 4]| b.to_array().iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-4);
+        let plain = model.finish(&features, &regions, &regions.probs, 0);
+        assert_eq!(plain.iter().map(|d| (d.class, d.score)).collect::<Vec<_>>(), [(1, 0.9), (0, 0.6)]);
+        assert!(close(plain[1].bbox, regions.boxes[0].to_array()), "{:?}", plain[1].bbox);
+        model.set_inference(InferenceParams { box_voting: true, ..model.config.inference }).unwrap();
+        let voted = model.finish(&features, &regions, &regions.probs, 0);
+        assert_eq!(voted.iter().map(|d| (d.class, d.score)).collect::<Vec<_>>(), [(1, 0.9), (0, 0.6)]);
+        // Class a: x0 = (0.6·20 + 0.2·28) / 0.8 = 22, x1 = 62; class b alone keeps its box.
+        assert!(close(voted[1].bbox, [22.0, 20.0, 62.0, 60.0]), "{:?}", voted[1].bbox);
+        assert!(close(voted[0].bbox, regions.boxes[2].to_array()), "{:?}", voted[0].bbox);
     }
 
     #[test]

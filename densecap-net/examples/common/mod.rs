@@ -65,6 +65,9 @@ pub struct Options {
     /// Box refinements by the recognition head at test time, 1–4 (`InferenceParams::refine_passes`; also for `--load-model`).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub refine_passes: usize,
+    /// Box voting at test time (`InferenceParams::box_voting`; also for `--load-model`).
+    #[arg(long)]
+    pub box_voting: bool,
     /// One anchor octave below DenseCap's (15 anchors).
     #[arg(long)]
     pub small_anchors: bool,
@@ -128,6 +131,7 @@ impl Options {
         c.feature_stride = self.feature_stride;
         c.box_branch = self.box_branch;
         c.inference.refine_passes = self.refine_passes;
+        c.inference.box_voting = self.box_voting;
         if self.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -228,6 +232,7 @@ pub fn run(
             let mut model = DenseCap::load(dir, Some(&config), &device)?;
             model.set_inference(densecap_net::config::InferenceParams {
                 refine_passes: config.inference.refine_passes,
+                box_voting: config.inference.box_voting,
                 ..model.config.inference
             })?;
             (model, None)
