@@ -522,6 +522,7 @@ impl Models {
             // Test-time only, so the caller's setup decides, not the training one.
             let inference = densecap_net::InferenceParams {
                 refine_passes: s.detector.refine_passes,
+                box_voting: s.detector.box_voting,
                 ..models.detector.config.inference
             };
             models.detector.set_inference(inference)?;

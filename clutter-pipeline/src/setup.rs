@@ -94,6 +94,13 @@ pub struct DetectorSetup {
     /// localisation F1 with them (this crate's README).
     #[serde(default = "default_refine_passes")]
     pub refine_passes: usize,
+    /// Box voting after the detector's final NMS
+    /// (`densecap_net::InferenceParams::box_voting`; off, DenseCap's, when
+    /// absent). Test time only, like `refine_passes`. The densecap-net
+    /// README measured +0.011 to +0.016 mAP with its best model, AP75
+    /// slightly down.
+    #[serde(default)]
+    pub box_voting: bool,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
@@ -312,17 +319,19 @@ impl Setup {
         c.feature_stride = self.detector.feature_stride;
         c.box_branch = self.detector.box_branch;
         c.inference.refine_passes = self.detector.refine_passes;
+        c.inference.box_voting = self.detector.box_voting;
         if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
 
     /// Whether models trained under `self` are the models `other` would
     /// train: equal but for the fields only test time reads (the head's
-    /// refinement passes, the combination rule, informed perception and
-    /// grasp planning), so changing those never calls for retraining.
+    /// refinement passes, box voting, the combination rule, informed
+    /// perception and grasp planning), so changing those never calls for
+    /// retraining.
     pub fn trains_like(&self, other: &Setup) -> bool {
         let training = |s: &Setup| {
             let mut s = s.clone();
-            s.detector.refine_passes = default_refine_passes();
+            (s.detector.refine_passes, s.detector.box_voting) = (default_refine_passes(), false);
             (s.combine, s.informed, s.grasp) = (seg_net::CombineRule::Released, false, false);
             s
         };
@@ -414,6 +423,12 @@ mod tests {
             let e = format!("{:#}", Setup::parse(&with(bad), "x.json").unwrap_err());
             assert!(e.contains("detector.inference.refine_passes") && e.contains("x.json"), "{e}");
         }
+        // Box voting likewise: off when absent, on when asked for.
+        assert!(!plain.detector.box_voting && !plain.detector_config().inference.box_voting);
+        let voting = Setup::parse(&with_detector("\"box_voting\": true"), "x.json").unwrap();
+        assert!(voting.detector_config().inference.box_voting);
+        let e = format!("{:#}", Setup::parse(&with_detector("\"box_voting\": 1"), "x.json").unwrap_err());
+        assert!(e.contains("expected a boolean") && e.contains("x.json"), "{e}");
     }
 
     #[test]
@@ -421,6 +436,7 @@ mod tests {
         let picking = Setup::named("picking").unwrap();
         let mut other = picking.clone();
         (other.detector.refine_passes, other.informed, other.grasp) = (2, !picking.informed, !picking.grasp);
+        other.detector.box_voting = !picking.detector.box_voting;
         assert!(other.trains_like(&picking) && picking.trains_like(&other));
         other.detector.box_branch += 1;
         assert!(!other.trains_like(&picking));

@@ -84,6 +84,10 @@ fn nets_trained_on_part_of_shared_features_equal_nets_trained_on_those_frames_al
     let passes =
         |s: Option<&Setup>| Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference.refine_passes;
     assert_eq!((passes(None), passes(Some(&setup)), passes(Some(&two_passes))), (1, 1, 2));
+    two_passes.detector.box_voting = true;
+    let voting =
+        |s: Option<&Setup>| Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference.box_voting;
+    assert_eq!((voting(None), voting(Some(&setup)), voting(Some(&two_passes))), (false, false, true));
     let e = features.train(&setup, &set, &[0, 4], &opts, &shared, |_, _, _| {}).unwrap_err();
     assert!(format!("{e:#}").contains("frame 4 of 4 loaded"), "{e:#}");
     std::fs::remove_dir_all(&tmp).ok();
