@@ -97,8 +97,8 @@ pub struct DetectorSetup {
     /// Box voting after the detector's final NMS
     /// (`densecap_net::InferenceParams::box_voting`; off, DenseCap's, when
     /// absent). Test time only, like `refine_passes`. The densecap-net
-    /// README measured +0.011 to +0.016 mAP with its best model, AP75
-    /// slightly down.
+    /// README measured +0.006 to +0.016 mAP with its best model (two
+    /// seeds), AP75 slightly down.
     #[serde(default)]
     pub box_voting: bool,
     /// Training epochs of `clutter train`.
