@@ -187,11 +187,12 @@ pub fn boxes_of_labels(labels: &[u32], width: u32) -> Vec<(u32, BoxXyxy)> {
 
 /// Box voting: the `scores`-weighted mean of the `boxes` overlapping
 /// `boxes[kept]` at IoU ≥ `iou` (`boxes[kept]` itself included). Boxes with
-/// a NaN or non-positive score do not vote; `boxes[kept]` is returned
-/// unchanged when no box votes.
+/// a NaN or non-positive score, or without one (`scores` shorter than
+/// `boxes`), do not vote; `boxes[kept]` is returned unchanged when no box
+/// votes.
 ///
 /// # Panics
-/// When `kept` is out of range or `scores` is shorter than `boxes`.
+/// When `kept` is out of range.
 pub fn vote_box(boxes: &[BoxXyxy], scores: &[f32], kept: usize, iou: f32) -> BoxXyxy {
     let target = boxes[kept];
     let (mut sum, mut weight) = ([0.0f64; 4], 0.0f64);
