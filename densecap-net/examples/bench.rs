@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! scripts/fetch-weights.sh
-//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N] [--stride 8] [--small-anchors] [--refine-passes N] [--box-branch N]
+//! RAYON_NUM_THREADS=2 cargo run --release -p densecap-net --example bench -- --json [--runs 7] [--classes 39] [--proposals N] [--tune-blocks N] [--stride 8] [--small-anchors] [--refine-passes N] [--box-branch N] [--flip-test]
 //! ```
 //! With `--tune-blocks N` the last N backbone blocks belong to the trained
 //! part (`DenseCapConfig::tuned_blocks`): "backbone" is then the frozen part
@@ -49,6 +49,9 @@ struct Args {
     /// Width of the head's box branch, 0 for none (`DenseCapConfig::box_branch`; `fast`'s when absent).
     #[arg(long, value_name = "N")]
     box_branch: Option<usize>,
+    /// Test-time flip (`InferenceParams::flip_test`): every stage runs on the image and its mirror.
+    #[arg(long)]
+    flip_test: bool,
     /// Prints one JSON object.
     #[arg(long)]
     json: bool,
@@ -67,6 +70,7 @@ fn main() -> Result<()> {
     config.tuned_blocks = args.tune_blocks;
     config.feature_stride = args.stride;
     config.inference.refine_passes = args.refine_passes;
+    config.inference.flip_test = args.flip_test;
     config.box_branch = args.box_branch.unwrap_or(config.box_branch);
     if args.small_anchors {
         config = config.with_small_anchors();
@@ -83,12 +87,15 @@ fn main() -> Result<()> {
     let (mut total, mut backbone, mut rpn, mut head) = (vec![], vec![], vec![], vec![]);
     for run in 0..=runs {
         let t0 = Instant::now();
-        let feats = extractor.extract(&img, None, false)?;
-        let _ = feats.tensor.to_data();
+        let views = extractor.extract_views(&img, None, model.config.inference.flip_test)?;
+        views.iter().for_each(|f| drop(f.tensor.to_data()));
         let t1 = Instant::now();
-        let props = model.proposals(&feats)?;
+        let mut props = Vec::new();
+        for f in &views {
+            props.extend(model.proposals(f)?);
+        }
         let t2 = Instant::now();
-        let dets = model.detect(&feats, &[], None, 0)?;
+        let dets = model.detect_views(&views, &[], None, 0)?;
         let t3 = Instant::now();
         if run == 0 {
             eprintln!("{} proposals, {} detections (warm-up)", props.len(), dets.len());
@@ -97,7 +104,7 @@ fn main() -> Result<()> {
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         backbone.push(ms(t0, t1));
         rpn.push(ms(t1, t2));
-        // detect() runs the RPN again before the head.
+        // detect_views() runs the RPN again before the head.
         head.push((ms(t2, t3) - ms(t1, t2)).max(0.0));
         total.push(ms(t0, t1) + ms(t2, t3));
     }
@@ -107,6 +114,7 @@ fn main() -> Result<()> {
         "runs": runs, "threads": threads, "tuned_blocks": model.config.tuned_blocks,
         "feature_stride": model.config.feature_stride, "anchors": model.config.anchors.len(),
         "refine_passes": model.config.inference.refine_passes, "box_branch": model.config.box_branch,
+        "flip_test": model.config.inference.flip_test,
     });
     if args.json {
         println!("{out}");

@@ -88,6 +88,13 @@ pub struct InferenceParams {
     /// included); scores and classes unchanged. Off (DenseCap) when absent.
     #[serde(default)]
     pub box_voting: bool,
+    /// Test-time flip: the image and its left–right mirror both go through
+    /// the network ([`crate::FeatureExtractor::extract_views`]) and the two
+    /// views' candidate boxes meet in one per-class NMS (and vote together
+    /// with [`InferenceParams::box_voting`]); twice the backbone and head
+    /// time. Off (DenseCap) when absent.
+    #[serde(default)]
+    pub flip_test: bool,
 }
 
 /// The overlap from which a candidate box votes for a kept one
@@ -112,6 +119,15 @@ pub const DEFAULT_BOX_BRANCH: usize = 256;
 pub const MAX_REFINE_PASSES: usize = 4;
 
 impl InferenceParams {
+    /// `self` with `run`'s choices for the fields a trained model runs
+    /// under any value of ([`InferenceParams::refine_passes`],
+    /// [`InferenceParams::box_voting`], [`InferenceParams::flip_test`]):
+    /// a caller's test-time choices over a loaded model's other limits.
+    #[must_use]
+    pub fn with_test_time_of(self, run: &InferenceParams) -> Self {
+        Self { refine_passes: run.refine_passes, box_voting: run.box_voting, flip_test: run.flip_test, ..self }
+    }
+
     /// Checks every field (IoUs in [0, 1], counts ≥ 1, `refine_passes` in
     /// 1–[`MAX_REFINE_PASSES`], finite thresholds).
     ///
@@ -150,6 +166,7 @@ impl Default for InferenceParams {
             min_score: 1e-3,
             refine_passes: 1,
             box_voting: false,
+            flip_test: false,
         }
     }
 }
@@ -446,13 +463,27 @@ mod tests {
     }
 
     #[test]
-    fn box_voting_is_off_by_default_and_in_older_models() {
+    fn voting_and_flip_are_off_by_default_and_in_older_models() {
         let c = DenseCapConfig::fast(vec!["a".into()]);
-        assert!(!c.inference.box_voting && !DenseCapConfig::paper(vec!["a".into()]).inference.box_voting);
-        let mut json: serde_json::Value = serde_json::to_value(&c).unwrap();
-        json["inference"]["box_voting"] = true.into();
-        assert!(serde_json::from_value::<DenseCapConfig>(json.clone()).unwrap().inference.box_voting);
-        json["inference"].as_object_mut().unwrap().remove("box_voting");
-        assert!(!serde_json::from_value::<DenseCapConfig>(json).unwrap().inference.box_voting);
+        let paper = DenseCapConfig::paper(vec!["a".into()]);
+        assert!(!c.inference.box_voting && !paper.inference.box_voting);
+        assert!(!c.inference.flip_test && !paper.inference.flip_test);
+        for field in ["box_voting", "flip_test"] {
+            let mut json: serde_json::Value = serde_json::to_value(&c).unwrap();
+            json["inference"][field] = true.into();
+            let on = serde_json::from_value::<DenseCapConfig>(json.clone()).unwrap().inference;
+            assert_eq!((on.box_voting, on.flip_test), (field == "box_voting", field == "flip_test"));
+            json["inference"].as_object_mut().unwrap().remove(field);
+            assert_eq!(serde_json::from_value::<DenseCapConfig>(json).unwrap().inference, c.inference);
+        }
+    }
+
+    #[test]
+    fn test_time_choices_replace_only_their_fields() {
+        let model = InferenceParams { proposals: 300, final_nms_iou: 0.4, ..InferenceParams::default() };
+        let run = InferenceParams { refine_passes: 2, box_voting: true, flip_test: true, proposals: 7, ..model };
+        let got = model.with_test_time_of(&run);
+        assert_eq!((got.refine_passes, got.box_voting, got.flip_test), (2, true, true));
+        assert_eq!((got.proposals, got.final_nms_iou), (300, 0.4), "the model's own limits stay");
     }
 }

@@ -12,11 +12,10 @@ use burn::tensor::{Device, Tensor, TensorData};
 use cnn_backbones::MbConvBlock;
 
 use crate::anchors::AnchorGrid;
-use crate::boxes::{BoxXyxy, nms, vote_box};
-use crate::config::{BOX_VOTE_IOU, DenseCapConfig, InferenceParams, STRIDE16_BLOCKS};
+use crate::boxes::{BoxXyxy, nms};
+use crate::config::{DenseCapConfig, InferenceParams, STRIDE16_BLOCKS};
 use crate::error::DetectError;
 use crate::features::{FeatureExtractor, Features};
-use crate::metrics::Detection;
 use crate::net::{DetectorHeads, RecognitionHead, Rpn};
 use crate::roi::{RoiSampler, to_host};
 
@@ -278,79 +277,6 @@ impl DenseCap {
             }
         }
         Ok((next, again))
-    }
-
-    /// Detections in the original image's pixels.
-    ///
-    /// `external`: extra proposals in image pixels (see [`DenseCap::regions`]).
-    /// `known`: the informed setting — only these classes compete for each
-    /// box (class distribution renormalised over them and background).
-    ///
-    /// # Errors
-    /// Features that do not fit; non-finite external boxes.
-    pub fn detect(
-        &self,
-        features: &Features,
-        external: &[BoxXyxy],
-        known: Option<&BTreeSet<usize>>,
-        image_id: u64,
-    ) -> Result<Vec<Detection>, DetectError> {
-        let regions = self.regions(features, external)?;
-        let mut probs = regions.probs.clone();
-        if let Some(known) = known {
-            restrict_rows(&mut probs, regions.classes, known);
-        }
-        Ok(self.finish(features, &regions, &probs, image_id))
-    }
-
-    /// Detections from regions scored by `probs` (`[r, classes + 1]`,
-    /// background first; the softmax's or another classifier's): box
-    /// refinement, per-class NMS, back to image pixels, best first.
-    pub fn finish(&self, features: &Features, regions: &Regions, probs: &[f32], image_id: u64) -> Vec<Detection> {
-        let classes = regions.classes;
-        let (sx, sy) = features.scale_to_image();
-        let (iw, ih) = (features.input_size.0 as u32, features.input_size.1 as u32);
-        let r = regions.boxes.len();
-        let mut dets: Vec<Detection> = Vec::new();
-        for c in 0..classes {
-            let mut cand_boxes = Vec::new();
-            let mut cand_scores = Vec::new();
-            let mut cand_rows = Vec::new();
-            for i in 0..r {
-                let p = probs[i * (classes + 1) + c + 1];
-                if p.is_nan() || p < self.config.inference.min_score {
-                    continue;
-                }
-                let d = &regions.deltas[4 * i..4 * i + 4];
-                let b = BoxXyxy::decode(&regions.boxes[i], [d[0], d[1], d[2], d[3]]).clip(iw, ih);
-                if b.is_valid() {
-                    cand_boxes.push(b);
-                    cand_scores.push(p);
-                    cand_rows.push(i);
-                }
-            }
-            for k in nms(&cand_boxes, &cand_scores, self.config.inference.final_nms_iou, usize::MAX) {
-                let i = cand_rows[k];
-                let mut b = if self.config.inference.box_voting {
-                    vote_box(&cand_boxes, &cand_scores, k, BOX_VOTE_IOU)
-                } else {
-                    cand_boxes[k]
-                };
-                if features.flipped {
-                    b = b.flipped_x(iw);
-                }
-                dets.push(Detection {
-                    image_id,
-                    class: c,
-                    score: cand_scores[k],
-                    bbox: b.scaled(sx, sy).clip(features.image_size.0, features.image_size.1),
-                    class_probs: probs[i * (classes + 1) + 1..(i + 1) * (classes + 1)].to_vec(),
-                });
-            }
-        }
-        dets.sort_by(|a, b| b.score.total_cmp(&a.score));
-        dets.truncate(self.config.inference.max_detections);
-        dets
     }
 
     /// Saves the model directory `dir` (`config.json` + `heads.bpk`), creating it.

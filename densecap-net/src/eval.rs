@@ -14,6 +14,7 @@ use crate::features::FeatureExtractor;
 use crate::metrics::{ApReading, Detection, F1Precision, coco_ap50, localization_f1, mean_average_precision};
 use crate::svm::{RegionSample, SvmClassifier, SvmParams, TailorCache, depth_primitives, region_input, region_owners};
 use crate::train::{CachedFeatures, FeatureCache, TrainTarget};
+use crate::views::ScoredView;
 
 /// Backbone features of `frames` (and their mirror images with `flips`),
 /// `progress(done, total)` after each frame.
@@ -186,7 +187,10 @@ pub struct EvalResult {
 /// Detects on every frame (uninformed and informed) and scores it.
 /// `proposals(frame)` gives external proposals (image pixels) when the
 /// detector uses them. A tailored SVM has no uninformed reading (it is
-/// trained for the container's objects): both readings then use it.
+/// trained for the container's objects): both readings then use it. With
+/// the model's [`crate::InferenceParams::flip_test`] each frame's mirror
+/// is a second view (timed with it; proposal recall counts the plain
+/// view's proposals).
 ///
 /// # Errors
 /// Extraction and detection errors.
@@ -207,23 +211,33 @@ pub fn evaluate(
     for f in frames {
         let external = if model.config.depth.external_proposals { proposals(f)? } else { Vec::new() };
         let t = Instant::now();
-        let feats = extractor.extract(&f.rgb, f.hha.as_ref(), false)?;
-        let regions = model.regions(&feats, &external)?;
-        let probs = match classifier {
-            Classifier::Softmax => regions.probs.clone(),
-            Classifier::Svm(svm) => svm.score(&svm_inputs(&regions, &feats, f)),
-            Classifier::SvmTailor(samples, params) => {
-                tailor.get(samples, classes, &f.known, &params)?.score(&svm_inputs(&regions, &feats, f))
+        let views = extractor.extract_views(&f.rgb, f.hha.as_ref(), model.config.inference.flip_test)?;
+        let mut scored = Vec::with_capacity(views.len());
+        for feats in &views {
+            let regions = model.regions(feats, &external)?;
+            let probs = match classifier {
+                Classifier::Softmax => regions.probs.clone(),
+                Classifier::Svm(svm) => svm.score(&svm_inputs(&regions, feats, f)),
+                Classifier::SvmTailor(samples, params) => {
+                    tailor.get(samples, classes, &f.known, &params)?.score(&svm_inputs(&regions, feats, f))
+                }
+            };
+            let mut known_probs = probs.clone();
+            if !matches!(classifier, Classifier::SvmTailor(..)) {
+                crate::detector::restrict_rows(&mut known_probs, classes, &f.known);
             }
-        };
-        dets.extend(model.finish(&feats, &regions, &probs, f.image_id));
-        times.push(t.elapsed().as_secs_f64() * 1e3);
-        let mut known_probs = probs;
-        if !matches!(classifier, Classifier::SvmTailor(..)) {
-            crate::detector::restrict_rows(&mut known_probs, classes, &f.known);
+            scored.push((regions, probs, known_probs));
         }
-        informed.extend(model.finish(&feats, &regions, &known_probs, f.image_id));
-        let seen = regions.image_boxes(&feats);
+        let view = |i: usize, informed: bool| {
+            let (regions, probs, known) = &scored[i];
+            ScoredView { features: &views[i], regions, probs: if informed { known } else { probs } }
+        };
+        let plain: Vec<ScoredView<'_>> = (0..views.len()).map(|i| view(i, false)).collect();
+        dets.extend(model.finish_views(&plain, f.image_id)?);
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+        let known: Vec<ScoredView<'_>> = (0..views.len()).map(|i| view(i, true)).collect();
+        informed.extend(model.finish_views(&known, f.image_id)?);
+        let seen = scored[0].0.image_boxes(&views[0]);
         for g in f.ground_truth() {
             if !g.difficult {
                 let best = seen.iter().map(|b| b.iou(&g.bbox)).fold(0.0f32, f32::max);

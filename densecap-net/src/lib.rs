@@ -19,7 +19,9 @@
 //! plain and tailored Platt-scaled SVMs, [`distill`] trains an HHA
 //! backbone by cross-modal distillation, [`coco`] reads and writes COCO
 //! JSON, [`anchors`] and [`boxes`] the geometry, [`schedule`] the paper's
-//! learning-rate schedule.
+//! learning-rate schedule, [`views`] the final NMS over one view of an
+//! image or over the image and its mirror (test-time flip,
+//! [`InferenceParams::flip_test`]).
 //!
 //! ```
 //! use std::collections::BTreeSet;
@@ -53,6 +55,7 @@ pub mod roi;
 pub mod schedule;
 pub mod svm;
 pub mod train;
+pub mod views;
 
 pub use boxes::BoxXyxy;
 pub use config::{BackboneKind, DenseCapConfig, DepthOptions, InferenceParams};
@@ -61,6 +64,7 @@ pub use error::DetectError;
 pub use features::{FeatureExtractor, Features};
 pub use metrics::{Detection, GroundTruth};
 pub use train::{FeatureCache, TrainConfig};
+pub use views::ScoredView;
 
 /// The README's examples, compiled and run as doc tests.
 #[doc = include_str!("../README.md")]

@@ -129,6 +129,42 @@ fn overfits_a_few_frames_and_round_trips_the_model() {
     let known: BTreeSet<usize> = [1].into_iter().collect();
     let inf = model.detect(&feats, &[], Some(&known), 0).unwrap();
     assert!(!inf.is_empty() && inf.iter().all(|d| d.class == 1));
+
+    // Test-time flip: the image and its mirror, merged, still find everything.
+    let mut flip = model.valid();
+    flip.set_inference(densecap_net::InferenceParams { flip_test: true, ..flip.config.inference }).unwrap();
+    let r = evaluate(&extractor, &flip, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
+    assert!(r.uninformed_map > 0.95 && r.f1 > 0.8, "flip-test mAP {} F1 {}", r.uninformed_map, r.f1);
+    // The mirrored image's two views are nearly the image's two views swapped
+    // (not exactly: the backbone pads its stride-2 convolutions on the right
+    // and bottom), so its detections are the image's, mirrored, within 2 px.
+    let rgb = &frames[0].rgb;
+    let mut mirror = rgb.clone();
+    for y in 0..rgb.height() {
+        for x in 0..rgb.width() {
+            mirror.put_pixel(rgb.width() - 1 - x, y, rgb.pixel(x, y).unwrap());
+        }
+    }
+    let detect = |img: &RgbImage| {
+        let views = extractor.extract_views(img, None, true).unwrap();
+        assert_eq!(views.iter().map(|v| v.flipped).collect::<Vec<_>>(), [false, true]);
+        flip.detect_views(&views, &[], None, 0).unwrap().into_iter().filter(|d| d.score > 0.1).collect::<Vec<_>>()
+    };
+    let (plain, mirrored) = (detect(rgb), detect(&mirror));
+    // One detection per object: the views' twins merged, none left at the mirrored place.
+    let objects = frames[0].objects.len();
+    assert!(plain.len() == objects && mirrored.len() == objects, "{plain:?} / {mirrored:?}");
+    let w = rgb.width() as f32 - 1.0;
+    for d in &plain {
+        let want = [w - d.bbox.x1, d.bbox.y0, w - d.bbox.x0, d.bbox.y1];
+        let twin = mirrored
+            .iter()
+            .find(|m| m.class == d.class && m.bbox.to_array().iter().zip(want).all(|(a, b)| (a - b).abs() < 2.0));
+        assert!(
+            twin.is_some_and(|m| (m.score - d.score).abs() < 1e-3),
+            "no mirrored twin of {d:?} (want {want:?}) in {mirrored:?}"
+        );
+    }
 }
 
 #[test]

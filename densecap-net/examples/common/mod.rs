@@ -68,6 +68,9 @@ pub struct Options {
     /// Box voting at test time (`InferenceParams::box_voting`; also for `--load-model`).
     #[arg(long)]
     pub box_voting: bool,
+    /// Test-time flip: each test image and its mirror, merged (`InferenceParams::flip_test`; also for `--load-model`).
+    #[arg(long)]
+    pub flip_test: bool,
     /// One anchor octave below DenseCap's (15 anchors).
     #[arg(long)]
     pub small_anchors: bool,
@@ -132,6 +135,7 @@ impl Options {
         c.box_branch = self.box_branch;
         c.inference.refine_passes = self.refine_passes;
         c.inference.box_voting = self.box_voting;
+        c.inference.flip_test = self.flip_test;
         if self.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -230,11 +234,7 @@ pub fn run(
     let (model, report) = match &o.load_model {
         Some(dir) => {
             let mut model = DenseCap::load(dir, Some(&config), &device)?;
-            model.set_inference(densecap_net::config::InferenceParams {
-                refine_passes: config.inference.refine_passes,
-                box_voting: config.inference.box_voting,
-                ..model.config.inference
-            })?;
+            model.set_inference(model.config.inference.with_test_time_of(&config.inference))?;
             (model, None)
         }
         None => {
@@ -271,6 +271,7 @@ pub fn run(
         "uninformed_map_released": softmax.uninformed_map_released, "f1_coverage": softmax.f1_coverage,
         "feature_cache_s": cache_s, "tuned_blocks": config.tuned_blocks, "epoch_s": epoch_s, "epochs": o.epochs, "lr": tc.lr.base, "box_loss_scale": o.box_loss_scale, "box_branch": config.box_branch, "head_samples": tc.head_samples, "head_positive_fraction": tc.head_positive_fraction, "flips": o.flips, "tied_positives": o.tied_positives, "feature_stride": config.feature_stride,
         "final_loss": report.as_ref().and_then(|r| r.epoch_loss.last()), "loaded_model": o.load_model, "depth": config.depth, "distill": distill_report, "anchors": config.anchors,
+        "inference": model.config.inference,
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
     if o.all_rows {
