@@ -520,12 +520,7 @@ impl Models {
         let mut models = Self { manifest, extractor, detector, segmenter };
         if let Some(s) = setup {
             // Test-time only, so the caller's setup decides, not the training one.
-            let inference = densecap_net::InferenceParams {
-                refine_passes: s.detector.refine_passes,
-                box_voting: s.detector.box_voting,
-                ..models.detector.config.inference
-            };
-            models.detector.set_inference(inference)?;
+            models.detector.set_inference(s.detector.test_time(models.detector.config.inference))?;
         }
         Ok(models)
     }

@@ -50,14 +50,14 @@ fn detect(
 ) -> anyhow::Result<Vec<Detection>> {
     let config = &models.detector.config;
     let hha = config.depth.needs_hha().then_some(&depth.image);
-    let features = models.extractor.extract(rgb, hha, false)?;
+    let views = models.extractor.extract_views(rgb, hha, config.inference.flip_test)?;
     let external = if config.depth.external_proposals {
         densecap_net::eval::rgbd_proposal_boxes(rgb, &depth.depth, cam)?
     } else {
         Vec::new()
     };
     let known: Option<BTreeSet<usize>> = known.map(|k| k.iter().copied().collect());
-    let dets = models.detector.detect(&features, &external, known.as_ref(), 0)?;
+    let dets = models.detector.detect_views(&views, &external, known.as_ref(), 0)?;
     Ok(dets
         .into_iter()
         .map(|d| Detection {

@@ -101,10 +101,43 @@ pub struct DetectorSetup {
     /// seeds), AP75 slightly down.
     #[serde(default)]
     pub box_voting: bool,
+    /// Test-time flip (`densecap_net::InferenceParams::flip_test`; off,
+    /// DenseCap's, when absent): the detector also runs on the mirrored
+    /// image and the two views' boxes meet in one NMS. Test time only. The
+    /// densecap-net README measured its gain and its cost (twice the
+    /// detector's time, which the segmenter's no longer hides).
+    #[serde(default)]
+    pub flip_test: bool,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo` (its time budget).
     pub demo_epochs: usize,
+}
+
+impl DetectorSetup {
+    /// `base` with this setup's test-time choices (refinement passes, box
+    /// voting, test-time flip): what a model trained under any setup runs
+    /// with under this one.
+    pub fn test_time(&self, base: densecap_net::InferenceParams) -> densecap_net::InferenceParams {
+        densecap_net::InferenceParams {
+            refine_passes: self.refine_passes,
+            box_voting: self.box_voting,
+            flip_test: self.flip_test,
+            ..base
+        }
+    }
+
+    /// This setup with its test-time choices at their defaults (what
+    /// training sees).
+    fn without_test_time(&self) -> Self {
+        let defaults = densecap_net::InferenceParams::default();
+        Self {
+            refine_passes: defaults.refine_passes,
+            box_voting: defaults.box_voting,
+            flip_test: defaults.flip_test,
+            ..self.clone()
+        }
+    }
 }
 
 fn default_feature_stride() -> usize {
@@ -318,20 +351,19 @@ impl Setup {
         c.tuned_blocks = self.detector.tuned_blocks;
         c.feature_stride = self.detector.feature_stride;
         c.box_branch = self.detector.box_branch;
-        c.inference.refine_passes = self.detector.refine_passes;
-        c.inference.box_voting = self.detector.box_voting;
+        c.inference = self.detector.test_time(c.inference);
         if self.detector.small_anchors { c.with_small_anchors() } else { c }
     }
 
     /// Whether models trained under `self` are the models `other` would
     /// train: equal but for the fields only test time reads (the head's
-    /// refinement passes, box voting, the combination rule, informed
+    /// refinement passes, box voting, test-time flip, the combination rule, informed
     /// perception and grasp planning), so changing those never calls for
     /// retraining.
     pub fn trains_like(&self, other: &Setup) -> bool {
         let training = |s: &Setup| {
             let mut s = s.clone();
-            (s.detector.refine_passes, s.detector.box_voting) = (default_refine_passes(), false);
+            s.detector = s.detector.without_test_time();
             (s.combine, s.informed, s.grasp) = (seg_net::CombineRule::Released, false, false);
             s
         };
@@ -429,6 +461,10 @@ mod tests {
         assert!(voting.detector_config().inference.box_voting);
         let e = format!("{:#}", Setup::parse(&with_detector("\"box_voting\": 1"), "x.json").unwrap_err());
         assert!(e.contains("expected a boolean") && e.contains("x.json"), "{e}");
+        // And test-time flip.
+        assert!(!plain.detector.flip_test && !plain.detector_config().inference.flip_test);
+        let flip = Setup::parse(&with_detector("\"flip_test\": true"), "x.json").unwrap();
+        assert!(flip.detector_config().inference.flip_test && !flip.detector_config().inference.box_voting);
     }
 
     #[test]
@@ -437,6 +473,7 @@ mod tests {
         let mut other = picking.clone();
         (other.detector.refine_passes, other.informed, other.grasp) = (2, !picking.informed, !picking.grasp);
         other.detector.box_voting = !picking.detector.box_voting;
+        other.detector.flip_test = !picking.detector.flip_test;
         assert!(other.trains_like(&picking) && picking.trains_like(&other));
         other.detector.box_branch += 1;
         assert!(!other.trains_like(&picking));

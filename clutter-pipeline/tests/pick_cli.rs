@@ -59,6 +59,12 @@ fn copy_frames(bin: &Path, to: &Path, frames: &[usize]) {
     }
 }
 
+/// `grasp.pixel` of a `clutter pick --json` answer.
+fn grasp_pixel(v: &serde_json::Value) -> (u32, u32) {
+    let px = v["grasp"]["pixel"].as_array().unwrap();
+    (px[0].as_u64().unwrap() as u32, px[1].as_u64().unwrap() as u32)
+}
+
 #[test]
 fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() {
     let Some(bin) = inputs() else { return };
@@ -94,8 +100,7 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
             assert!(o.status.success(), "frame {frame} {object}: {}", stderr(&o));
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
             assert_eq!(v["object"], object);
-            let px = v["grasp"]["pixel"].as_array().unwrap();
-            let (u, w) = (px[0].as_u64().unwrap() as u32, px[1].as_u64().unwrap() as u32);
+            let (u, w) = grasp_pixel(&v);
             let class = classes.iter().position(|c| c == object).unwrap() + 1;
             assert_eq!(
                 truth.get(u, w),
@@ -107,6 +112,23 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
                 assert!(v["stages_ms"][stage].as_f64().unwrap() >= 0.0, "{stage}");
             }
         }
+    }
+
+    // The same model under a setup file with test-time flip (a test-time
+    // choice, so no retraining): still on the object.
+    let mut flip: serde_json::Value = serde_json::from_str(clutter_pipeline::setup::PICKING_JSON).unwrap();
+    flip["detector"]["flip_test"] = true.into();
+    let flip_setup = tmp.join("picking-flip.json");
+    std::fs::write(&flip_setup, flip.to_string()).unwrap();
+    let truth = scene.class_labels(7, classes.len()).unwrap();
+    for object in OBJECTS {
+        let args = ["pick", "--setup", flip_setup.to_str().unwrap(), "--scene", b, "--frame", "7"];
+        let o = clutter(&[&args[..], &["--object", object, "--model", m, "--json"]].concat());
+        assert!(o.status.success(), "flip test {object}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let (u, w) = grasp_pixel(&v);
+        let class = classes.iter().position(|c| c == object).unwrap() + 1;
+        assert_eq!(truth.get(u, w), Some(class as u16), "flip test {object}: grasp pixel ({u}, {w}) off the object");
     }
 
     // Bad input: one error line, non-zero exit, no panic.

@@ -78,16 +78,16 @@ fn nets_trained_on_part_of_shared_features_equal_nets_trained_on_those_frames_al
     assert!(da.len() > 1_000_000, "{} detector weights", da.len());
     assert!(da == ds, "the detectors differ");
     assert!(seg(&alone) == seg(&shared), "the segmenters differ");
-    // Refinement passes are test-time only: the loading setup's count wins over the training one's.
-    let mut two_passes = setup.clone();
-    two_passes.detector.refine_passes = 2;
-    let passes =
-        |s: Option<&Setup>| Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference.refine_passes;
-    assert_eq!((passes(None), passes(Some(&setup)), passes(Some(&two_passes))), (1, 1, 2));
-    two_passes.detector.box_voting = true;
-    let voting =
-        |s: Option<&Setup>| Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference.box_voting;
-    assert_eq!((voting(None), voting(Some(&setup)), voting(Some(&two_passes))), (false, false, true));
+    // Refinement passes, box voting and test-time flip are test-time only: the loading setup's choice wins.
+    let mut run = setup.clone();
+    (run.detector.refine_passes, run.detector.box_voting, run.detector.flip_test) = (2, true, true);
+    let inference = |s: Option<&Setup>| {
+        let i = Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference;
+        (i.refine_passes, i.box_voting, i.flip_test)
+    };
+    assert_eq!(inference(None), (1, false, false));
+    assert_eq!(inference(Some(&setup)), (1, false, false));
+    assert_eq!(inference(Some(&run)), (2, true, true));
     let e = features.train(&setup, &set, &[0, 4], &opts, &shared, |_, _, _| {}).unwrap_err();
     assert!(format!("{e:#}").contains("frame 4 of 4 loaded"), "{e:#}");
     std::fs::remove_dir_all(&tmp).ok();
