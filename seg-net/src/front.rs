@@ -230,6 +230,25 @@ impl FrozenFront {
         })
     }
 
+    /// The views of one image a segmenter runs on: its features, then with
+    /// `flip_test` those of its left–right mirror
+    /// ([`crate::SegNet::segment_views`]).
+    ///
+    /// # Errors
+    /// As [`FrozenFront::extract`].
+    pub fn extract_views(
+        &self,
+        rgb: &RgbImage,
+        depth: Option<&RgbImage>,
+        flip_test: bool,
+    ) -> Result<Vec<FrontFeatures>, SegError> {
+        let mut views = vec![self.extract(rgb, depth, false)?];
+        if flip_test {
+            views.push(self.extract(rgb, depth, true)?);
+        }
+        Ok(views)
+    }
+
     /// Front features of `rgb` and, with a depth branch, its 3-channel
     /// depth image `depth` ([`encode_depth`]), optionally mirrored.
     ///

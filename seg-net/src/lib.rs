@@ -12,7 +12,8 @@
 //! [`SegNetConfig::faithful`] (the published layers) or
 //! [`SegNetConfig::disaster`], a [`FrozenFront`] for the frozen part and a
 //! [`SegNet`] for the trained part (a model directory), joined in a
-//! [`Segmenter`]. [`data`] reads labelled frames in the APC toolbox layout;
+//! [`Segmenter`] (optionally averaging each image with its mirror,
+//! [`Segmenter::with_flip_test`]). [`data`] reads labelled frames in the APC toolbox layout;
 //! [`ClassScores`] holds per-pixel class scores and their informed or
 //! uninformed arg-max.
 //!

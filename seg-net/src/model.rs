@@ -213,12 +213,40 @@ impl SegNet {
     /// # Errors
     /// As [`SegNet::check_features`]; tensor read-back failures.
     pub fn segment(&self, f: &FrontFeatures) -> Result<ClassScores, SegError> {
-        let (w, h) = f.image_size;
-        let logits = self.logits(f)?;
-        let logits = if f.flipped { logits.flip([3]) } else { logits };
-        let [_, _, fh, fw] = logits.dims();
-        let probs = softmax(logits, 1); // [1, planes, h/s, w/s]
-        let coarse = ClassScores::new(fw as u32, fh as u32, self.config.planes(), to_host(&probs)?)?;
+        self.segment_views(std::slice::from_ref(f))
+    }
+
+    /// [`SegNet::segment`] over several views of one image (from
+    /// [`FrozenFront::extract_views`]: the image and its mirror, test-time
+    /// flip): each view's probabilities, a mirrored one's mirrored back,
+    /// averaged at the front's stride, then resampled.
+    ///
+    /// # Errors
+    /// [`SegError::InvalidInput`] for no views or views of different image
+    /// or input sizes; as [`SegNet::segment`].
+    pub fn segment_views(&self, views: &[FrontFeatures]) -> Result<ClassScores, SegError> {
+        let Some(first) = views.first() else {
+            return Err(SegError::InvalidInput("no views to segment".into()));
+        };
+        let probs = |f: &FrontFeatures| -> Result<Tensor<4>, SegError> {
+            if (f.image_size, f.input_size) != (first.image_size, first.input_size) {
+                return Err(SegError::InvalidInput(format!(
+                    "views of different images: {:?} (input {:?}) and {:?} (input {:?})",
+                    first.image_size, first.input_size, f.image_size, f.input_size
+                )));
+            }
+            let logits = self.logits(f)?;
+            let logits = if f.flipped { logits.flip([3]) } else { logits };
+            Ok(softmax(logits, 1)) // [1, planes, h/s, w/s]
+        };
+        let mut sum = probs(first)?;
+        for f in &views[1..] {
+            sum = sum + probs(f)?;
+        }
+        let mean = if views.len() > 1 { sum.div_scalar(views.len() as f32) } else { sum };
+        let [_, _, fh, fw] = mean.dims();
+        let coarse = ClassScores::new(fw as u32, fh as u32, self.config.planes(), to_host(&mean)?)?;
+        let (w, h) = first.image_size;
         Ok(coarse.resized(w, h, self.config.upsample))
     }
 
@@ -297,6 +325,7 @@ impl SegNet {
 pub struct Segmenter {
     front: FrozenFront,
     net: SegNet,
+    flip_test: bool,
 }
 
 impl Segmenter {
@@ -311,7 +340,21 @@ impl Segmenter {
                 message: "the front and the net were built for different configs".into(),
             });
         }
-        Ok(Self { front, net: net.valid() })
+        Ok(Self { front, net: net.valid(), flip_test: false })
+    }
+
+    /// With `on`, [`Segmenter::segment`] averages the image's and its
+    /// mirror's probabilities (test-time flip, [`SegNet::segment_views`]):
+    /// twice the time. Off by default; a choice at test time, not part of
+    /// the model.
+    #[must_use]
+    pub fn with_flip_test(self, on: bool) -> Self {
+        Self { flip_test: on, ..self }
+    }
+
+    /// Whether [`Segmenter::segment`] flips at test time.
+    pub fn flip_test(&self) -> bool {
+        self.flip_test
     }
 
     /// The config.
@@ -325,8 +368,7 @@ impl Segmenter {
     /// # Errors
     /// As [`FrozenFront::extract`].
     pub fn segment(&self, rgb: &RgbImage, depth: Option<&RgbImage>) -> Result<ClassScores, SegError> {
-        let f = self.front.extract(rgb, depth, false)?;
-        self.net.segment(&f)
+        self.net.segment_views(&self.front.extract_views(rgb, depth, self.flip_test)?)
     }
 }
 

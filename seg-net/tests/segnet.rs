@@ -160,3 +160,58 @@ fn training_resumes_from_its_checkpoint_and_refuses_other_options() {
     assert!(matches!(train(&mut again, &cache, &other, Some(&dir), |_| {}), Err(SegError::ModelMismatch { .. })));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `img` mirrored left–right.
+fn mirrored(img: &RgbImage) -> RgbImage {
+    let mut out = img.clone();
+    for y in 0..img.height() {
+        for x in 0..img.width() {
+            out.put_pixel(img.width() - 1 - x, y, img.pixel(x, y).unwrap());
+        }
+    }
+    out
+}
+
+#[test]
+fn test_time_flip_averages_the_image_and_its_mirror_mirrored_back() {
+    let config = tiny_config();
+    let device = Device::default();
+    let front = FrozenFront::load(&config, "unused".as_ref(), &device).unwrap();
+    let net = SegNet::new(config.clone(), &device).unwrap();
+    let (rgb, depth, _) = scene(0);
+    let d = encode_depth(config.depth, &depth, &cam()).unwrap().unwrap();
+    let views = front.extract_views(&rgb, Some(&d), true).unwrap();
+    assert_eq!(views.iter().map(|v| v.flipped).collect::<Vec<_>>(), [false, true]);
+    let (plain, flipped) = (net.segment(&views[0]).unwrap(), net.segment(&views[1]).unwrap());
+    // The mirrored view's probabilities come back in the image's frame: the
+    // mirrored image's, mirrored (the raw-depth encoding mirrors with it).
+    let of_mirror = net.segment(&front.extract(&mirrored(&rgb), Some(&mirrored(&d)), false).unwrap()).unwrap();
+    let n = (W * H) as usize;
+    let mut differs = false;
+    for k in 0..config.planes() {
+        for i in 0..n {
+            let (x, y) = (i % W as usize, i / W as usize);
+            let twin = of_mirror.plane(k)[y * W as usize + (W as usize - 1 - x)];
+            assert!((flipped.plane(k)[i] - twin).abs() < 1e-4, "plane {k} pixel ({x}, {y})");
+            differs |= (flipped.plane(k)[i] - plain.plane(k)[i]).abs() > 1e-3;
+        }
+    }
+    assert!(differs, "the two views agree everywhere: the test shows nothing");
+    // Both views: their mean (averaging commutes with the resampling).
+    let both = net.segment_views(&views).unwrap();
+    for ((b, p), f) in both.as_slice().iter().zip(plain.as_slice()).zip(flipped.as_slice()) {
+        assert!((b - 0.5 * (p + f)).abs() < 1e-5);
+    }
+    let segmenter = Segmenter::new(front, &net).unwrap();
+    assert!(!segmenter.flip_test());
+    assert_eq!(segmenter.segment(&rgb, Some(&d)).unwrap(), plain);
+    let segmenter = segmenter.with_flip_test(true);
+    assert_eq!(segmenter.segment(&rgb, Some(&d)).unwrap(), both);
+    // No views, or views of two images: typed errors.
+    assert!(matches!(net.segment_views(&[]), Err(SegError::InvalidInput(_))));
+    let front = FrozenFront::load(&config, "unused".as_ref(), &device).unwrap();
+    let (small, small_d) = (RgbImage::new_black(W / 2, H), RgbImage::new_black(W / 2, H));
+    let other = front.extract(&small, Some(&small_d), false).unwrap();
+    let e = net.segment_views(&[views[0].clone(), other]).unwrap_err();
+    assert!(e.to_string().contains("different images"), "{e}");
+}

@@ -74,6 +74,16 @@ pub struct Options {
     /// the loaded or trained model's own setting when absent).
     #[arg(long, value_name = "N")]
     pub detector_refine_passes: Option<usize>,
+    /// The detector's box voting at test time (densecap-net's `InferenceParams::box_voting`).
+    #[arg(long)]
+    pub detector_box_voting: bool,
+    /// The detector's test-time flip (densecap-net's `InferenceParams::flip_test`).
+    #[arg(long)]
+    pub detector_flip_test: bool,
+    /// Test-time flip of the segmenter: each test image's and its mirror's probabilities averaged
+    /// (`SegNet::segment_views`).
+    #[arg(long)]
+    pub flip_test: bool,
     /// Writes the first test frames' segmentations drawn here.
     #[arg(long, value_name = "DIR")]
     pub draw: Option<PathBuf>,
@@ -242,9 +252,14 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
             (extractor, model.valid(), Some(o.detector_epochs))
         }
     };
-    if let Some(passes) = o.detector_refine_passes {
-        model.set_inference(densecap_net::InferenceParams { refine_passes: passes, ..model.config.inference })?;
-    }
+    let own = model.config.inference;
+    let run = densecap_net::InferenceParams {
+        refine_passes: o.detector_refine_passes.unwrap_or(own.refine_passes),
+        box_voting: o.detector_box_voting || own.box_voting,
+        flip_test: o.detector_flip_test || own.flip_test,
+        ..own
+    };
+    model.set_inference(run)?;
     let train_s = start.elapsed().as_secs_f64();
     let r = evaluate(&extractor, &model, &test_set, Classifier::Softmax, external_proposals)?;
     let convert = |dets: &[densecap_net::Detection]| -> Vec<Vec<Detection>> {
@@ -262,7 +277,7 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
     let summary = json!({"informed_map": r.informed_map, "uninformed_map": r.uninformed_map, "f1": r.f1,
                          "train_s": train_s, "epochs": epochs, "model": o.detector_model,
                          "tuned_blocks": model.config.tuned_blocks,
-                         "refine_passes": model.config.inference.refine_passes});
+                         "inference": model.config.inference});
     Ok(FrameDetections { informed: convert(&r.informed_detections), uninformed: convert(&r.detections), summary })
 }
 
@@ -354,8 +369,8 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     let mut times = Vec::new();
     for (i, f) in test_set.iter().enumerate() {
         let t = Instant::now();
-        let feats = front.extract(&f.seg.rgb, f.depth_image.as_ref(), false)?;
-        let scores = net.segment(&feats)?;
+        let views = front.extract_views(&f.seg.rgb, f.depth_image.as_ref(), o.flip_test)?;
+        let scores = net.segment_views(&views)?;
         times.push(t.elapsed().as_secs_f64() * 1e3);
         let known_labels = scores.labels(Some(&f.seg.known))?;
         informed.add(&known_labels, &f.seg.labels)?;
@@ -379,6 +394,7 @@ pub fn run(o: &Options, classes: Vec<String>, train: &[Source], test: &[Source])
     out["train_frames"] = if trained.is_some() { json!(train_frames) } else { Value::Null };
     out["test_frames"] = json!(test_set.len());
     out["ms_per_image"] = json!(times[times.len() / 2]);
+    out["flip_test"] = json!(o.flip_test);
     out["uninformed"] = metrics_json(&uninformed.finish(), &classes);
     match &trained {
         Some(t) => {
