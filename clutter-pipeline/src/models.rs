@@ -516,10 +516,11 @@ impl Models {
         let net = seg_net::SegNet::load(dir.join("segmenter"), Some(&seg_config), &device)?;
         let front =
             seg_net::FrozenFront::load(&seg_config, weights, &device).with_context(|| weights_context(weights))?;
-        let segmenter = seg_net::Segmenter::new(front, &net)?;
+        // Test-time choices: the caller's setup decides, not the training one.
+        let run = setup.unwrap_or(trained);
+        let segmenter = seg_net::Segmenter::new(front, &net)?.with_flip_test(run.segmenter.flip_test);
         let mut models = Self { manifest, extractor, detector, segmenter };
         if let Some(s) = setup {
-            // Test-time only, so the caller's setup decides, not the training one.
             models.detector.set_inference(s.detector.test_time(models.detector.config.inference))?;
         }
         Ok(models)

@@ -178,6 +178,11 @@ pub struct SegmenterSetup {
     /// fast preset only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub context: Option<usize>,
+    /// Test-time flip (`seg_net::Segmenter::with_flip_test`; off when
+    /// absent): the image's and its mirror's class probabilities averaged,
+    /// for twice the segmenter's time. Test time only.
+    #[serde(default)]
+    pub flip_test: bool,
     /// Training epochs of `clutter train`.
     pub epochs: usize,
     /// Training epochs of `clutter demo`.
@@ -357,13 +362,14 @@ impl Setup {
 
     /// Whether models trained under `self` are the models `other` would
     /// train: equal but for the fields only test time reads (the head's
-    /// refinement passes, box voting, test-time flip, the combination rule, informed
+    /// refinement passes, box voting, both nets' test-time flip, the combination rule, informed
     /// perception and grasp planning), so changing those never calls for
     /// retraining.
     pub fn trains_like(&self, other: &Setup) -> bool {
         let training = |s: &Setup| {
             let mut s = s.clone();
             s.detector = s.detector.without_test_time();
+            s.segmenter.flip_test = false;
             (s.combine, s.informed, s.grasp) = (seg_net::CombineRule::Released, false, false);
             s
         };
@@ -465,6 +471,7 @@ mod tests {
         assert!(!plain.detector.flip_test && !plain.detector_config().inference.flip_test);
         let flip = Setup::parse(&with_detector("\"flip_test\": true"), "x.json").unwrap();
         assert!(flip.detector_config().inference.flip_test && !flip.detector_config().inference.box_voting);
+        assert!(!plain.segmenter.flip_test && !flip.segmenter.flip_test, "the segmenter's is its own");
     }
 
     #[test]
@@ -474,6 +481,7 @@ mod tests {
         (other.detector.refine_passes, other.informed, other.grasp) = (2, !picking.informed, !picking.grasp);
         other.detector.box_voting = !picking.detector.box_voting;
         other.detector.flip_test = !picking.detector.flip_test;
+        other.segmenter.flip_test = !picking.segmenter.flip_test;
         assert!(other.trains_like(&picking) && picking.trains_like(&other));
         other.detector.box_branch += 1;
         assert!(!other.trains_like(&picking));

@@ -114,10 +114,11 @@ fn a_model_trained_on_seven_real_frames_picks_every_object_in_the_other_three() 
         }
     }
 
-    // The same model under a setup file with test-time flip (a test-time
-    // choice, so no retraining): still on the object.
+    // The same model under a setup file with both nets' test-time flip (a
+    // test-time choice, so no retraining): still on the object.
     let mut flip: serde_json::Value = serde_json::from_str(clutter_pipeline::setup::PICKING_JSON).unwrap();
     flip["detector"]["flip_test"] = true.into();
+    flip["segmenter"]["flip_test"] = true.into();
     let flip_setup = tmp.join("picking-flip.json");
     std::fs::write(&flip_setup, flip.to_string()).unwrap();
     let truth = scene.class_labels(7, classes.len()).unwrap();

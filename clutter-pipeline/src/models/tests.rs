@@ -81,6 +81,9 @@ fn nets_trained_on_part_of_shared_features_equal_nets_trained_on_those_frames_al
     // Refinement passes, box voting and test-time flip are test-time only: the loading setup's choice wins.
     let mut run = setup.clone();
     (run.detector.refine_passes, run.detector.box_voting, run.detector.flip_test) = (2, true, true);
+    run.segmenter.flip_test = true;
+    let seg_flip = |s: Option<&Setup>| Models::load(&alone, s, &opts.weights).unwrap().segmenter.flip_test();
+    assert_eq!((seg_flip(None), seg_flip(Some(&setup)), seg_flip(Some(&run))), (false, false, true));
     let inference = |s: Option<&Setup>| {
         let i = Models::load(&alone, s, &opts.weights).unwrap().detector.config.inference;
         (i.refine_passes, i.box_voting, i.flip_test)
