@@ -509,21 +509,18 @@ impl Models {
         let trained = &manifest.setup;
         let device = Device::default();
         let det_config = trained.detector_config();
-        let detector = densecap_net::DenseCap::load(dir.join("detector"), Some(&det_config), &device)?;
+        let mut detector = densecap_net::DenseCap::load(dir.join("detector"), Some(&det_config), &device)?;
         let extractor = densecap_net::FeatureExtractor::load(&det_config, weights, &device)
             .with_context(|| weights_context(weights))?;
         let seg_config = trained.seg_config();
         let net = seg_net::SegNet::load(dir.join("segmenter"), Some(&seg_config), &device)?;
         let front =
             seg_net::FrozenFront::load(&seg_config, weights, &device).with_context(|| weights_context(weights))?;
-        // Test-time choices: the caller's setup decides, not the training one.
+        // Test-time choices, both nets': the caller's setup decides, else the training one.
         let run = setup.unwrap_or(trained);
         let segmenter = seg_net::Segmenter::new(front, &net)?.with_flip_test(run.segmenter.flip_test);
-        let mut models = Self { manifest, extractor, detector, segmenter };
-        if let Some(s) = setup {
-            models.detector.set_inference(s.detector.test_time(models.detector.config.inference))?;
-        }
-        Ok(models)
+        detector.set_inference(run.detector.test_time(detector.config.inference))?;
+        Ok(Self { manifest, extractor, detector, segmenter })
     }
 
     /// The class list.
