@@ -139,12 +139,7 @@ fn overfits_a_few_frames_and_round_trips_the_model() {
     // (not exactly: the backbone pads its stride-2 convolutions on the right
     // and bottom), so its detections are the image's, mirrored, within 2 px.
     let rgb = &frames[0].rgb;
-    let mut mirror = rgb.clone();
-    for y in 0..rgb.height() {
-        for x in 0..rgb.width() {
-            mirror.put_pixel(rgb.width() - 1 - x, y, rgb.pixel(x, y).unwrap());
-        }
-    }
+    let mirror = rgb.flipped_x();
     let detect = |img: &RgbImage| {
         let views = extractor.extract_views(img, None, true).unwrap();
         assert_eq!(views.iter().map(|v| v.flipped).collect::<Vec<_>>(), [false, true]);
@@ -332,13 +327,16 @@ fn fine_tuned_blocks_start_pretrained_train_and_round_trip() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Stride-8 features and a separate box branch, trained together (one
+/// overfit run for both: CI time).
 #[test]
-fn stride8_features_train_detect_and_are_checked() {
+fn stride8_features_and_a_box_branch_train_detect_and_are_checked() {
     let Some(w) = weights() else { return };
     let device = Device::default();
     let mut cfg = config();
     cfg.feature_stride = 8;
     cfg.anchors = scaled_anchors_with_small(SIDE);
+    cfg.box_branch = 64;
     let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
     let frames = frames();
     let f = extractor.extract(&frames[0].rgb, None, false).unwrap();
@@ -359,67 +357,40 @@ fn stride8_features_train_detect_and_are_checked() {
 
     let cache = cache_frames(&extractor, &frames, true, |_, _| {}).unwrap();
     let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
+    let box_fc = |m: &DenseCap| -> Vec<f32> {
+        m.heads.head.box_fc.as_ref().unwrap().weight.val().into_data().try_to_vec().unwrap()
+    };
+    let before = box_fc(&model);
     let mut tc = TrainConfig::short(25);
     tc.lr.base = 2e-4;
     let report = train(&mut model, &cache, &tc, None, |_| {}).unwrap();
     assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
     let model = model.valid();
+    assert!(before.iter().zip(&box_fc(&model)).any(|(x, y)| x != y), "the box branch did not train");
     let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
-    assert!(r.uninformed_map > 0.95, "overfit mAP {} (informed {})", r.uninformed_map, r.informed_map);
+    assert!(
+        r.uninformed_map > 0.95 && r.f1 > 0.8,
+        "overfit mAP {} (informed {}) F1 {}",
+        r.uninformed_map,
+        r.informed_map,
+        r.f1
+    );
     assert_eq!(r.proposal_recall.unwrap()[0], 1.0, "proposal recall {:?}", r.proposal_recall);
 
-    // The stride is part of the model: a stride-16 config does not load it.
+    // Stride and branch are part of the model: a config with another
+    // stride, or without the branch, does not load it.
     let dir = std::env::temp_dir().join(format!("densecap-stride8-{}", std::process::id()));
     model.save(&dir).unwrap();
     let a = model.detect(&f, &[], None, 0).unwrap();
     let b = DenseCap::load(&dir, Some(&cfg), &device).unwrap().detect(&f, &[], None, 0).unwrap();
     assert!(!a.is_empty() && a.len() == b.len());
-    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.score - y.score).abs() < 1e-5));
+    assert!(a.iter().zip(&b).all(|(x, y)| {
+        x.class == y.class && (x.score - y.score).abs() < 1e-5 && (x.bbox.x0 - y.bbox.x0).abs() < 1e-3
+    }));
     let other = DenseCapConfig { feature_stride: 16, ..cfg.clone() };
     let e = DenseCap::load(&dir, Some(&other), &device).unwrap_err();
     assert!(e.to_string().contains("feature stride"), "{e}");
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn a_separate_box_branch_starts_as_the_shared_head_trains_and_is_part_of_the_model() {
-    let Some(w) = weights() else { return };
-    let device = Device::default();
-    let shared_cfg = DenseCapConfig { box_branch: 0, ..config() };
-    let cfg = DenseCapConfig { box_branch: 64, ..shared_cfg.clone() };
-    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
-    let frames = frames();
-    let f = extractor.extract(&frames[0].rgb, None, false).unwrap();
-    // The branch is drawn after the shared layers and its deltas start at
-    // zero: an untrained head with it detects exactly what one without does.
-    let shared = DenseCap::new_seeded(shared_cfg.clone(), 7, &device).unwrap();
-    let branched = DenseCap::new_seeded(cfg.clone(), 7, &device).unwrap();
-    assert_eq!(branched.heads.head.box_reg.weight.dims(), [64, 4]);
-    let (a, b) = (shared.detect(&f, &[], None, 0).unwrap(), branched.detect(&f, &[], None, 0).unwrap());
-    assert!(!a.is_empty() && a.len() == b.len());
-    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && x.score == y.score && x.bbox == y.bbox));
-
-    let cache = cache_frames(&extractor, &frames, true, |_, _| {}).unwrap();
-    let mut model = DenseCap::new(cfg.clone(), &device.clone().autodiff()).unwrap();
-    let before: Vec<f32> = model.heads.head.box_fc.as_ref().unwrap().weight.val().into_data().try_to_vec().unwrap();
-    let mut tc = TrainConfig::short(25);
-    tc.lr.base = 2e-4;
-    let report = train(&mut model, &cache, &tc, None, |_| {}).unwrap();
-    assert!(report.epoch_loss[24] < 0.5 * report.epoch_loss[0], "loss did not fall: {:?}", report.epoch_loss);
-    let model = model.valid();
-    let after: Vec<f32> = model.heads.head.box_fc.as_ref().unwrap().weight.val().into_data().try_to_vec().unwrap();
-    assert!(before.iter().zip(&after).any(|(x, y)| x != y), "the box branch did not train");
-    let r = evaluate(&extractor, &model, &frames, Classifier::Softmax, |_| Ok(vec![])).unwrap();
-    assert!(r.uninformed_map > 0.95 && r.f1 > 0.8, "overfit mAP {} F1 {}", r.uninformed_map, r.f1);
-
-    // Saved and loaded with its branch; a config without one does not load it.
-    let dir = std::env::temp_dir().join(format!("densecap-box-branch-{}", std::process::id()));
-    model.save(&dir).unwrap();
-    let a = model.detect(&f, &[], None, 0).unwrap();
-    let b = DenseCap::load(&dir, Some(&cfg), &device).unwrap().detect(&f, &[], None, 0).unwrap();
-    assert!(!a.is_empty() && a.len() == b.len());
-    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && (x.bbox.x0 - y.bbox.x0).abs() < 1e-3));
-    let e = DenseCap::load(&dir, Some(&shared_cfg), &device).unwrap_err();
+    let e = DenseCap::load(&dir, Some(&DenseCapConfig { box_branch: 0, ..cfg.clone() }), &device).unwrap_err();
     assert!(e.to_string().contains("box branch"), "{e}");
     // A config.json edited to drop the branch no longer fits the weights.
     let mut cfg_json: serde_json::Value =
@@ -428,6 +399,25 @@ fn a_separate_box_branch_starts_as_the_shared_head_trains_and_is_part_of_the_mod
     std::fs::write(dir.join("config.json"), cfg_json.to_string()).unwrap();
     assert!(matches!(DenseCap::load(&dir, None, &device), Err(DetectError::ModelMismatch { .. })));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The branch's training and model round trip: the stride-8 test above.
+#[test]
+fn a_separate_box_branch_starts_as_the_shared_head() {
+    let Some(w) = weights() else { return };
+    let device = Device::default();
+    let shared_cfg = DenseCapConfig { box_branch: 0, ..config() };
+    let cfg = DenseCapConfig { box_branch: 64, ..shared_cfg.clone() };
+    let extractor = FeatureExtractor::load(&cfg, &w, &device).unwrap();
+    let f = extractor.extract(&frames()[0].rgb, None, false).unwrap();
+    // The branch is drawn after the shared layers and its deltas start at
+    // zero: an untrained head with it detects exactly what one without does.
+    let shared = DenseCap::new_seeded(shared_cfg.clone(), 7, &device).unwrap();
+    let branched = DenseCap::new_seeded(cfg, 7, &device).unwrap();
+    assert_eq!(branched.heads.head.box_reg.weight.dims(), [64, 4]);
+    let (a, b) = (shared.detect(&f, &[], None, 0).unwrap(), branched.detect(&f, &[], None, 0).unwrap());
+    assert!(!a.is_empty() && a.len() == b.len());
+    assert!(a.iter().zip(&b).all(|(x, y)| x.class == y.class && x.score == y.score && x.bbox == y.bbox));
     // Wider than the shared layer: refused.
     let wide = DenseCapConfig { box_branch: 4096, ..shared_cfg };
     assert!(matches!(DenseCap::new(wide, &device), Err(DetectError::InvalidConfig { field: "box_branch", .. })));

@@ -318,6 +318,18 @@ impl RgbImage {
     pub fn into_raw(self) -> Vec<u8> {
         self.data
     }
+    /// Mirrored left–right (as [`ClassMap::flipped_x`], so a frame's image
+    /// and labels mirror together).
+    pub fn flipped_x(&self) -> Self {
+        let row_len = 3 * self.width as usize;
+        let mut data = Vec::with_capacity(self.data.len());
+        if row_len > 0 {
+            for row in self.data.chunks_exact(row_len) {
+                data.extend(row.chunks_exact(3).rev().flatten());
+            }
+        }
+        Self { width: self.width, height: self.height, data }
+    }
     /// BT.601 luma of every pixel on the 0–1 scale, row-major (a TGV guide).
     pub fn luma_unit(&self) -> Vec<f32> {
         self.data.chunks_exact(3).map(|p| luma_bt601([p[0], p[1], p[2]]) / 255.0).collect()
@@ -502,6 +514,23 @@ mod tests {
         assert_eq!(l.cropped(Crop { x0: 0, y0: 0, width: 1, height: 2 }).unwrap().as_slice(), &[0, 3]);
         assert!(d.cropped(Crop { x0: 2, y0: 0, width: 2, height: 1 }).is_err());
         assert!(d.cropped(Crop { x0: 0, y0: 0, width: 0, height: 1 }).is_err());
+    }
+
+    #[test]
+    fn colour_and_labels_mirror_together() {
+        let rgb = RgbImage::from_vec(3, 2, (0..18).collect()).unwrap();
+        let flipped = rgb.flipped_x();
+        assert_eq!(flipped.as_raw(), &[6, 7, 8, 3, 4, 5, 0, 1, 2, 15, 16, 17, 12, 13, 14, 9, 10, 11]);
+        assert_eq!(flipped.flipped_x(), rgb);
+        let labels = ClassMap::new(3, 2, vec![1, 2, 3, 4, 5, 6]).unwrap();
+        assert_eq!(labels.flipped_x().as_slice(), &[3, 2, 1, 6, 5, 4]);
+        for y in 0..2 {
+            for x in 0..3 {
+                assert_eq!(flipped.pixel(2 - x, y), rgb.pixel(x, y));
+            }
+        }
+        let empty = RgbImage::new_black(0, 4);
+        assert_eq!(empty.flipped_x(), empty);
     }
 
     #[test]

@@ -161,17 +161,6 @@ fn training_resumes_from_its_checkpoint_and_refuses_other_options() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `img` mirrored left–right.
-fn mirrored(img: &RgbImage) -> RgbImage {
-    let mut out = img.clone();
-    for y in 0..img.height() {
-        for x in 0..img.width() {
-            out.put_pixel(img.width() - 1 - x, y, img.pixel(x, y).unwrap());
-        }
-    }
-    out
-}
-
 #[test]
 fn test_time_flip_averages_the_image_and_its_mirror_mirrored_back() {
     let config = tiny_config();
@@ -185,7 +174,7 @@ fn test_time_flip_averages_the_image_and_its_mirror_mirrored_back() {
     let (plain, flipped) = (net.segment(&views[0]).unwrap(), net.segment(&views[1]).unwrap());
     // The mirrored view's probabilities come back in the image's frame: the
     // mirrored image's, mirrored (the raw-depth encoding mirrors with it).
-    let of_mirror = net.segment(&front.extract(&mirrored(&rgb), Some(&mirrored(&d)), false).unwrap()).unwrap();
+    let of_mirror = net.segment(&front.extract(&rgb.flipped_x(), Some(&d.flipped_x()), false).unwrap()).unwrap();
     let n = (W * H) as usize;
     let mut differs = false;
     for k in 0..config.planes() {
