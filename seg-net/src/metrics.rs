@@ -12,7 +12,9 @@
 //!   P, R, F1 and IoU = TP / (TP + FP + FN), and their means over the same
 //!   classes.
 //!
-//! Class 0 is background and is never scored.
+//! Class 0 is background: it is left out of every mean, and scored on its
+//! own in [`PixelMetrics::background`] (the same two readings), for a
+//! report that asks for the background's F1 beside the objects'.
 //!
 //! ```
 //! use rgbd_fusion::ClassMap;
@@ -70,6 +72,10 @@ pub struct PixelMetrics {
     pub mean_iou: f64,
     /// Frames added.
     pub frames: usize,
+    /// Class 0 (background) in both readings; in no mean. `None` when no
+    /// frame's ground truth has background.
+    #[serde(default)]
+    pub background: Option<ClassPixelScore>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -82,10 +88,46 @@ struct Accum {
     fn_: u64,
 }
 
+impl Accum {
+    /// One frame's counts of a class: right, predicted, in the ground truth.
+    fn add(&mut self, tp: u64, pred: u64, gt: u64) {
+        self.tp += tp;
+        self.fp += pred - tp;
+        self.fn_ += gt - tp;
+        if gt > 0 {
+            self.precision_sum += ratio(tp as f64, pred as f64);
+            self.recall_sum += tp as f64 / gt as f64;
+            self.frames += 1;
+        }
+    }
+
+    /// Both readings; `None` when no frame's ground truth held the class.
+    fn score(&self) -> Option<ClassPixelScore> {
+        if self.frames == 0 {
+            return None;
+        }
+        let precision = self.precision_sum / self.frames as f64;
+        let recall = self.recall_sum / self.frames as f64;
+        let dp = ratio(self.tp as f64, (self.tp + self.fp) as f64);
+        let dr = ratio(self.tp as f64, (self.tp + self.fn_) as f64);
+        Some(ClassPixelScore {
+            precision,
+            recall,
+            f1: f1(precision, recall),
+            frames: self.frames,
+            dataset_precision: dp,
+            dataset_recall: dr,
+            dataset_f1: f1(dp, dr),
+            iou: ratio(self.tp as f64, (self.tp + self.fp + self.fn_) as f64),
+        })
+    }
+}
+
 /// Accumulates frames, then [`PixelEvaluator::finish`]es.
 #[derive(Debug, Clone, Default)]
 pub struct PixelEvaluator {
     per_class: BTreeMap<u16, Accum>,
+    background: Accum,
     frames: usize,
 }
 
@@ -122,19 +164,13 @@ impl PixelEvaluator {
                 counts[p as usize].0 += 1;
             }
         }
+        let (tp, pred, gt) = counts[0];
+        self.background.add(tp, pred, gt);
         for (k, &(tp, pred, gt)) in counts.iter().enumerate().skip(1) {
             if pred == 0 && gt == 0 {
                 continue;
             }
-            let a = self.per_class.entry(k as u16).or_default();
-            a.tp += tp;
-            a.fp += pred - tp;
-            a.fn_ += gt - tp;
-            if gt > 0 {
-                a.precision_sum += ratio(tp as f64, pred as f64);
-                a.recall_sum += tp as f64 / gt as f64;
-                a.frames += 1;
-            }
+            self.per_class.entry(k as u16).or_default().add(tp, pred, gt);
         }
         self.frames += 1;
         Ok(())
@@ -144,28 +180,8 @@ impl PixelEvaluator {
     /// left out; their false positives still lower the other classes' recall
     /// nowhere, as in the released code).
     pub fn finish(&self) -> PixelMetrics {
-        let per_class: BTreeMap<u16, ClassPixelScore> = self
-            .per_class
-            .iter()
-            .filter(|(_, a)| a.frames > 0)
-            .map(|(&k, a)| {
-                let precision = a.precision_sum / a.frames as f64;
-                let recall = a.recall_sum / a.frames as f64;
-                let dp = ratio(a.tp as f64, (a.tp + a.fp) as f64);
-                let dr = ratio(a.tp as f64, (a.tp + a.fn_) as f64);
-                let score = ClassPixelScore {
-                    precision,
-                    recall,
-                    f1: f1(precision, recall),
-                    frames: a.frames,
-                    dataset_precision: dp,
-                    dataset_recall: dr,
-                    dataset_f1: f1(dp, dr),
-                    iou: ratio(a.tp as f64, (a.tp + a.fp + a.fn_) as f64),
-                };
-                (k, score)
-            })
-            .collect();
+        let per_class: BTreeMap<u16, ClassPixelScore> =
+            self.per_class.iter().filter_map(|(&k, a)| Some((k, a.score()?))).collect();
         let mean = |f: fn(&ClassPixelScore) -> f64| {
             if per_class.is_empty() { 0.0 } else { per_class.values().map(f).sum::<f64>() / per_class.len() as f64 }
         };
@@ -175,6 +191,7 @@ impl PixelEvaluator {
             mean_iou: mean(|c| c.iou),
             per_class,
             frames: self.frames,
+            background: self.background.score(),
         }
     }
 }
@@ -218,6 +235,32 @@ mod tests {
         assert_eq!(m.per_class[&1].precision, 1.0);
         assert_eq!(m.per_class[&1].recall, 0.5);
         assert!((m.mean_f1 - 2.0 / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn background_is_scored_apart_in_both_readings_and_in_no_mean() {
+        let mut e = PixelEvaluator::default();
+        // Frame 1: background gt 3 px, predicted 2 px both right → P 1, R 2/3.
+        e.add(&map(4, &[0, 0, 1, 1]), &map(4, &[0, 0, 0, 1])).unwrap();
+        // Frame 2: no background in the gt (skipped by the released reading),
+        // 1 px predicted as background: a false positive at data-set level.
+        e.add(&map(2, &[0, 1]), &map(2, &[1, 1])).unwrap();
+        let m = e.finish();
+        let b = m.background.unwrap();
+        assert_eq!(b.frames, 1);
+        assert_eq!(b.precision, 1.0);
+        assert!((b.recall - 2.0 / 3.0).abs() < 1e-12);
+        assert!((b.f1 - 0.8).abs() < 1e-12);
+        // Data set: tp 2, fp 1, fn 1.
+        assert!((b.dataset_precision - 2.0 / 3.0).abs() < 1e-12 && (b.dataset_recall - 2.0 / 3.0).abs() < 1e-12);
+        assert!((b.iou - 0.5).abs() < 1e-12);
+        // The means are the objects' alone: class 1 (frame 1 P 1/2 R 1, frame 2 P 1 R 1/2).
+        assert_eq!(m.per_class.keys().copied().collect::<Vec<_>>(), vec![1]);
+        assert!((m.mean_f1 - m.per_class[&1].f1).abs() < 1e-12 && (m.mean_f1 - 0.75).abs() < 1e-12);
+        // All object: no background score.
+        let mut o = PixelEvaluator::default();
+        o.add(&map(2, &[1, 1]), &map(2, &[1, 1])).unwrap();
+        assert_eq!(o.finish().background, None);
     }
 
     #[test]

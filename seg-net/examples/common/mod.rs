@@ -283,7 +283,8 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
 
 fn metrics_json(m: &PixelMetrics, classes: &[String]) -> Value {
     let per: BTreeMap<&str, f64> = m.per_class.iter().map(|(&k, c)| (classes[k as usize - 1].as_str(), c.f1)).collect();
-    json!({"pixel_f1": m.mean_f1, "per_object": per, "iou": m.mean_iou, "dataset_f1": m.mean_dataset_f1})
+    json!({"pixel_f1": m.mean_f1, "per_object": per, "iou": m.mean_iou, "dataset_f1": m.mean_dataset_f1,
+           "background_f1": m.background.map(|b| b.f1)})
 }
 
 /// What training took.
