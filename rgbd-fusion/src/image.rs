@@ -253,14 +253,7 @@ impl ClassMap {
 
     /// Mirrored left–right.
     pub fn flipped_x(&self) -> Self {
-        let w = self.width as usize;
-        let mut data = self.data.clone();
-        if w > 0 {
-            for row in data.chunks_exact_mut(w) {
-                row.reverse();
-            }
-        }
-        Self { width: self.width, height: self.height, data }
+        Self { width: self.width, height: self.height, data: mirrored_rows(&self.data, self.width, 1) }
     }
 }
 
@@ -321,14 +314,7 @@ impl RgbImage {
     /// Mirrored left–right (as [`ClassMap::flipped_x`], so a frame's image
     /// and labels mirror together).
     pub fn flipped_x(&self) -> Self {
-        let row_len = 3 * self.width as usize;
-        let mut data = Vec::with_capacity(self.data.len());
-        if row_len > 0 {
-            for row in self.data.chunks_exact(row_len) {
-                data.extend(row.chunks_exact(3).rev().flatten());
-            }
-        }
-        Self { width: self.width, height: self.height, data }
+        Self { width: self.width, height: self.height, data: mirrored_rows(&self.data, self.width, 3) }
     }
     /// BT.601 luma of every pixel on the 0–1 scale, row-major (a TGV guide).
     pub fn luma_unit(&self) -> Vec<f32> {
@@ -467,6 +453,19 @@ impl Crop {
         }
         Ok(out)
     }
+}
+
+/// Row-major pixels of `channels` values each, every row of `width` pixels
+/// mirrored left–right (the pixels' own channel order kept).
+fn mirrored_rows<T: Copy>(data: &[T], width: u32, channels: usize) -> Vec<T> {
+    let row_len = width as usize * channels;
+    let mut out = Vec::with_capacity(data.len());
+    if row_len > 0 {
+        for row in data.chunks_exact(row_len) {
+            out.extend(row.chunks_exact(channels).rev().flatten());
+        }
+    }
+    out
 }
 
 /// The 4-neighbours (left, right, up, down) of pixel `i` inside a `w × h`
