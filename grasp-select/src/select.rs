@@ -287,65 +287,66 @@ fn mask_bounds(mask: &[bool], w: usize) -> Option<(usize, usize, usize, usize)> 
     (x0 <= x1).then_some((x0, y0, x1, y1))
 }
 
-/// Checks the input and builds the selection context: the eroded mask, the
-/// target's and the other objects' points, the container's walls, the
-/// heuristic order and the object height.
-fn prepare<'a>(
-    input: &'a GraspInput<'a>,
-    object: &ObjectSettings,
-    params: &'a GraspParams,
-) -> Result<(Ctx<'a>, Vec<Heuristic>, f64)> {
-    let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
-    check_input(input, params)?;
-    let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
-    // Target and surface points lie inside the mask's bounding box.
-    let (bx0, by0, bx1, by1) = mask_bounds(&raw, w).ok_or(GraspError::EmptyMask)?;
-    let mut mask = erode(&raw, w, h, (bx0, by0, bx1, by1), object.erode_px);
-    if !mask.iter().any(|&b| b) {
-        mask = raw.clone();
-    }
-    let container_from_world = input.container.world_from_container.inverse();
-    let container_from_camera = container_from_world * input.world_from_camera;
-    let full_surface = params.seal.seal_on_full_mask && object.erode_px > 0;
-    let mut cloud = Cloud {
-        target: Vec::new(),
-        index: PixelIndex::new(bx0, by0, bx1, by1),
-        others: Vec::new(),
-        surface: Vec::new(),
-        surface_index: PixelIndex::new(bx0, by0, bx1, by1),
-    };
-    let half = input.container.size_m * 0.5;
-    // Rigid transforms as matrix + translation (cheaper per point than the
-    // quaternion form), and per-pixel rays (pixel centres, distortion handled
-    // by the intrinsics) only for the pixels that are used.
-    let affine = |iso: &Isometry3<f64>| (iso.rotation.to_rotation_matrix().into_inner(), iso.translation.vector);
-    let (r_cc, t_cc) = affine(&container_from_camera);
-    let depth = input.depth.as_slice();
-    let cam = input.intrinsics;
-    // Ray components per column / row for distortion-free cameras.
-    let (ray_x, ray_y): (Vec<f64>, Vec<f64>) = (
-        (0..w).map(|x| (x as f64 - cam.cx()) / cam.fx()).collect(),
-        (0..h).map(|y| (y as f64 - cam.cy()) / cam.fy()).collect(),
-    );
-    let plain = cam.distortion().is_none();
-    let camera_point = |x: usize, y: usize, z: f32| {
-        if plain {
-            Point3::new(ray_x[x] * z as f64, ray_y[y] * z as f64, z as f64)
-        } else {
-            cam.back_project(Point2::new(x as f64, y as f64), z as f64)
+/// Back-projection of depth pixels into the container frame: per-column and
+/// per-row ray components for distortion-free cameras (cheaper per point
+/// than [`CameraIntrinsics::back_project`]), and the container-from-camera
+/// transform as matrix + translation (cheaper than the quaternion form).
+struct Projector<'a> {
+    cam: &'a CameraIntrinsics,
+    ray_x: Vec<f64>,
+    ray_y: Vec<f64>,
+    plain: bool,
+    rotation: nalgebra::Matrix3<f64>,
+    translation: Vector3<f64>,
+}
+
+impl<'a> Projector<'a> {
+    fn new(cam: &'a CameraIntrinsics, w: usize, h: usize, container_from_camera: &Isometry3<f64>) -> Self {
+        Self {
+            cam,
+            ray_x: (0..w).map(|x| (x as f64 - cam.cx()) / cam.fx()).collect(),
+            ray_y: (0..h).map(|y| (y as f64 - cam.cy()) / cam.fy()).collect(),
+            plain: cam.distortion().is_none(),
+            rotation: container_from_camera.rotation.to_rotation_matrix().into_inner(),
+            translation: container_from_camera.translation.vector,
         }
-    };
-    // The target (eroded mask) and the surface the seal estimate sees.
+    }
+
+    /// Pixel `(x, y)` at depth `z` (pixel centres): the point in the camera
+    /// and in the container frame.
+    #[inline]
+    fn point(&self, x: usize, y: usize, z: f32) -> (Point3<f64>, Point3<f64>) {
+        let pc = if self.plain {
+            Point3::new(self.ray_x[x] * z as f64, self.ray_y[y] * z as f64, z as f64)
+        } else {
+            self.cam.back_project(Point2::new(x as f64, y as f64), z as f64)
+        };
+        (pc, Point3::from(self.rotation * pc.coords + self.translation))
+    }
+}
+
+/// The target's points (the eroded `mask`) and the surface the seal
+/// estimate sees (`surface_mask`) inside the bounding box `(x0, y0, x1, y1)`,
+/// into `cloud`.
+fn add_target_points(
+    cloud: &mut Cloud,
+    depth: &[f32],
+    (mask, surface_mask): (&[bool], &[bool]),
+    bounds: (usize, usize, usize, usize),
+    projector: &Projector<'_>,
+    floor_margin_m: f64,
+) {
+    let w = projector.ray_x.len();
+    let (bx0, by0, bx1, by1) = bounds;
     for y in by0..=by1 {
         for x in bx0..=bx1 {
             let i = y * w + x;
-            let (z, surface) = (depth[i], if full_surface { raw[i] } else { mask[i] });
+            let (z, surface) = (depth[i], surface_mask[i]);
             if z <= 0.0 || !(surface || mask[i]) {
                 continue;
             }
-            let pc = camera_point(x, y, z);
-            let q = Point3::from(r_cc * pc.coords + t_cc);
-            if q.z < params.seal.floor_margin_m {
+            let (pc, q) = projector.point(x, y, z);
+            if q.z < floor_margin_m {
                 // The container's floor seen through or past the target
                 // (a transparent object, a mask bleeding onto the floor).
                 continue;
@@ -360,13 +361,26 @@ fn prepare<'a>(
             }
         }
     }
-    // Other objects, every other pixel in both directions. They lie inside
-    // the container, clear of its walls (which the capsule-vs-wall test
-    // covers); points on or beyond the walls, floor, shelf ceiling, or in
-    // front of a shelf bin's opening are the container or its surroundings.
-    let shelf = input.container.open_side == OpenSide::Front;
-    let margin = params.clearance.wall_margin_m;
+}
+
+/// Other objects' points, every other pixel in both directions, outside the
+/// target's unrestricted mask `raw`. They lie inside the container, clear of
+/// its walls (which the capsule-vs-wall test covers); points on or beyond the
+/// walls, floor, shelf ceiling, or in front of a shelf bin's opening are the
+/// container or its surroundings.
+fn other_points(
+    depth: &[f32],
+    raw: &[bool],
+    container: &Container,
+    projector: &Projector<'_>,
+    wall_margin_m: f64,
+) -> Vec<Point3<f64>> {
+    let (w, h) = (projector.ray_x.len(), projector.ray_y.len());
+    let half = container.size_m * 0.5;
+    let shelf = container.open_side == OpenSide::Front;
+    let margin = wall_margin_m;
     let front = if shelf { -half.x } else { -half.x + margin };
+    let mut others = Vec::new();
     for y in (0..h).step_by(2) {
         for x in (0..w).step_by(2) {
             let i = y * w + x;
@@ -374,18 +388,65 @@ fn prepare<'a>(
             if z <= 0.0 || raw[i] {
                 continue;
             }
-            let pc = camera_point(x, y, z);
-            let q = Point3::from(r_cc * pc.coords + t_cc);
+            let (_, q) = projector.point(x, y, z);
             let inside = q.z > margin
                 && q.y.abs() < half.y - margin
                 && q.x < half.x - margin
                 && q.x > front
-                && (!shelf || q.z < input.container.size_m.z - margin);
+                && (!shelf || q.z < container.size_m.z - margin);
             if inside {
-                cloud.others.push(q);
+                others.push(q);
             }
         }
     }
+    others
+}
+
+/// The container's walls (and shelf lip) as parry boxes, container frame.
+fn wall_boxes(container: &Container) -> Vec<(Pose, Cuboid)> {
+    container_walls(container)
+        .into_iter()
+        .map(|(c, hh)| {
+            (
+                to_parry_pose(&Isometry3::from(nalgebra::Translation3::from(c))),
+                Cuboid::new(Vector::new(hh.x as f32, hh.y as f32, hh.z as f32)),
+            )
+        })
+        .collect()
+}
+
+/// Checks the input and builds the selection context: the eroded mask, the
+/// target's and the other objects' points, the container's walls, the
+/// heuristic order and the object height.
+fn prepare<'a>(
+    input: &'a GraspInput<'a>,
+    object: &ObjectSettings,
+    params: &'a GraspParams,
+) -> Result<(Ctx<'a>, Vec<Heuristic>, f64)> {
+    let (w, h) = (input.depth.width() as usize, input.depth.height() as usize);
+    check_input(input, params)?;
+    let raw: Vec<bool> = input.mask.iter().map(|&m| m >= params.mask_threshold).collect();
+    // Target and surface points lie inside the mask's bounding box.
+    let bounds = mask_bounds(&raw, w).ok_or(GraspError::EmptyMask)?;
+    let mut mask = erode(&raw, w, h, bounds, object.erode_px);
+    if !mask.iter().any(|&b| b) {
+        mask = raw.clone();
+    }
+    let container_from_world = input.container.world_from_container.inverse();
+    let container_from_camera = container_from_world * input.world_from_camera;
+    let full_surface = params.seal.seal_on_full_mask && object.erode_px > 0;
+    let projector = Projector::new(input.intrinsics, w, h, &container_from_camera);
+    let depth = input.depth.as_slice();
+    let (bx0, by0, bx1, by1) = bounds;
+    let mut cloud = Cloud {
+        target: Vec::new(),
+        index: PixelIndex::new(bx0, by0, bx1, by1),
+        others: other_points(depth, &raw, input.container, &projector, params.clearance.wall_margin_m),
+        surface: Vec::new(),
+        surface_index: PixelIndex::new(bx0, by0, bx1, by1),
+    };
+    let surface = if full_surface { &raw } else { &mask };
+    add_target_points(&mut cloud, depth, (&mask, surface), bounds, &projector, params.seal.floor_margin_m);
     if cloud.target.is_empty() {
         return Err(GraspError::NoValidDepth);
     }
@@ -395,15 +456,7 @@ fn prepare<'a>(
         OpenSide::Front if object_height < params.heuristics.low_object_m => vec![Heuristic::Top, Heuristic::Center],
         OpenSide::Front | OpenSide::Top => vec![Heuristic::Center, Heuristic::Top],
     });
-    let walls = container_walls(input.container)
-        .into_iter()
-        .map(|(c, hh)| {
-            (
-                to_parry_pose(&Isometry3::from(nalgebra::Translation3::from(c))),
-                Cuboid::new(Vector::new(hh.x as f32, hh.y as f32, hh.z as f32)),
-            )
-        })
-        .collect();
+    let walls = wall_boxes(input.container);
     let surface_mask = if full_surface { raw } else { mask };
     let camera_from_container = container_from_camera.inverse();
     let ctx = Ctx { input, params, cloud, container_from_world, camera_from_container, surface_mask, walls };
