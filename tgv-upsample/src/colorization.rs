@@ -58,7 +58,35 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
     if n == 0 {
         return Plane::new(w, h, out);
     }
-    let g = guide.as_slice();
+    let (a, b) = system(data.as_slice(), &known, &index, n, guide.as_slice(), w)?;
+    let mut x = row_nearest_start(data.as_slice(), &known, &index, n, w);
+    let precond = IdentityPrecond { dim: n };
+    let par = Par::rayon(0);
+    let params = BicgParams { rel_tolerance: 1e-8, max_iters: MAX_ITERATIONS, ..Default::default() };
+    let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &a, 1, par));
+    bicgstab(x.as_mut(), precond, precond, &a, b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
+        .map_err(|e| UpsampleError::Solver(format!("BiCGSTAB: {e:?}")))?;
+    for (i, &k) in known.iter().enumerate() {
+        if !k {
+            out[i] = x[(index[i], 0)] as f32;
+        }
+    }
+    Plane::new(w, h, out)
+}
+
+/// The sparse system `A u = b` in the `n` unknown pixels (`index`: each
+/// unknown pixel's row, `usize::MAX` for known ones) of a `w`-wide image:
+/// each row says `u_r − Σ_s w_rs u_s = 0`, the known neighbours' terms moved
+/// to `b`.
+fn system(
+    data: &[f32],
+    known: &[bool],
+    index: &[usize],
+    n: usize,
+    g: &[f32],
+    w: usize,
+) -> Result<(SparseColMat<usize, f64>, Mat<f64>)> {
+    let h = known.len() / w;
     let mut triplets = Vec::with_capacity(9 * n);
     let mut rhs = vec![0.0f64; n];
     let mut nb = Vec::with_capacity(8);
@@ -95,7 +123,7 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
             for (&j, &wt) in nb.iter().zip(&wts) {
                 let wn = if total > 0.0 { wt / total } else { 1.0 / nb.len() as f64 };
                 if known[j] {
-                    rhs[r] += wn * data.as_slice()[j] as f64;
+                    rhs[r] += wn * data[j] as f64;
                 } else {
                     triplets.push(Triplet::new(r, index[j], -wn));
                 }
@@ -104,11 +132,14 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
         .map_err(|e| UpsampleError::Solver(format!("{e:?}")))?;
-    let b = Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
-    // Start: each unknown pixel takes the nearest known value of its row
-    // (the mean of all known values in a row without any).
-    let (sum, count) =
-        (0..w * h).filter(|&i| known[i]).fold((0.0f64, 0usize), |(s, c), i| (s + data.as_slice()[i] as f64, c + 1));
+    Ok((a, Mat::<f64>::from_fn(n, 1, |i, _| rhs[i])))
+}
+
+/// The solver's start: each unknown pixel takes the nearest known value of
+/// its row (the mean of all known values in a row without any).
+fn row_nearest_start(data: &[f32], known: &[bool], index: &[usize], n: usize, w: usize) -> Mat<f64> {
+    let h = known.len() / w;
+    let (sum, count) = (0..w * h).filter(|&i| known[i]).fold((0.0f64, 0usize), |(s, c), i| (s + data[i] as f64, c + 1));
     let mean = sum / count as f64;
     let mut x = Mat::<f64>::zeros(n, 1);
     for y in 0..h {
@@ -130,21 +161,10 @@ pub fn colorization_fill(data: &Plane, weight: &Plane, guide: &Plane) -> Result<
                 (Some(l), Some(r)) => Some(if xx - l <= r - xx { l } else { r }),
                 (l, r) => l.or(r),
             };
-            x[(index[i], 0)] = nearest.map_or(mean, |k| data.as_slice()[y * w + k] as f64);
+            x[(index[i], 0)] = nearest.map_or(mean, |k| data[y * w + k] as f64);
         }
     }
-    let precond = IdentityPrecond { dim: n };
-    let par = Par::rayon(0);
-    let params = BicgParams { rel_tolerance: 1e-8, max_iters: MAX_ITERATIONS, ..Default::default() };
-    let mut buf = MemBuffer::new(bicgstab_scratch(precond, precond, &a, 1, par));
-    bicgstab(x.as_mut(), precond, precond, &a, b.as_ref(), params, |_| {}, par, MemStack::new(&mut buf))
-        .map_err(|e| UpsampleError::Solver(format!("BiCGSTAB: {e:?}")))?;
-    for (i, &k) in known.iter().enumerate() {
-        if !k {
-            out[i] = x[(index[i], 0)] as f32;
-        }
-    }
-    Plane::new(w, h, out)
+    x
 }
 
 #[cfg(test)]
