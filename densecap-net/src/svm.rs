@@ -279,16 +279,21 @@ impl SvmClassifier {
     }
 
     /// Tailored SVMs for a container holding `known`: each against only
-    /// the other known classes and background.
+    /// the other known classes and background. An empty container (`known`
+    /// empty) gets no SVMs: every region scores as background.
     ///
     /// # Errors
-    /// [`DetectError::NoTrainingData`] when no known class has a positive.
+    /// [`DetectError::NoTrainingData`] when `known` is not empty and none of
+    /// its classes has a positive.
     pub fn tailored(
         samples: &[RegionSample],
         classes: usize,
         known: &BTreeSet<usize>,
         params: &SvmParams,
     ) -> Result<Self, DetectError> {
+        if known.is_empty() {
+            return Ok(Self { classes, svms: Vec::new(), params: *params });
+        }
         let subset: Vec<RegionSample> =
             samples.iter().filter(|s| s.class.is_none_or(|c| known.contains(&c))).cloned().collect();
         Self::train_on(&subset, classes, known, params)
@@ -384,6 +389,24 @@ mod tests {
         // Half-way between the blobs: uncertain.
         assert!((scores[5] - 0.5).abs() < 0.35, "{scores:?}");
         assert!((scores[0] + scores[1] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn tailored_to_an_empty_container_scores_everything_as_background() {
+        let samples =
+            vec![RegionSample { x: vec![1.0, 0.0], class: Some(0) }, RegionSample { x: vec![-1.0, 0.0], class: None }];
+        let p = SvmParams::default();
+        let empty = SvmClassifier::tailored(&samples, 2, &BTreeSet::new(), &p).unwrap();
+        assert!(empty.svms.is_empty());
+        assert_eq!(empty.score(&[vec![1.0, 0.0]]), vec![1.0, 0.0, 0.0]);
+        // A container of a class without any positive is still an error.
+        assert!(matches!(
+            SvmClassifier::tailored(&samples, 2, &BTreeSet::from([1]), &p),
+            Err(DetectError::NoTrainingData(_))
+        ));
+        // One with a trained class gets exactly that class's SVM.
+        let one = SvmClassifier::tailored(&samples, 2, &BTreeSet::from([0]), &p).unwrap();
+        assert_eq!(one.svms.iter().map(|(c, _)| *c).collect::<Vec<_>>(), vec![0]);
     }
 
     #[test]
