@@ -128,6 +128,10 @@ pub fn parse(data: &[u8], pos: &mut usize) -> Result<Value, WeightsError> {
     loop {
         let at = r.pos;
         let op = r.u8()?;
+        if let Some(v) = literal(op, &mut r, at)? {
+            stack.push(Item::Value(v));
+            continue;
+        }
         match op {
             0x80 => {
                 r.u8()?; // PROTO
@@ -142,62 +146,6 @@ pub fn parse(data: &[u8], pos: &mut usize) -> Result<Value, WeightsError> {
                 return Ok(v);
             }
             b'(' => stack.push(Item::Mark),
-            b'N' => stack.push(Item::Value(Value::None)),
-            0x88 => stack.push(Item::Value(Value::Bool(true))),
-            0x89 => stack.push(Item::Value(Value::Bool(false))),
-            b'K' => {
-                let v = r.u8()?;
-                stack.push(Item::Value(Value::Int(v as i64)))
-            }
-            b'M' => {
-                let v = r.u16()?;
-                stack.push(Item::Value(Value::Int(v as i64)))
-            }
-            b'J' => {
-                let v = r.u32()? as i32;
-                stack.push(Item::Value(Value::Int(v as i64)))
-            }
-            0x8a => {
-                let n = r.u8()? as usize;
-                let v = long_from_le(r.take(n)?, at)?;
-                stack.push(Item::Value(Value::Int(v)))
-            }
-            0x8b => {
-                let n = r.u32()? as usize;
-                let v = long_from_le(r.take(n)?, at)?;
-                stack.push(Item::Value(Value::Int(v)))
-            }
-            b'G' => {
-                let b = r.take(8)?;
-                let v = f64::from_be_bytes(b.try_into().map_err(|_| corrupt(at, "float"))?);
-                stack.push(Item::Value(Value::Float(v)))
-            }
-            b'X' | 0x8c | 0x8d => {
-                let n = match op {
-                    b'X' => r.u32()? as usize,
-                    0x8c => r.u8()? as usize,
-                    _ => {
-                        let b = r.take(8)?;
-                        usize::try_from(u64::from_le_bytes(b.try_into().map_err(|_| corrupt(at, "len"))?))
-                            .map_err(|_| corrupt(at, "length overflow"))?
-                    }
-                };
-                let s = std::str::from_utf8(r.take(n)?).map_err(|_| corrupt(at, "string is not UTF-8"))?;
-                stack.push(Item::Value(Value::Str(s.to_owned())))
-            }
-            b'T' | b'U' | b'B' | b'C' => {
-                let n = if matches!(op, b'T' | b'B') { r.u32()? as usize } else { r.u8()? as usize };
-                let b = r.take(n)?.to_vec();
-                let v = if matches!(op, b'T' | b'U') {
-                    Value::Str(String::from_utf8_lossy(&b).into_owned())
-                } else {
-                    Value::Bytes(b)
-                };
-                stack.push(Item::Value(v))
-            }
-            b')' => stack.push(Item::Value(Value::Tuple(Vec::new()))),
-            b']' => stack.push(Item::Value(Value::List(Vec::new()))),
-            b'}' => stack.push(Item::Value(Value::Dict(Vec::new()))),
             b't' => {
                 let items = pop_to_mark(&mut stack, at)?;
                 stack.push(Item::Value(Value::Tuple(items)))
@@ -312,6 +260,70 @@ pub fn parse(data: &[u8], pos: &mut usize) -> Result<Value, WeightsError> {
             }
             other => return Err(corrupt(at, format!("unsupported pickle opcode 0x{other:02x}"))),
         }
+    }
+}
+
+/// The value a literal opcode pushes (a constant, a number, a string or
+/// an empty container), reading its operand; `None` for any other opcode.
+fn literal(op: u8, r: &mut Reader<'_>, at: usize) -> Result<Option<Value>, WeightsError> {
+    match op {
+        b'N' => Ok(Some(Value::None)),
+        0x88 => Ok(Some(Value::Bool(true))),
+        0x89 => Ok(Some(Value::Bool(false))),
+        b'K' => {
+            let v = r.u8()?;
+            Ok(Some(Value::Int(v as i64)))
+        }
+        b'M' => {
+            let v = r.u16()?;
+            Ok(Some(Value::Int(v as i64)))
+        }
+        b'J' => {
+            let v = r.u32()? as i32;
+            Ok(Some(Value::Int(v as i64)))
+        }
+        0x8a => {
+            let n = r.u8()? as usize;
+            let v = long_from_le(r.take(n)?, at)?;
+            Ok(Some(Value::Int(v)))
+        }
+        0x8b => {
+            let n = r.u32()? as usize;
+            let v = long_from_le(r.take(n)?, at)?;
+            Ok(Some(Value::Int(v)))
+        }
+        b'G' => {
+            let b = r.take(8)?;
+            let v = f64::from_be_bytes(b.try_into().map_err(|_| corrupt(at, "float"))?);
+            Ok(Some(Value::Float(v)))
+        }
+        b'X' | 0x8c | 0x8d => {
+            let n = match op {
+                b'X' => r.u32()? as usize,
+                0x8c => r.u8()? as usize,
+                _ => {
+                    let b = r.take(8)?;
+                    usize::try_from(u64::from_le_bytes(b.try_into().map_err(|_| corrupt(at, "len"))?))
+                        .map_err(|_| corrupt(at, "length overflow"))?
+                }
+            };
+            let s = std::str::from_utf8(r.take(n)?).map_err(|_| corrupt(at, "string is not UTF-8"))?;
+            Ok(Some(Value::Str(s.to_owned())))
+        }
+        b'T' | b'U' | b'B' | b'C' => {
+            let n = if matches!(op, b'T' | b'B') { r.u32()? as usize } else { r.u8()? as usize };
+            let b = r.take(n)?.to_vec();
+            let v = if matches!(op, b'T' | b'U') {
+                Value::Str(String::from_utf8_lossy(&b).into_owned())
+            } else {
+                Value::Bytes(b)
+            };
+            Ok(Some(v))
+        }
+        b')' => Ok(Some(Value::Tuple(Vec::new()))),
+        b']' => Ok(Some(Value::List(Vec::new()))),
+        b'}' => Ok(Some(Value::Dict(Vec::new()))),
+        _ => Ok(None),
     }
 }
 
