@@ -206,10 +206,8 @@ fn median(mut v: Vec<f64>) -> f64 {
     rgbd_fusion::metrics::percentile(&mut v, 0.5)
 }
 
-fn main() {
-    let args = Args::parse();
-    let rig = Rig::dual_sr300(SensorParams::default());
-    let unit = &rig.units[0];
+/// The default parameters with the command line's diagnostic overrides.
+fn overridden_params(args: &Args) -> GraspParams {
     let mut seal = GraspParams::default();
     if let Some(m) = args.max_blocking {
         seal.clearance.max_blocking_points = m;
@@ -250,6 +248,48 @@ fn main() {
     if let Some(b) = args.max_plane_rms {
         seal.seal.max_plane_rms_m = b;
     }
+    seal
+}
+
+/// `EVAL_DEBUG` output for a target the selector found no grasp for on
+/// exact depth: the error, the object's pose, and the first three sealing
+/// candidates of the plain heuristics (`heuristics`) in container coordinates.
+fn print_ideal_failure(
+    label: &str,
+    kind: SceneKind,
+    o: &SceneObject,
+    visible_fraction: f32,
+    e: &GraspError,
+    heuristics: Result<Vec<GraspCandidate>, GraspError>,
+    container: &Container,
+) {
+    eprintln!(
+        "ideal fail {label}: {e} vis {:.2} obj_z {:.2?}",
+        visible_fraction,
+        (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
+    );
+    // The heuristics' candidates that seal, with their clearance.
+    if let Ok(c) = heuristics {
+        for c in c.iter().filter(|c| c.seals).take(3) {
+            let l = container.world_from_container.inverse() * c.contact_world;
+            eprintln!(
+                "{kind:?} {e:?}: {:?} at {:.3},{:.3},{:.3} approach {:.2?} parts {:?}",
+                c.heuristic,
+                l.x,
+                l.y,
+                l.z,
+                c.approach_world.as_ref(),
+                c.parts
+            );
+        }
+    }
+}
+
+fn main() {
+    let args = Args::parse();
+    let rig = Rig::dual_sr300(SensorParams::default());
+    let unit = &rig.units[0];
+    let seal = overridden_params(&args);
     // Refused up front: a bad value would otherwise fail every grasp and be
     // counted as a failed target.
     if let Err(e) = seal.validate() {
@@ -324,28 +364,17 @@ fn main() {
                 }
                 Err(e) => {
                     if std::env::var_os("EVAL_DEBUG").is_some() {
-                        eprintln!(
-                            "ideal fail #{n} {kind:?} {} (sealable {feasible}): {e} vis {:.2} obj_z {:.2?}",
-                            o.class_name,
-                            t.visible_fraction,
-                            (o.world_from_object.rotation * nalgebra::Vector3::z()).as_slice()
-                        );
-                        // The heuristics' candidates that seal, with their clearance.
                         let p = GraspParams { use_seal_score: false, ..seal.clone() };
-                        if let Ok(c) = run(&u.depth_exact_color, &p) {
-                            for c in c.iter().filter(|c| c.seals).take(3) {
-                                let l = container.world_from_container.inverse() * c.contact_world;
-                                eprintln!(
-                                    "{kind:?} {e:?}: {:?} at {:.3},{:.3},{:.3} approach {:.2?} parts {:?}",
-                                    c.heuristic,
-                                    l.x,
-                                    l.y,
-                                    l.z,
-                                    c.approach_world.as_ref(),
-                                    c.parts
-                                );
-                            }
-                        }
+                        let label = format!("#{n} {kind:?} {} (sealable {feasible})", o.class_name);
+                        print_ideal_failure(
+                            &label,
+                            kind,
+                            o,
+                            t.visible_fraction,
+                            e,
+                            run(&u.depth_exact_color, &p),
+                            &container,
+                        );
                     }
                     *failures.entry(format!("ideal {}", failure_kind(e))).or_default() += 1
                 }
