@@ -163,6 +163,46 @@ fn row(name: &str, r: &EvalResult) -> Value {
            "ms_per_image": r.ms_per_image})
 }
 
+/// The feature extractor of `config`: the backbone(s) from `weights`, or
+/// with `--distill-epochs` an RGB teacher and an HHA student distilled on
+/// the training pairs first (with the distillation's report).
+fn load_extractor(
+    o: &Options,
+    config: &DenseCapConfig,
+    train_set: &[LabelledFrame],
+    weights: &Path,
+    device: &Device,
+) -> Result<(FeatureExtractor, Option<densecap_net::distill::DistillReport>)> {
+    let loaded = match &o.distill() {
+        None => (
+            FeatureExtractor::load(config, weights, device)
+                .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", weights.display()))?,
+            None,
+        ),
+        Some(dc) => {
+            use cnn_backbones::{EfficientNetConfig, EfficientNetLite0};
+            use densecap_net::features::BackboneNet;
+            let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
+            let teacher = EfficientNetLite0::load(weights, cfg, device)?;
+            let student = EfficientNetLite0::load(weights, cfg, &device.clone().autodiff())?;
+            let pairs: Vec<_> = train_set.iter().filter_map(|f| f.hha.as_ref().map(|h| (&f.rgb, h))).collect();
+            let (psi, rep) = densecap_net::distill::distill(&teacher, student, &pairs, dc, |e, k, l| {
+                if !o.json && k % 50 == 0 {
+                    eprintln!("distill epoch {e} pair {k} loss {l:.4}");
+                }
+            })?;
+            let extractor = FeatureExtractor::from_backbones(
+                config,
+                BackboneNet::EfficientNet(Box::new(teacher)),
+                Some(BackboneNet::EfficientNet(Box::new(psi))),
+                device,
+            )?;
+            (extractor, Some(rep))
+        }
+    };
+    Ok(loaded)
+}
+
 /// Trains on `train_set`, evaluates on `test_set`, returns the JSON report.
 pub fn run(
     o: &Options,
@@ -194,31 +234,7 @@ pub fn run(
         .clone()
         .unwrap_or_else(|| cnn_backbones::default_weights_path(cnn_backbones::EFFICIENTNET_LITE0_FILE));
     let start = Instant::now();
-    let mut distill_report = None;
-    let extractor = match &o.distill() {
-        None => FeatureExtractor::load(&config, &weights, &device)
-            .with_context(|| format!("loading {} (run scripts/fetch-weights.sh)", weights.display()))?,
-        Some(dc) => {
-            use cnn_backbones::{EfficientNetConfig, EfficientNetLite0};
-            use densecap_net::features::BackboneNet;
-            let cfg = EfficientNetConfig { classifier: false, ..EfficientNetConfig::default() };
-            let teacher = EfficientNetLite0::load(&weights, cfg, &device)?;
-            let student = EfficientNetLite0::load(&weights, cfg, &device.clone().autodiff())?;
-            let pairs: Vec<_> = train_set.iter().filter_map(|f| f.hha.as_ref().map(|h| (&f.rgb, h))).collect();
-            let (psi, rep) = densecap_net::distill::distill(&teacher, student, &pairs, dc, |e, k, l| {
-                if !o.json && k % 50 == 0 {
-                    eprintln!("distill epoch {e} pair {k} loss {l:.4}");
-                }
-            })?;
-            distill_report = Some(rep);
-            FeatureExtractor::from_backbones(
-                &config,
-                BackboneNet::EfficientNet(Box::new(teacher)),
-                Some(BackboneNet::EfficientNet(Box::new(psi))),
-                &device,
-            )?
-        }
-    };
+    let (extractor, distill_report) = load_extractor(o, &config, train_set, &weights, &device)?;
     // A loaded model only needs the unflipped views (for the SVM samples).
     let flips = o.flips && o.load_model.is_none();
     let cache = if o.load_model.is_none() || o.all_rows {
@@ -275,30 +291,47 @@ pub fn run(
     });
     out["diagnosis"] = diagnose(test_set, &softmax, &classes);
     if o.all_rows {
-        let mut rows = vec![row("softmax", &softmax)];
-        let params = SvmParams::default();
-        let t = Instant::now();
-        let samples = svm_samples(&model, train_set, &cache, &params)?;
-        let svm = SvmClassifier::train(&samples, classes.len(), &params)?;
-        let svm_train_s = t.elapsed().as_secs_f64();
-        let mut r = row("svm", &evaluate(&extractor, &model, test_set, Classifier::Svm(&svm), external_proposals)?);
-        r["svm_train_s"] = json!(svm_train_s);
-        rows.push(r);
-        let tailor =
-            evaluate(&extractor, &model, test_set, Classifier::SvmTailor(&samples, params), external_proposals)?;
-        rows.push(row("svm_tailor", &tailor));
-        if !config.depth.external_proposals {
-            let mut with_ext = model.valid();
-            with_ext.config.depth.external_proposals = true;
-            rows.push(row(
-                "softmax_external_proposals",
-                &evaluate(&extractor, &with_ext, test_set, Classifier::Softmax, external_proposals)?,
-            ));
-        }
+        let (rows, samples) =
+            classifier_rows(&extractor, &model, &config, train_set, test_set, &cache, row("softmax", &softmax))?;
         out["rows"] = Value::Array(rows);
-        out["svm_samples"] = json!(samples.len());
+        out["svm_samples"] = json!(samples);
     }
     Ok(out)
+}
+
+/// `--all-rows`: after the softmax row, the SVM (plain, then tailored to
+/// each test frame's container) and, unless the model has them already,
+/// the softmax with external RGB-D proposals; with the number of SVM
+/// training regions.
+fn classifier_rows(
+    extractor: &FeatureExtractor,
+    model: &DenseCap,
+    config: &DenseCapConfig,
+    train_set: &[LabelledFrame],
+    test_set: &[LabelledFrame],
+    cache: &densecap_net::FeatureCache,
+    softmax_row: Value,
+) -> Result<(Vec<Value>, usize)> {
+    let mut rows = vec![softmax_row];
+    let params = SvmParams::default();
+    let t = Instant::now();
+    let samples = svm_samples(model, train_set, cache, &params)?;
+    let svm = SvmClassifier::train(&samples, config.classes.len(), &params)?;
+    let svm_train_s = t.elapsed().as_secs_f64();
+    let mut r = row("svm", &evaluate(extractor, model, test_set, Classifier::Svm(&svm), external_proposals)?);
+    r["svm_train_s"] = json!(svm_train_s);
+    rows.push(r);
+    let tailor = evaluate(extractor, model, test_set, Classifier::SvmTailor(&samples, params), external_proposals)?;
+    rows.push(row("svm_tailor", &tailor));
+    if !config.depth.external_proposals {
+        let mut with_ext = model.valid();
+        with_ext.config.depth.external_proposals = true;
+        rows.push(row(
+            "softmax_external_proposals",
+            &evaluate(extractor, &with_ext, test_set, Classifier::Softmax, external_proposals)?,
+        ));
+    }
+    Ok((rows, samples.len()))
 }
 
 /// Where the uninformed detections go wrong: of the test objects (difficult ones left out), the share
