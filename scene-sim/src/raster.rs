@@ -81,11 +81,12 @@ fn clip_near(v: [Vertex; 3]) -> Vec<[Vertex; 3]> {
     (1..poly.len() - 1).map(|i| [poly[0], poly[i], poly[i + 1]]).collect()
 }
 
-/// Rasterises `drawables` for a pinhole camera (distortion is ignored:
-/// render with undistorted intrinsics).
-pub fn rasterize(cam: &CameraIntrinsics, drawables: &[Drawable<'_>]) -> GBuffer {
-    let (w, h) = (cam.width() as usize, cam.height() as usize);
-    let (fx, fy, cx, cy) = (cam.fx() as f32, cam.fy() as f32, cam.cx() as f32, cam.cy() as f32);
+/// Every drawable's triangles in camera coordinates, clipped at the near
+/// plane, with the image rows each covers (triangles covering none are
+/// dropped).
+fn camera_triangles(cam: &CameraIntrinsics, drawables: &[Drawable<'_>]) -> Vec<Tri> {
+    let h = cam.height() as usize;
+    let (fy, cy) = (cam.fy() as f32, cam.cy() as f32);
     let mut tris = Vec::new();
     for (di, d) in drawables.iter().enumerate() {
         let iso = d.camera_from_mesh.cast::<f32>();
@@ -114,6 +115,15 @@ pub fn rasterize(cam: &CameraIntrinsics, drawables: &[Drawable<'_>]) -> GBuffer 
             }
         }
     }
+    tris
+}
+
+/// Rasterises `drawables` for a pinhole camera (distortion is ignored:
+/// render with undistorted intrinsics).
+pub fn rasterize(cam: &CameraIntrinsics, drawables: &[Drawable<'_>]) -> GBuffer {
+    let (w, h) = (cam.width() as usize, cam.height() as usize);
+    let (fx, fy, cx, cy) = (cam.fx() as f32, cam.fy() as f32, cam.cx() as f32, cam.cy() as f32);
+    let tris = camera_triangles(cam, drawables);
     const BAND: usize = 16;
     let bands = h.div_ceil(BAND);
     let mut depth = vec![0.0f32; w * h];
