@@ -180,7 +180,10 @@ mod tests {
         Cli::command().debug_assert();
         let cli = Cli::try_parse_from(["clutter", "train", "--data", "d", "--out", "m", "--frames", "0-6"]).unwrap();
         let Command::Train(a) = cli.command else { panic!("not train") };
-        assert_eq!((a.setup.as_str(), a.frames.as_deref(), a.seed, a.no_flips), ("picking", Some("0-6"), 1, false));
+        assert_eq!(
+            (a.setup.as_str(), a.frames.as_deref(), a.training.seed, a.training.no_flips),
+            ("picking", Some("0-6"), 1, false)
+        );
         let cli = Cli::try_parse_from(["clutter", "run", "--scene", "s", "--model", "m", "--out", "o"]).unwrap();
         let Command::Run(a) = cli.command else { panic!("not run") };
         assert_eq!((a.setup.as_str(), a.rrd), ("disaster", false));

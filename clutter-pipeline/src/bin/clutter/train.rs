@@ -6,7 +6,7 @@ use crate::Groups;
 
 /// One progress bar per training stage (hidden when stderr is not a terminal).
 struct StageBars {
-    pub(crate) current: Option<(clutter_pipeline::models::TrainStage, indicatif::ProgressBar)>,
+    current: Option<(clutter_pipeline::models::TrainStage, indicatif::ProgressBar)>,
 }
 
 impl StageBars {
@@ -37,6 +37,41 @@ impl Drop for StageBars {
     }
 }
 
+/// The training options `clutter train` and `clutter eval` share.
+#[derive(clap::Args)]
+pub(crate) struct TrainingFlags {
+    /// Detector epochs (per fold in `eval`; default: the setup's).
+    #[arg(long)]
+    pub(crate) detector_epochs: Option<usize>,
+    /// Segmenter epochs (per fold in `eval`; default: the setup's).
+    #[arg(long)]
+    pub(crate) segmenter_epochs: Option<usize>,
+    /// Seed of sampling, shuffling and dropout (in `eval` also of the folds).
+    #[arg(long, default_value_t = 1)]
+    pub(crate) seed: u64,
+    /// Do not train on mirrored views.
+    #[arg(long)]
+    pub(crate) no_flips: bool,
+    /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
+    #[arg(long)]
+    pub(crate) weights: Option<PathBuf>,
+}
+
+impl TrainingFlags {
+    /// The setup's training options with these flags applied.
+    fn options(self, setup: &clutter_pipeline::setup::Setup) -> clutter_pipeline::models::TrainOptions {
+        let mut opts = clutter_pipeline::models::TrainOptions::for_setup(setup);
+        opts.detector_epochs = self.detector_epochs.unwrap_or(opts.detector_epochs);
+        opts.segmenter_epochs = self.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
+        opts.seed = self.seed;
+        opts.flips = !self.no_flips;
+        if let Some(w) = self.weights {
+            opts.weights = w;
+        }
+        opts
+    }
+}
+
 #[derive(clap::Args)]
 pub(crate) struct TrainArgs {
     /// A toolbox-layout folder or a scene-sim data set root.
@@ -51,42 +86,22 @@ pub(crate) struct TrainArgs {
     /// Labelled frames to train on, e.g. `0-6` or `0-2,5` (0-based; default all).
     #[arg(long)]
     pub(crate) frames: Option<String>,
-    /// Detector epochs (default: the setup's).
-    #[arg(long)]
-    pub(crate) detector_epochs: Option<usize>,
-    /// Segmenter epochs (default: the setup's).
-    #[arg(long)]
-    pub(crate) segmenter_epochs: Option<usize>,
-    /// Seed of sampling, shuffling and dropout.
-    #[arg(long, default_value_t = 1)]
-    pub(crate) seed: u64,
-    /// Do not train on mirrored views.
-    #[arg(long)]
-    pub(crate) no_flips: bool,
-    /// EfficientNet-Lite0 weights (default: the cache scripts/fetch-weights.sh fills).
-    #[arg(long)]
-    pub(crate) weights: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) training: TrainingFlags,
     /// Print the manifest as JSON.
     #[arg(long)]
     pub(crate) json: bool,
 }
 
 pub(crate) fn train(a: TrainArgs) -> anyhow::Result<()> {
-    use clutter_pipeline::models::{TrainOptions, train_models};
+    use clutter_pipeline::models::train_models;
     let setup = clutter_pipeline::setup::Setup::named(&a.setup)?;
     let set = clutter_pipeline::dataset::DataSet::open(&a.data)?;
     let frames = match &a.frames {
         Some(f) => clutter_pipeline::dataset::parse_frame_list(f, set.frames.len())?,
         None => (0..set.frames.len()).collect(),
     };
-    let mut opts = TrainOptions::for_setup(&setup);
-    opts.detector_epochs = a.detector_epochs.unwrap_or(opts.detector_epochs);
-    opts.segmenter_epochs = a.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
-    opts.seed = a.seed;
-    opts.flips = !a.no_flips;
-    if let Some(w) = a.weights {
-        opts.weights = w;
-    }
+    let opts = a.training.options(&setup);
     let mut bars = StageBars { current: None };
     let m = train_models(&setup, &set, &frames, &opts, &a.out, |s, d, n| bars.update(s, d, n))?;
     drop(bars);
@@ -122,18 +137,8 @@ pub(crate) struct EvalArgs {
     /// `picking`, `disaster` or a setup JSON file.
     #[arg(long, default_value = "picking")]
     pub(crate) setup: String,
-    /// Detector epochs per fold (default: the setup's).
-    #[arg(long)]
-    pub(crate) detector_epochs: Option<usize>,
-    /// Segmenter epochs per fold (default: the setup's).
-    #[arg(long)]
-    pub(crate) segmenter_epochs: Option<usize>,
-    /// Seed of the folds and the training.
-    #[arg(long, default_value_t = 1)]
-    pub(crate) seed: u64,
-    /// Do not train on mirrored views.
-    #[arg(long)]
-    pub(crate) no_flips: bool,
+    #[command(flatten)]
+    pub(crate) training: TrainingFlags,
     /// Keep each scene's frames in one fold (`scene`), or split frames
     /// one by one (`frame`); default: by scene when the set has at least
     /// as many scenes as folds.
@@ -142,9 +147,6 @@ pub(crate) struct EvalArgs {
     /// Folder for the per-fold models (default: a temporary one, removed after).
     #[arg(long)]
     pub(crate) work: Option<PathBuf>,
-    /// EfficientNet-Lite0 weights.
-    #[arg(long)]
-    pub(crate) weights: Option<PathBuf>,
     /// Print the report as one JSON object instead of Markdown.
     #[arg(long)]
     pub(crate) json: bool,
@@ -154,15 +156,9 @@ pub(crate) fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let setup = clutter_pipeline::setup::Setup::named(&a.setup)?;
     let set = clutter_pipeline::dataset::DataSet::open(&a.data)?;
     let labels = set.frame_labels()?;
-    let (split, grouping) = set.folds(&labels, setup.classes.len(), a.folds, a.seed, a.groups.map(Into::into))?;
-    let mut opts = clutter_pipeline::models::TrainOptions::for_setup(&setup);
-    opts.detector_epochs = a.detector_epochs.unwrap_or(opts.detector_epochs);
-    opts.segmenter_epochs = a.segmenter_epochs.unwrap_or(opts.segmenter_epochs);
-    opts.seed = a.seed;
-    opts.flips = !a.no_flips;
-    if let Some(w) = a.weights {
-        opts.weights = w;
-    }
+    let (split, grouping) =
+        set.folds(&labels, setup.classes.len(), a.folds, a.training.seed, a.groups.map(Into::into))?;
+    let mut opts = a.training.options(&setup);
     opts.checkpoints = false;
     let temp = a.work.is_none();
     let work = a.work.unwrap_or_else(|| std::env::temp_dir().join(format!("clutter-eval-{}", std::process::id())));
