@@ -1,5 +1,6 @@
-//! The two shipped setups of the paper's system (`setups/picking.json`,
-//! `setups/disaster.json`) and reading a user's own: which sensor, how depth
+//! The shipped setups of the paper's system (`setups/picking.json`, its
+//! slower `picking-accurate` variant, `setups/disaster.json`) and reading a
+//! user's own: which sensor, how depth
 //! enters the nets, the detector's input size, the training budgets, the
 //! combination rule, the container and whether a grasp is planned.
 //!
@@ -14,6 +15,12 @@ use serde::{Deserialize, Serialize};
 pub const PICKING_JSON: &str = include_str!("../setups/picking.json");
 /// The shipped disaster-response setup (CENTAURO workbench).
 pub const DISASTER_JSON: &str = include_str!("../setups/disaster.json");
+
+/// The names [`Setup::named`] knows: `picking` (`setups/picking.json`),
+/// `picking-accurate` (the same with both nets in their best measured
+/// configuration, [`Setup::accurate`]) and `disaster`
+/// (`setups/disaster.json`).
+pub const SHIPPED_SETUPS: [&str; 3] = ["picking", "picking-accurate", "disaster"];
 
 /// The sensor rig the setup was built for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -209,7 +216,7 @@ pub enum ContainerSetup {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Setup {
-    /// Name (`picking`, `disaster` or a user's).
+    /// Name (`picking`, `picking-accurate`, `disaster` or a user's).
     pub name: String,
     /// One line on what it is.
     pub description: String,
@@ -242,7 +249,7 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// A shipped setup by name (`picking` or `disaster`), or a JSON file
+    /// A shipped setup by name (one of [`SHIPPED_SETUPS`]), or a JSON file
     /// when `name` is a path that exists.
     ///
     /// # Errors
@@ -251,10 +258,37 @@ impl Setup {
     pub fn named(name: &str) -> anyhow::Result<Self> {
         match name {
             "picking" => Self::parse(PICKING_JSON, "setups/picking.json (shipped)"),
+            "picking-accurate" => Ok(Self::parse(PICKING_JSON, "setups/picking.json (shipped)")?.accurate()),
             "disaster" => Self::parse(DISASTER_JSON, "setups/disaster.json (shipped)"),
             path if Path::new(path).is_file() => Self::from_file(Path::new(path)),
-            other => bail!("unknown setup {other:?}: expected picking, disaster or a setup JSON file"),
+            other => bail!("unknown setup {other:?}: expected {} or a setup JSON file", SHIPPED_SETUPS.join(", ")),
         }
+    }
+
+    /// This setup with both nets in the configuration that measured best on
+    /// the scene-sim shelf (the densecap-net and seg-net READMEs): the
+    /// detector on stride-8 features with its backbone's last five blocks
+    /// fine-tuned, two box-refinement passes, box voting and test-time
+    /// flip; the segmenter with stage 4 of both branches fine-tuned and
+    /// test-time flip. Everything else (classes, sensor, epochs, the
+    /// combination) is kept; the name gains `-accurate`.
+    ///
+    /// It trains several times longer than the shipped `picking` setup and
+    /// a frame takes about twice as long (the crate's README gives both on
+    /// the real bin); models trained under one are refused under the other.
+    #[must_use]
+    pub fn accurate(mut self) -> Self {
+        self.name = format!("{}-accurate", self.name);
+        self.description = format!(
+            "{}; both nets in their best measured configuration (detector: stride-8 features, last 5 backbone \
+             blocks fine-tuned, 2 refinement passes, box voting, test-time flip; segmenter: stage 4 fine-tuned, \
+             test-time flip)",
+            self.description
+        );
+        let d = &mut self.detector;
+        (d.feature_stride, d.tuned_blocks, d.refine_passes, d.box_voting, d.flip_test) = (8, 5, 2, true, true);
+        (self.segmenter.tuned_blocks, self.segmenter.flip_test) = (3, true);
+        self
     }
 
     /// Reads a setup file.
@@ -409,9 +443,40 @@ mod tests {
     }
 
     #[test]
+    fn the_accurate_variant_changes_only_the_nets_configuration() {
+        let plain = Setup::named("picking").unwrap();
+        let accurate = Setup::named("picking-accurate").unwrap();
+        accurate.validate().unwrap();
+        assert_eq!(accurate.name, "picking-accurate");
+        let d = accurate.detector_config();
+        assert_eq!((d.feature_stride, d.tuned_blocks), (8, 5));
+        let i = d.inference;
+        assert_eq!((i.refine_passes, i.box_voting, i.flip_test), (2, true, true));
+        assert_eq!(accurate.seg_config().tuned_blocks, 3);
+        assert!(accurate.segmenter.flip_test);
+        // Training differs (models are not interchangeable); the rest is the picking setup's.
+        assert!(!accurate.trains_like(&plain));
+        let mut back = accurate.clone();
+        (back.name, back.description) = (plain.name.clone(), plain.description.clone());
+        back.detector = plain.detector.clone();
+        (back.segmenter.tuned_blocks, back.segmenter.flip_test) = (0, false);
+        assert_eq!(back, plain);
+    }
+
+    #[test]
+    fn shipped_setups_round_trip_through_json() {
+        // `clutter setup NAME` prints this JSON as the start of a user's own file.
+        for name in SHIPPED_SETUPS {
+            let s = Setup::named(name).unwrap();
+            let text = serde_json::to_string_pretty(&s).unwrap();
+            assert_eq!(Setup::parse(&text, name).unwrap(), s, "{name}");
+        }
+    }
+
+    #[test]
     fn bad_fields_are_named() {
         let e = Setup::named("kitchen").unwrap_err().to_string();
-        assert!(e.contains("unknown setup"), "{e}");
+        assert!(e.contains("unknown setup") && e.contains("picking-accurate"), "{e}");
         let missing = PICKING_JSON.replace("\"fill_depth\": true,", "");
         let e = format!("{:#}", Setup::parse(&missing, "x.json").unwrap_err());
         assert!(e.contains("x.json") && e.contains("fill_depth"), "{e}");

@@ -120,3 +120,25 @@ fn a_model_for_another_segmenter_input_size_or_context_is_refused_by_name() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_model_of_the_picking_setup_is_refused_under_its_accurate_variant() {
+    let (picking, accurate) = (Setup::named("picking").unwrap(), Setup::named("picking-accurate").unwrap());
+    let dir = std::env::temp_dir().join(format!("clutter-model-accurate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let manifest = ModelManifest {
+        format: MODEL_FORMAT,
+        setup: picking,
+        trained_on: vec![],
+        detector_epochs: 1,
+        segmenter_epochs: 1,
+        times_s: TrainTimes::default(),
+    };
+    std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+    let e = format!("{:#}", Models::load(&dir, Some(&accurate), Path::new("/nonexistent")).unwrap_err());
+    for what in ["detector fine-tuned blocks", "detector feature stride", "segmenter fine-tuned blocks"] {
+        assert!(e.contains(what), "{e}");
+    }
+    assert!(!e.contains("class list") && e.contains("picking-accurate"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

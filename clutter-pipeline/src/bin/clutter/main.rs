@@ -106,6 +106,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print a setup as JSON, checked: a shipped one by name (`picking`,
+    /// `picking-accurate`, `disaster`) as the start of your own setup file,
+    /// or your file as `train`, `pick` and `run` will read it.
+    Setup {
+        /// A shipped setup's name or a setup JSON file.
+        name: String,
+    },
     /// Label the frames of a toolbox-layout folder in the browser: a local
     /// web app (polygon, brush, eraser, RGB-D segments, labels carried from
     /// labelled views); prints `annotate: URL` first and serves until
@@ -151,6 +158,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             })?
         }
         Command::Run(a) => pick::run_cmd(a)?,
+        Command::Setup { name } => {
+            println!("{}", serde_json::to_string_pretty(&clutter_pipeline::setup::Setup::named(&name)?)?);
+        }
         Command::Bench { epochs, synthetic_frames, weights, json } => {
             let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
             let work = std::env::temp_dir().join(format!("clutter-bench-{}", std::process::id()));
@@ -187,6 +197,8 @@ mod tests {
         let cli = Cli::try_parse_from(["clutter", "run", "--scene", "s", "--model", "m", "--out", "o"]).unwrap();
         let Command::Run(a) = cli.command else { panic!("not run") };
         assert_eq!((a.setup.as_str(), a.rrd), ("disaster", false));
+        let cli = Cli::try_parse_from(["clutter", "setup", "picking-accurate"]).unwrap();
+        assert!(matches!(cli.command, Command::Setup { name } if name == "picking-accurate"));
         let e = Cli::try_parse_from(["clutter", "pick", "--scene", "s", "--frame", "x"]).err().unwrap();
         assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{e}");
     }

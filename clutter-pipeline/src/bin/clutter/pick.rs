@@ -6,7 +6,7 @@ use anyhow::Context as _;
 
 #[derive(clap::Args)]
 pub(crate) struct PickArgs {
-    /// `picking` or a setup JSON file (the model must have been trained for it).
+    /// `picking`, `picking-accurate` or a setup JSON file (the model must have been trained for it).
     #[arg(long, default_value = "picking")]
     pub(crate) setup: String,
     /// The toolbox-layout recording.
@@ -98,7 +98,7 @@ pub(crate) fn pick(a: PickArgs) -> anyhow::Result<()> {
 
 #[derive(clap::Args)]
 pub(crate) struct RunArgs {
-    /// `disaster`, `picking` or a setup JSON file (the model must have been trained for it).
+    /// `disaster`, `picking`, `picking-accurate` or a setup JSON file (the model must have been trained for it).
     #[arg(long, default_value = "disaster")]
     pub(crate) setup: String,
     /// The toolbox-layout recording.

@@ -80,7 +80,7 @@ pub(crate) struct TrainArgs {
     /// Model folder to write (training resumes from its checkpoints).
     #[arg(long)]
     pub(crate) out: PathBuf,
-    /// `picking`, `disaster` or a setup JSON file.
+    /// `picking`, `picking-accurate`, `disaster` or a setup JSON file (`clutter setup NAME` prints one).
     #[arg(long, default_value = "picking")]
     pub(crate) setup: String,
     /// Labelled frames to train on, e.g. `0-6` or `0-2,5` (0-based; default all).
@@ -134,7 +134,7 @@ pub(crate) struct EvalArgs {
     /// Per-object pixel F1 in the informed setting (objects in the container known).
     #[arg(long)]
     pub(crate) informed: bool,
-    /// `picking`, `disaster` or a setup JSON file.
+    /// `picking`, `picking-accurate`, `disaster` or a setup JSON file (`clutter setup NAME` prints one).
     #[arg(long, default_value = "picking")]
     pub(crate) setup: String,
     #[command(flatten)]
