@@ -96,6 +96,20 @@ fn nets_trained_on_part_of_shared_features_equal_nets_trained_on_those_frames_al
     std::fs::remove_dir_all(&tmp).ok();
 }
 
+/// A model folder in `dir` holding only a manifest for `setup` (enough for
+/// `Models::load`'s setup check, which runs before any weights are read).
+fn write_manifest_only(dir: &Path, setup: Setup) {
+    let manifest = ModelManifest {
+        format: MODEL_FORMAT,
+        setup,
+        trained_on: vec![],
+        detector_epochs: 1,
+        segmenter_epochs: 1,
+        times_s: TrainTimes::default(),
+    };
+    std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+}
+
 #[test]
 fn a_model_for_another_segmenter_input_size_or_context_is_refused_by_name() {
     let picking = Setup::named("picking").unwrap();
@@ -106,15 +120,7 @@ fn a_model_for_another_segmenter_input_size_or_context_is_refused_by_name() {
     let mut context = picking.clone();
     context.segmenter.context = Some(picking.seg_config().context + 8);
     for (trained, what) in [(larger, "segmenter input size"), (context, "segmenter context")] {
-        let manifest = ModelManifest {
-            format: MODEL_FORMAT,
-            setup: trained,
-            trained_on: vec![],
-            detector_epochs: 1,
-            segmenter_epochs: 1,
-            times_s: TrainTimes::default(),
-        };
-        std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+        write_manifest_only(&dir, trained);
         let e = format!("{:#}", Models::load(&dir, Some(&picking), Path::new("/nonexistent")).unwrap_err());
         assert!(e.contains(what) && !e.contains("class list"), "{e}");
     }
@@ -126,15 +132,7 @@ fn a_model_of_the_picking_setup_is_refused_under_its_accurate_variant() {
     let (picking, accurate) = (Setup::named("picking").unwrap(), Setup::named("picking-accurate").unwrap());
     let dir = std::env::temp_dir().join(format!("clutter-model-accurate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let manifest = ModelManifest {
-        format: MODEL_FORMAT,
-        setup: picking,
-        trained_on: vec![],
-        detector_epochs: 1,
-        segmenter_epochs: 1,
-        times_s: TrainTimes::default(),
-    };
-    std::fs::write(dir.join(MANIFEST_FILE), serde_json::to_string(&manifest).unwrap()).unwrap();
+    write_manifest_only(&dir, picking);
     let e = format!("{:#}", Models::load(&dir, Some(&accurate), Path::new("/nonexistent")).unwrap_err());
     for what in ["detector fine-tuned blocks", "detector feature stride", "segmenter fine-tuned blocks"] {
         assert!(e.contains(what), "{e}");
