@@ -1,9 +1,9 @@
 //! `clutter bench`: the paper's runtime table (training and test time per
 //! module) measured on this machine. Training: both nets for a few epochs
 //! on the real APC bin's frames 0–6 (feature caching and seconds per
-//! epoch). Test: the picking setup's stages, median over the real bin's
-//! frames 7–9 and over simulated shelf frames (which add stereo and
-//! fusion of the two SR300 units).
+//! epoch). Test: a picking setup's stages (`picking` unless asked),
+//! median over the real bin's frames 7–9 and over simulated shelf frames
+//! (which add stereo and fusion of the two SR300 units).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -28,6 +28,8 @@ pub struct BenchRow {
 /// The runtime table.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
+    /// The setup measured.
+    pub setup: String,
     /// Rows.
     pub rows: Vec<BenchRow>,
     /// Threads rayon used.
@@ -38,26 +40,32 @@ fn median(v: &mut [f64]) -> Option<f64> {
     (!v.is_empty()).then(|| rgbd_fusion::metrics::percentile(v, 0.5))
 }
 
-/// Measures the table; `work` holds the short-trained model; `epochs` per net.
+/// Measures the table for `setup` (a picking setup: one that plans grasps;
+/// the shipped `picking` or `picking-accurate`); `work` holds the
+/// short-trained model; `epochs` per net.
 ///
 /// # Errors
-/// Missing shared data or weights; any stage's error.
+/// A setup without grasp planning; missing shared data or weights; any
+/// stage's error.
 pub fn bench(
+    setup: &Setup,
     real_dir: &Path,
     work: &Path,
     weights: &Path,
     epochs: usize,
     synthetic_frames: usize,
 ) -> anyhow::Result<BenchReport> {
-    let setup = Setup::named("picking")?;
+    if !setup.grasp {
+        anyhow::bail!("clutter bench times the picking frame: setup {:?} plans no grasp", setup.name);
+    }
     let set = DataSet::open(real_dir)?;
-    let mut opts = TrainOptions::for_setup(&setup);
+    let mut opts = TrainOptions::for_setup(setup);
     (opts.detector_epochs, opts.segmenter_epochs, opts.weights, opts.checkpoints) =
         (epochs.max(1), epochs.max(1), weights.to_owned(), false);
     opts.flips = true;
     let train: Vec<usize> = (0..7.min(set.frames.len())).collect();
-    let m = train_models(&setup, &set, &train, &opts, work, |_, _, _| {})?;
-    let models = Models::load(work, Some(&setup), weights)?;
+    let m = train_models(setup, &set, &train, &opts, work, |_, _, _| {})?;
+    let models = Models::load(work, Some(setup), weights)?;
     let mut stages: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut add = |k: &str, v: f64| stages.entry(k.to_owned()).or_default().push(v);
     let frames: Vec<usize> =
@@ -94,7 +102,7 @@ pub fn bench(
             "detector",
         ),
         row(
-            "segmenter (frozen front, three trained layers)",
+            "segmenter (EfficientNet-Lite0 front, three trained layers)",
             Some(format!(
                 "{:.1} s features + {}",
                 t.segmenter_features,
@@ -108,14 +116,16 @@ pub fn bench(
         row("UR10 IK + checked motion", None, "ik_motion"),
         row("whole picking frame (real bin)", None, "total"),
     ];
-    Ok(BenchReport { rows, threads: rayon::current_num_threads() })
+    Ok(BenchReport { setup: setup.name.clone(), rows, threads: rayon::current_num_threads() })
 }
 
 impl BenchReport {
     /// The table as Markdown.
     pub fn markdown(&self) -> String {
-        let mut s =
-            format!("{} threads\n\n| module | training | test (median per frame) |\n|---|---|---|\n", self.threads);
+        let mut s = format!(
+            "setup {}, {} threads\n\n| module | training | test (median per frame) |\n|---|---|---|\n",
+            self.setup, self.threads
+        );
         for r in &self.rows {
             s += &format!(
                 "| {} | {} | {} |\n",

@@ -79,6 +79,9 @@ enum Command {
         /// EfficientNet-Lite0 weights.
         #[arg(long)]
         weights: Option<PathBuf>,
+        /// `picking`, `picking-accurate` or a setup JSON file that plans grasps.
+        #[arg(long, default_value = "picking")]
+        setup: String,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -161,11 +164,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Setup { name } => {
             println!("{}", serde_json::to_string_pretty(&clutter_pipeline::setup::Setup::named(&name)?)?);
         }
-        Command::Bench { epochs, synthetic_frames, weights, json } => {
+        Command::Bench { epochs, synthetic_frames, weights, setup, json } => {
+            let setup = clutter_pipeline::setup::Setup::named(&setup)?;
             let weights = weights.unwrap_or_else(clutter_pipeline::models::default_weights);
             let work = std::env::temp_dir().join(format!("clutter-bench-{}", std::process::id()));
             let real = clutter_pipeline::shared_data_dir().join(clutter_pipeline::demo::REAL_BIN);
-            let r = clutter_pipeline::bench::bench(&real, &work, &weights, epochs, synthetic_frames);
+            let r = clutter_pipeline::bench::bench(&setup, &real, &work, &weights, epochs, synthetic_frames);
             std::fs::remove_dir_all(&work).ok();
             let r = r?;
             if json {
