@@ -97,12 +97,12 @@ pub fn bench(
         row("TGV depth fill", None, "fill"),
         row("HHA encoding", None, "encode"),
         row(
-            "detector (EfficientNet-Lite0 backbone, RPN, RoI head)",
+            &detector_label(setup),
             Some(format!("{:.1} s features + {}", t.detector_features, per_epoch(t.detector_train, m.detector_epochs))),
             "detector",
         ),
         row(
-            "segmenter (EfficientNet-Lite0 front, three trained layers)",
+            &segmenter_label(setup),
             Some(format!(
                 "{:.1} s features + {}",
                 t.segmenter_features,
@@ -117,6 +117,29 @@ pub fn bench(
         row("whole picking frame (real bin)", None, "total"),
     ];
     Ok(BenchReport { setup: setup.name.clone(), rows, threads: rayon::current_num_threads() })
+}
+
+/// The detector's row label: what the setup runs.
+fn detector_label(setup: &Setup) -> String {
+    let d = &setup.detector;
+    let tuned = match d.tuned_blocks {
+        0 => "frozen".to_owned(),
+        n => format!("last {n} blocks fine-tuned"),
+    };
+    let flip = if d.flip_test { ", test-time flip" } else { "" };
+    format!("detector (EfficientNet-Lite0 backbone at stride {}, {tuned}, RPN, RoI head{flip})", d.feature_stride)
+}
+
+/// The segmenter's row label: what the setup runs.
+fn segmenter_label(setup: &Setup) -> String {
+    let s = &setup.segmenter;
+    let front = match (s.preset.as_str(), s.tuned_blocks) {
+        ("faithful", _) => "OverFeat-shaped front, random filters".to_owned(),
+        (_, 0) => "EfficientNet-Lite0 front, frozen".to_owned(),
+        (_, n) => format!("EfficientNet-Lite0 front, {n} blocks fine-tuned"),
+    };
+    let flip = if s.flip_test { ", test-time flip" } else { "" };
+    format!("segmenter ({front}, three trained layers{flip})")
 }
 
 impl BenchReport {
@@ -135,5 +158,32 @@ impl BenchReport {
             );
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn row_labels_name_what_the_setup_runs() {
+        let plain = Setup::named("picking").unwrap();
+        let accurate = Setup::named("picking-accurate").unwrap();
+        assert_eq!(
+            detector_label(&plain),
+            "detector (EfficientNet-Lite0 backbone at stride 16, frozen, RPN, RoI head)"
+        );
+        assert_eq!(
+            detector_label(&accurate),
+            "detector (EfficientNet-Lite0 backbone at stride 8, last 5 blocks fine-tuned, RPN, RoI head, test-time flip)"
+        );
+        assert_eq!(segmenter_label(&plain), "segmenter (EfficientNet-Lite0 front, frozen, three trained layers)");
+        assert_eq!(
+            segmenter_label(&accurate),
+            "segmenter (EfficientNet-Lite0 front, 3 blocks fine-tuned, three trained layers, test-time flip)"
+        );
+        let mut faithful = plain;
+        faithful.segmenter.preset = "faithful".into();
+        assert!(segmenter_label(&faithful).starts_with("segmenter (OverFeat-shaped front"));
     }
 }

@@ -20,7 +20,23 @@ pub const DISASTER_JSON: &str = include_str!("../setups/disaster.json");
 /// `picking-accurate` (the same with both nets in their best measured
 /// configuration, [`Setup::accurate`]) and `disaster`
 /// (`setups/disaster.json`).
-pub const SHIPPED_SETUPS: [&str; 3] = ["picking", "picking-accurate", "disaster"];
+pub const SHIPPED_SETUPS: [&str; SHIPPED.len()] = {
+    let mut names = [""; SHIPPED.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = SHIPPED[i].0;
+        i += 1;
+    }
+    names
+};
+
+/// The shipped setups, name and how it is built: the one list
+/// [`SHIPPED_SETUPS`] and [`Setup::named`] both read.
+const SHIPPED: [(&str, fn() -> anyhow::Result<Setup>); 3] = [
+    ("picking", || Setup::parse(PICKING_JSON, "setups/picking.json (shipped)")),
+    ("picking-accurate", || Ok(Setup::parse(PICKING_JSON, "setups/picking.json (shipped)")?.accurate())),
+    ("disaster", || Setup::parse(DISASTER_JSON, "setups/disaster.json (shipped)")),
+];
 
 /// The sensor rig the setup was built for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -256,13 +272,16 @@ impl Setup {
     /// An unknown name, an unreadable file, a field that is missing, unknown
     /// or of the wrong type (the error names it and the file), values out of range.
     pub fn named(name: &str) -> anyhow::Result<Self> {
-        match name {
-            "picking" => Self::parse(PICKING_JSON, "setups/picking.json (shipped)"),
-            "picking-accurate" => Ok(Self::parse(PICKING_JSON, "setups/picking.json (shipped)")?.accurate()),
-            "disaster" => Self::parse(DISASTER_JSON, "setups/disaster.json (shipped)"),
-            path if Path::new(path).is_file() => Self::from_file(Path::new(path)),
-            other => bail!("unknown setup {other:?}: expected {} or a setup JSON file", SHIPPED_SETUPS.join(", ")),
+        if let Some((_, build)) = SHIPPED.iter().find(|(shipped, _)| *shipped == name) {
+            // The accurate variant is built in code: checked like a file.
+            let setup = build()?;
+            setup.validate().with_context(|| format!("shipped setup {name}"))?;
+            return Ok(setup);
         }
+        if Path::new(name).is_file() {
+            return Self::from_file(Path::new(name));
+        }
+        bail!("unknown setup {name:?}: expected {} or a setup JSON file", SHIPPED_SETUPS.join(", "))
     }
 
     /// This setup with both nets in the configuration that measured best on
@@ -468,6 +487,7 @@ mod tests {
         // `clutter setup NAME` prints this JSON as the start of a user's own file.
         for name in SHIPPED_SETUPS {
             let s = Setup::named(name).unwrap();
+            assert_eq!(s.name, name, "a shipped setup carries its own name");
             let text = serde_json::to_string_pretty(&s).unwrap();
             assert_eq!(Setup::parse(&text, name).unwrap(), s, "{name}");
         }

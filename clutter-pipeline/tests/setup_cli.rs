@@ -11,6 +11,7 @@ fn clutter(args: &[&str]) -> std::process::Output {
 fn a_printed_setup_reads_back_as_itself() {
     let dir = std::env::temp_dir().join(format!("clutter-setup-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
+    let mut printed = std::collections::BTreeMap::new();
     for name in clutter_pipeline::setup::SHIPPED_SETUPS {
         let out = clutter(&["setup", name]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -20,8 +21,9 @@ fn a_printed_setup_reads_back_as_itself() {
         assert_eq!(clutter_pipeline::setup::Setup::from_file(&file).unwrap(), shipped, "{name}");
         let again = clutter(&["setup", file.to_str().unwrap()]);
         assert_eq!(again.stdout, out.stdout, "{name}");
+        printed.insert(name, out.stdout);
     }
-    let accurate: serde_json::Value = serde_json::from_slice(&clutter(&["setup", "picking-accurate"]).stdout).unwrap();
+    let accurate: serde_json::Value = serde_json::from_slice(&printed["picking-accurate"]).unwrap();
     assert_eq!(
         (accurate["detector"]["feature_stride"].as_u64(), accurate["detector"]["tuned_blocks"].as_u64()),
         (Some(8), Some(5))
