@@ -91,6 +91,9 @@ fn benches(c: &mut Criterion) {
     c.bench_function("normals_least_squares_640x480", |b| {
         b.iter(|| black_box(rgbd_fusion::normals::normals_least_squares(black_box(&depth), &cam, 3, None, 5)))
     });
+    c.bench_function("hha_gupta_640x480", |b| {
+        b.iter(|| black_box(rgbd_fusion::hha::hha_gupta(black_box(&depth), None, &cam).expect("valid")))
+    });
     let world_from_camera = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 1.2),
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI * 0.8),

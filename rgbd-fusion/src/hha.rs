@@ -16,6 +16,7 @@
 //!   `128 + (acos(n_z) − π/2)·180/π`.
 
 use nalgebra::{Isometry3, Matrix3, Point2, Vector3};
+use rayon::prelude::*;
 
 use crate::camera::CameraIntrinsics;
 use crate::error::{Result, RgbdError};
@@ -86,31 +87,36 @@ pub fn hha_gupta(depth: &DepthImage, raw: Option<&DepthImage>, cam: &CameraIntri
         }
         None => vec![false; w * h],
     };
-    let n1 = normals_least_squares(depth, cam, 3, Some(&missing), 1)?;
-    let n2 = normals_least_squares(depth, cam, 10, Some(&missing), 1)?;
+    let (n1, n2) = rayon::join(
+        || normals_least_squares(depth, cam, 3, Some(&missing), 1),
+        || normals_least_squares(depth, cam, 10, Some(&missing), 1),
+    );
+    let (n1, n2) = (n1?, n2?);
     let y = estimate_gravity(&n2.normals);
     let rt = rotation_between(Vector3::new(0.0, 1.0, 0.0), y).transpose();
     // Points in cm for every pixel (missing depth gives the origin, as in
     // the reference).
     let pts: Vec<Vector3<f64>> = depth
         .as_slice()
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, &z)| cam.back_project(Point2::new((i % w) as f64, (i / w) as f64), z as f64 * 100.0).coords)
         .collect();
-    let heights: Vec<f64> = pts.iter().map(|p| -(rt * p).y).collect();
+    let heights: Vec<f64> = pts.par_iter().map(|p| -(rt * p).y).collect();
     let mut y_min = heights.iter().copied().fold(f64::INFINITY, f64::min);
     if y_min > -90.0 {
         y_min = -130.0;
     }
-    let mut data = Vec::with_capacity(3 * w * h);
-    for i in 0..w * h {
-        // The reference's normals point away from the camera.
-        let angle = n1.normals[i].map_or(f64::NAN, |n| (-n).dot(&y).clamp(-1.0, 1.0).acos().to_degrees());
-        let angle = if angle.is_nan() { 180.0 } else { angle };
-        let disparity = 31000.0 / pts[i].z.max(100.0);
-        data.extend([to_u8(disparity), to_u8(heights[i] - y_min), to_u8(angle + 128.0 - 90.0)]);
-    }
+    let data: Vec<u8> = (0..w * h)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            // The reference's normals point away from the camera.
+            let angle = n1.normals[i].map_or(f64::NAN, |n| (-n).dot(&y).clamp(-1.0, 1.0).acos().to_degrees());
+            let angle = if angle.is_nan() { 180.0 } else { angle };
+            let disparity = 31000.0 / pts[i].z.max(100.0);
+            [to_u8(disparity), to_u8(heights[i] - y_min), to_u8(angle + 128.0 - 90.0)]
+        })
+        .collect();
     RgbImage::from_vec(w as u32, h as u32, data)
 }
 

@@ -13,6 +13,7 @@
 //! than `min_points` valid pixels or the fit is degenerate.
 
 use nalgebra::{Matrix3, Point2, Vector3};
+use rayon::prelude::*;
 
 use crate::camera::CameraIntrinsics;
 use crate::error::{Result, RgbdError};
@@ -33,7 +34,7 @@ pub struct NormalMap {
 /// (summed-area tables, f64). `channels[k][i]` for pixel `i`.
 pub(crate) fn box_sums(channels: &[Vec<f64>], w: usize, h: usize, r: usize) -> Vec<Vec<f64>> {
     channels
-        .iter()
+        .par_iter()
         .map(|c| {
             // Summed-area table with a zero border.
             let mut sat = vec![0.0f64; (w + 1) * (h + 1)];
@@ -113,6 +114,7 @@ pub fn normals_least_squares(
     }
     let s = box_sums(&ch, w, h, radius);
     let normals = (0..w * h)
+        .into_par_iter()
         .map(|i| {
             if (s[5][i] as usize) < min_points {
                 return None;
@@ -169,6 +171,7 @@ pub fn normals_covariance(
     }
     let s = box_sums(&ch, w, h, radius);
     let normals = (0..w * h)
+        .into_par_iter()
         .map(|i| {
             let n = s[0][i];
             if (n as usize) < min_points.max(3) {
