@@ -30,9 +30,12 @@ pub const SHIPPED_SETUPS: [&str; SHIPPED.len()] = {
     names
 };
 
+/// How a shipped setup is built.
+type BuildSetup = fn() -> anyhow::Result<Setup>;
+
 /// The shipped setups, name and how it is built: the one list
 /// [`SHIPPED_SETUPS`] and [`Setup::named`] both read.
-const SHIPPED: [(&str, fn() -> anyhow::Result<Setup>); 3] = [
+const SHIPPED: [(&str, BuildSetup); 3] = [
     ("picking", || Setup::parse(PICKING_JSON, "setups/picking.json (shipped)")),
     ("picking-accurate", || Ok(Setup::parse(PICKING_JSON, "setups/picking.json (shipped)")?.accurate())),
     ("disaster", || Setup::parse(DISASTER_JSON, "setups/disaster.json (shipped)")),
