@@ -179,6 +179,24 @@ mod tests {
     }
 
     #[test]
+    fn gupta_encoding_is_the_same_at_any_thread_count() {
+        // A tilted floor with a box on it and a hole: every branch of the encoding.
+        let cam = CameraIntrinsics::new(200.0, 200.0, 63.5, 47.5, 128, 96).unwrap();
+        let depth = DepthImage::from_fn(128, 96, |u, v| match (u, v) {
+            (40..=70, 30..=60) => 0.9,
+            (100..=110, 10..=20) => 0.0,
+            _ => 1.2 + 0.004 * v as f32,
+        });
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| hha_gupta(&depth, Some(&depth), &cam).unwrap())
+        };
+        let serial = on(1);
+        assert_eq!(on(3), serial);
+        assert_ne!(serial.pixel(50, 40), serial.pixel(20, 80), "box and floor encode differently");
+    }
+
+    #[test]
     fn known_gravity_encoding_of_a_floor() {
         // Camera 1 m above a floor looking straight down.
         let cam = CameraIntrinsics::new(300.0, 300.0, 31.5, 23.5, 64, 48).unwrap();
