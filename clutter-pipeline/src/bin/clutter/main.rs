@@ -1,6 +1,7 @@
 //! The `clutter` command-line tool.
 
 mod demo;
+mod malloc;
 mod pick;
 mod train;
 
@@ -137,6 +138,7 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
+    malloc::keep_freed_memory();
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
