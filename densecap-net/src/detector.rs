@@ -71,7 +71,7 @@ impl DenseCap {
                 message: "fine-tuned blocks start from the pretrained ones: use DenseCap::from_pretrained".into(),
             });
         }
-        Self::build(config, seed, Vec::new(), device)
+        Self::build(config, Some(seed), Vec::new(), device)
     }
 
     /// A detector for `extractor`'s config with fresh heads (from `seed`)
@@ -83,13 +83,21 @@ impl DenseCap {
     /// [`DetectError::InvalidConfig`].
     pub fn from_pretrained(extractor: &FeatureExtractor, seed: u64, device: &Device) -> Result<Self, DetectError> {
         let tuned = extractor.pretrained_tuned_blocks()?.into_iter().map(|b| b.for_training(device)).collect();
-        Self::build(extractor.config().clone(), seed, tuned, device)
+        Self::build(extractor.config().clone(), Some(seed), tuned, device)
     }
 
-    fn build(config: DenseCapConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, DetectError> {
+    /// The net of `config`; with `seed`, its fresh layers drawn from it
+    /// now, without, left lazy (a skeleton whose values a record replaces
+    /// without any being drawn).
+    fn build(
+        config: DenseCapConfig,
+        seed: Option<u64>,
+        tuned: Vec<MbConvBlock>,
+        device: &Device,
+    ) -> Result<Self, DetectError> {
         config.validate()?;
         let c = config.feature_channels();
-        let heads = cnn_backbones::layers::build_seeded(device, seed, || DetectorHeads {
+        let make = || DetectorHeads {
             rpn: Rpn::new(c, config.anchors.len(), device),
             head: RecognitionHead::new(
                 config.roi_size * config.roi_size * c,
@@ -99,7 +107,11 @@ impl DenseCap {
                 device,
             ),
             tuned,
-        });
+        };
+        let heads = match seed {
+            Some(seed) => cnn_backbones::layers::build_seeded(device, seed, make),
+            None => make(),
+        };
         Ok(Self { config, heads })
     }
 
@@ -114,7 +126,9 @@ impl DenseCap {
                 field: "tuned_blocks",
                 message: format!("{} blocks are not in the backbone", config.tuned_blocks),
             })?;
-        Self::build(config, INIT_SEED, tuned, device)
+        // Left lazy: drawing the head's millions of random values only for the
+        // record to replace them took a sixth of a `clutter pick`.
+        Self::build(config, None, tuned, device)
     }
 
     /// The RoI sampler of this config.
@@ -306,6 +320,8 @@ impl DenseCap {
 
     /// Loads a model directory. With `expected`, the stored config must
     /// have the same backbone, classes, input size, anchors and depth options.
+    /// Loading leaves `device`'s random stream as it was: the heads' layers
+    /// are not drawn at random first, the record fills them.
     ///
     /// # Errors
     /// [`DetectError::ModelMismatch`] for another architecture or class list,
@@ -460,6 +476,29 @@ mod tests {
         let c = DenseCap::new_seeded(config(), INIT_SEED + 1, &device).unwrap();
         assert_eq!(weights(&a), weights(&b));
         assert_ne!(weights(&a), weights(&c));
+    }
+
+    #[test]
+    fn loading_restores_the_weights_and_draws_no_random_values() {
+        let device = Device::default();
+        let config = DenseCapConfig::fast(vec!["a".into(), "b".into()]);
+        let saved = DenseCap::new_seeded(config.clone(), 5, &device).unwrap();
+        let dir = std::env::temp_dir().join(format!("densecap-load-{}", std::process::id()));
+        saved.save(&dir).unwrap();
+        let draw = || {
+            Tensor::<1>::random([16], burn::tensor::Distribution::Default, &device)
+                .into_data()
+                .iter::<f32>()
+                .collect::<Vec<_>>()
+        };
+        device.seed(11);
+        let untouched = draw();
+        device.seed(11);
+        let loaded = DenseCap::load(&dir, Some(&config), &device).unwrap();
+        assert_eq!(draw(), untouched, "loading drew random values");
+        let fc = |d: &DenseCap| d.heads.head.fc1.weight.val().into_data().iter::<f32>().collect::<Vec<_>>();
+        assert_eq!(fc(&loaded), fc(&saved));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -106,7 +106,7 @@ impl SegNet {
                 message: "fine-tuned blocks start from the pretrained ones: use SegNet::from_pretrained".into(),
             });
         }
-        Self::build(config, seed, Vec::new(), device)
+        Self::build(config, Some(seed), Vec::new(), device)
     }
 
     /// A net for `front`'s config with fresh layers (from `seed`) and, when
@@ -118,17 +118,29 @@ impl SegNet {
     /// [`SegError::InvalidConfig`].
     pub fn from_pretrained(front: &FrozenFront, seed: u64, device: &Device) -> Result<Self, SegError> {
         let tuned = front.pretrained_tuned_blocks()?.into_iter().map(|b| b.for_training(device)).collect();
-        Self::build(front.config().clone(), seed, tuned, device)
+        Self::build(front.config().clone(), Some(seed), tuned, device)
     }
 
-    fn build(config: SegNetConfig, seed: u64, tuned: Vec<MbConvBlock>, device: &Device) -> Result<Self, SegError> {
+    /// The net of `config`; with `seed`, its fresh layers drawn from it
+    /// now, without, left lazy (a skeleton whose values a record replaces
+    /// without any being drawn).
+    fn build(
+        config: SegNetConfig,
+        seed: Option<u64>,
+        tuned: Vec<MbConvBlock>,
+        device: &Device,
+    ) -> Result<Self, SegError> {
         config.validate()?;
-        let head = cnn_backbones::layers::build_seeded(device, seed, || {
+        let make = || {
             let mut head = SegHead::new(config.feature_channels(), config.planes(), &config.head, device);
             head.tuned = tuned;
             head.context = config.context_channels().map(|c| ContextProjection::new(c, config.context, device));
             head
-        });
+        };
+        let head = match seed {
+            Some(seed) => cnn_backbones::layers::build_seeded(device, seed, make),
+            None => make(),
+        };
         Ok(Self { config, head })
     }
 
@@ -143,7 +155,8 @@ impl SegNet {
                 field: "tuned_blocks",
                 message: format!("{} blocks are not in the backbone", config.tuned_blocks),
             })?;
-        Self::build(config, INIT_SEED, tuned, device)
+        // Left lazy: the record replaces every value, none need drawing.
+        Self::build(config, None, tuned, device)
     }
 
     /// Checks front output shapes (`frozen` = [`FrontFeatures::tensor`]'s,
@@ -277,6 +290,8 @@ impl SegNet {
 
     /// Loads a model directory. With `expected`, the stored config must be
     /// equal to it (same classes, front, depth input, head and input size).
+    /// Loading leaves `device`'s random stream as it was: the trained
+    /// layers are not drawn at random first, the record fills them.
     ///
     /// # Errors
     /// [`SegError::ModelMismatch`] naming what differs, or for weights of
