@@ -478,24 +478,16 @@ mod tests {
         assert_ne!(weights(&a), weights(&c));
     }
 
+    /// That loading draws no random values is `tests/lazy_load.rs` (alone in
+    /// its binary: the random stream is one per process).
     #[test]
-    fn loading_restores_the_weights_and_draws_no_random_values() {
+    fn loading_restores_the_weights() {
         let device = Device::default();
         let config = DenseCapConfig::fast(vec!["a".into(), "b".into()]);
         let saved = DenseCap::new_seeded(config.clone(), 5, &device).unwrap();
         let dir = std::env::temp_dir().join(format!("densecap-load-{}", std::process::id()));
         saved.save(&dir).unwrap();
-        let draw = || {
-            Tensor::<1>::random([16], burn::tensor::Distribution::Default, &device)
-                .into_data()
-                .iter::<f32>()
-                .collect::<Vec<_>>()
-        };
-        device.seed(11);
-        let untouched = draw();
-        device.seed(11);
         let loaded = DenseCap::load(&dir, Some(&config), &device).unwrap();
-        assert_eq!(draw(), untouched, "loading drew random values");
         let fc = |d: &DenseCap| d.heads.head.fc1.weight.val().into_data().iter::<f32>().collect::<Vec<_>>();
         assert_eq!(fc(&loaded), fc(&saved));
         std::fs::remove_dir_all(&dir).ok();

@@ -93,16 +93,8 @@ fn model_directories_round_trip_and_refuse_mismatches() {
     let net = SegNet::new(config.clone(), &device).unwrap();
     let dir = std::env::temp_dir().join(format!("seg-net-model-{}", std::process::id()));
     net.save(&dir).unwrap();
-    // Loading draws no random values: the caller's random stream is as before.
-    let draw = || {
-        let t = burn::tensor::Tensor::<1>::random([16], burn::tensor::Distribution::Default, &device);
-        t.into_data().iter::<f32>().collect::<Vec<f32>>()
-    };
-    device.seed(11);
-    let untouched = draw();
-    device.seed(11);
+    // That loading draws no random values is `tests/lazy_load.rs`.
     let loaded = SegNet::load(&dir, Some(&config), &device).unwrap();
-    assert_eq!(draw(), untouched, "loading drew random values");
     let (rgb, depth, _) = scene(0);
     let d = encode_depth(config.depth, &depth, &cam()).unwrap();
     let f = front.extract(&rgb, d.as_ref(), false).unwrap();
