@@ -11,21 +11,29 @@
 //! | `world` | `ViewCoordinates` (static) | the recording's world frame, z up |
 //! | `world/camera` | `Transform3D` | `world_from_camera` of the colour camera |
 //! | `world/camera/image` | `Pinhole` | its intrinsics (distortion, if any, is not drawn) |
-//! | `world/camera/image/colour` | `Image` | the colour image |
+//! | `world/camera/image/colour` | `EncodedImage` | the colour image (PNG) |
 //! | `world/camera/image/segmentation` | `SegmentationImage` | the segmenter's arg-max alone (uninformed) |
 //! | `world/camera/image/combined` | `SegmentationImage` | detection + segmentation, the labels the grasp used |
 //! | `world/camera/image/detections` | `Boxes2D` | detections scoring ≥ [`crate::report::MIN_DETECTION_SCORE`], class and score as labels |
 //! | `world/camera/points` | `Points3D` | the filled depth back-projected, coloured (every [`POINT_STEP`]th pixel) |
 //! | `world/grasp` | `Arrows3D` | the suction approach, 10 cm ending at the contact |
 //! | `world/robot` | `LineStrips3D` | the UR10's link origins at the grasp joints |
-//! | `sensors/filled_depth` | `DepthImage` | the depth both nets read, after the TGV fill, m |
+//! | `sensors/filled_depth` | `DepthImage` | the depth both nets read, after the TGV fill (16-bit, mm) |
 //! | `sensors/NAME` | `DepthImage` / `Image` | each sensor's own depth (raw units, stereo, fused); cleared at each step, so a view shows only its own sensors |
-//! | `sensors/encoded_depth` | `Image` | the depth encoding both nets read (HHA, or raw depth in three channels) |
+//! | `sensors/encoded_depth` | `EncodedImage` | the depth encoding both nets read (HHA, or raw depth in three channels; PNG) |
 //! | `pick` | `TextDocument` | object, grasp, joints, stage times, or why the pick failed; for a frame without a pick its detections |
 //!
 //! [`Recording::log_pick`] logs a pick at the next step of the `pick`
 //! timeline; [`Recording::log_frame`] a frame's perception alone (no
 //! grasp, no arm) at its number on the `frame` timeline (`clutter run`).
+//!
+//! Colour and the depth encoding are stored as PNG (lossless), depth as
+//! 16-bit whole millimetres with `meter` 1000 (the viewer shows metres;
+//! depth under 0.5 mm or beyond 65.535 m is drawn as missing), half the
+//! bytes of 32-bit metres; the SDK LZ4-compresses the file. A sensor's own
+//! colour image (`sensors/NAME`, which a step may leave out) stays raw, not
+//! PNG: the rerun 0.36 viewer keeps showing an encoded image after a
+//! `Clear`; the colour image and the depth encoding are logged at every step.
 //!
 //! Class ids are the 1-based labels of the segmentation (0 = background),
 //! named and coloured by an annotation context as the report colours them

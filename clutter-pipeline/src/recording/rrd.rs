@@ -41,14 +41,38 @@ fn rgba(label: u16) -> rerun::Rgba32 {
     rerun::Rgba32::from_rgb(r, g, b)
 }
 
-fn image(img: &RgbImage) -> rerun::Image {
+/// A colour image that is logged again at every step, as a PNG blob
+/// (lossless; a fraction of the raw bytes). Not for entities under a
+/// `Clear`: the rerun 0.36 viewer keeps showing a cleared encoded image.
+fn png_image(img: &RgbImage) -> anyhow::Result<rerun::EncodedImage> {
+    let png = rgbd_fusion::io::encode_rgb_png(img).context("encoding an image of the recording")?;
+    Ok(rerun::EncodedImage::from_file_contents(png).with_media_type(rerun::MediaType::png()))
+}
+
+/// A colour image as raw pixels (a sensor's own image, cleared each step).
+fn raw_image(img: &RgbImage) -> rerun::Image {
     rerun::Image::from_rgb24(img.as_raw().to_vec(), [img.width(), img.height()])
 }
 
+/// Stored depth units per metre: depth images are logged as 16-bit
+/// millimetres.
+const DEPTH_UNITS_PER_M: f32 = 1000.0;
+
+/// `depth` in whole millimetres (rounded), 0 where it is missing, under
+/// half a millimetre, or beyond 16 bits of millimetres (65.535 m); the
+/// viewer draws 0 as missing.
+fn depth_mm(depth: &DepthImage) -> Vec<u16> {
+    let encoding = rgbd_fusion::io::DepthEncoding::MILLIMETRES;
+    depth.as_slice().iter().map(|&z| encoding.encode(z).unwrap_or(0)).collect()
+}
+
+/// The depth image as 16-bit millimetres (module doc): half the bytes of
+/// `f32` metres before the SDK's compression. Raw, not a PNG blob, so that
+/// a `Clear` hides it in the viewer.
 fn depth_image(depth: &DepthImage) -> rerun::DepthImage {
-    let bytes: Vec<u8> = depth.as_slice().iter().flat_map(|v| v.to_le_bytes()).collect();
-    rerun::DepthImage::from_data_type_and_bytes(bytes, [depth.width(), depth.height()], rerun::ChannelDatatype::F32)
-        .with_meter(1.0)
+    let bytes: Vec<u8> = depth_mm(depth).into_iter().flat_map(u16::to_le_bytes).collect();
+    rerun::DepthImage::from_data_type_and_bytes(bytes, [depth.width(), depth.height()], rerun::ChannelDatatype::U16)
+        .with_meter(DEPTH_UNITS_PER_M)
 }
 
 fn segmentation_image(labels: &ClassMap) -> rerun::SegmentationImage {
@@ -165,7 +189,7 @@ impl Recording {
             )
             .with_principal_point([cam.cx() as f32, cam.cy() as f32]),
         )?;
-        rec.log("world/camera/image/colour", &image(view.rgb))?;
+        rec.log("world/camera/image/colour", &png_image(view.rgb)?)?;
         rec.log("world/camera/image/segmentation", &segmentation_image(&p.segmentation.labels(None)?))?;
         rec.log("world/camera/image/combined", &segmentation_image(&p.labels))?;
         rec.log("world/camera/image/detections", &self.boxes(&p.detections))?;
@@ -177,10 +201,10 @@ impl Recording {
             let entity = format!("sensors/{}", entity_part(name));
             match img {
                 SensorImage::Depth(d) => rec.log(entity, &depth_image(d))?,
-                SensorImage::Colour(c) => rec.log(entity, &image(c))?,
+                SensorImage::Colour(c) => rec.log(entity, &raw_image(c))?,
             }
         }
-        rec.log("sensors/encoded_depth", &image(&depth.image))?;
+        rec.log("sensors/encoded_depth", &png_image(&depth.image)?)?;
         Ok(())
     }
 
@@ -372,6 +396,33 @@ mod tests {
         (entities, times)
     }
 
+    /// Every value of component `C` (by its identifier) logged at `entity`,
+    /// in the order logged.
+    fn logged<C: rerun::Component>(
+        path: &std::path::Path,
+        entity: &str,
+        component: rerun::ComponentIdentifier,
+    ) -> Vec<C> {
+        let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+        let mut values = Vec::new();
+        for msg in DecoderApp::decode_eager(file).unwrap() {
+            let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() else { continue };
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            if chunk.entity_path().to_string() == entity {
+                for row in chunk.iter_component::<C>(component) {
+                    values.extend(row.as_slice().iter().cloned());
+                }
+            }
+        }
+        values
+    }
+
+    #[test]
+    fn depth_is_stored_in_whole_millimetres_with_missing_as_zero() {
+        let d = DepthImage::from_vec(7, 1, vec![0.5, 1.2344, 0.0, 0.0004, 0.0006, 65.535, 70.0]).unwrap();
+        assert_eq!(super::depth_mm(&d), [500, 1234, 0, 0, 1, 65535, 0]);
+    }
+
     #[test]
     fn a_recording_holds_every_stage_of_each_pick_on_the_pick_timeline() {
         let dir = std::env::temp_dir().join(format!("clutter-rrd-test-{}", std::process::id()));
@@ -424,6 +475,35 @@ mod tests {
         ] {
             assert!(entities.contains_key(e), "{e} missing from {entities:?}");
         }
+
+        // Colour and HHA are PNG blobs that decode to what was logged; depth
+        // is 16-bit millimetres.
+        let blob = rerun::EncodedImage::descriptor_blob().component;
+        let colour: Vec<rerun::components::Blob> = logged(&path, "/world/camera/image/colour", blob);
+        assert_eq!(colour.len(), 3, "one colour image per pick and frame");
+        for b in &colour {
+            assert_eq!(rgbd_fusion::io::decode_rgb(&b.0.0, "colour").unwrap(), rgb);
+        }
+        let media: Vec<rerun::components::MediaType> =
+            logged(&path, "/world/camera/image/colour", rerun::EncodedImage::descriptor_media_type().component);
+        assert!(!media.is_empty() && media.iter().all(|m| m.as_str() == "image/png"), "{media:?}");
+        let buffer = rerun::DepthImage::descriptor_buffer().component;
+        let filled: Vec<rerun::components::ImageBuffer> = logged(&path, "/sensors/filled_depth", buffer);
+        assert_eq!(filled.len(), 3);
+        let mm: Vec<u8> = super::depth_mm(&t.depth.depth).into_iter().flat_map(u16::to_le_bytes).collect();
+        assert_eq!(&mm[..4], &[0, 0, 0xf4, 0x01], "missing, then 0.5 m = 500 mm");
+        for b in &filled {
+            assert_eq!(&b.0.0[..], &mm[..], "the filled depth in 16-bit millimetres");
+        }
+        let meter: Vec<rerun::components::DepthMeter> =
+            logged(&path, "/sensors/filled_depth", rerun::DepthImage::descriptor_meter().component);
+        assert!(!meter.is_empty() && meter.iter().all(|m| m.0.0 == 1000.0), "{meter:?}");
+        let raw_depth: Vec<rerun::components::ImageBuffer> = logged(&path, "/sensors/raw_depth", buffer);
+        assert_eq!(raw_depth.len(), 2, "the raw sensor of the two picks");
+        assert!(raw_depth.iter().all(|b| b.0.0.len() == 2 * 12), "4 × 3 pixels of 16 bits");
+        let hha: Vec<rerun::components::Blob> = logged(&path, "/sensors/encoded_depth", blob);
+        assert_eq!(hha.len(), 3);
+        assert_eq!(rgbd_fusion::io::decode_rgb(&hha[0].0.0, "hha").unwrap(), t.depth.image);
         std::fs::remove_dir_all(&dir).ok();
     }
 
