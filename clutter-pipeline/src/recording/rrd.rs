@@ -380,14 +380,23 @@ mod tests {
         }
     }
 
-    /// Entity path → rows of each chunk; timeline → the times logged on it.
-    fn read(path: &std::path::Path) -> (BTreeMap<String, Vec<usize>>, BTreeMap<String, BTreeSet<i64>>) {
+    /// Every chunk of the recording at `path`, in the order written.
+    fn chunks(path: &std::path::Path) -> Vec<Chunk> {
         let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+        DecoderApp::decode_eager(file)
+            .unwrap()
+            .filter_map(|msg| match msg.unwrap() {
+                LogMsg::ArrowMsg(_, arrow) => Some(Chunk::from_arrow_msg(&arrow).unwrap()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Entity path → rows of each chunk; timeline → the times logged on it.
+    fn read(chunks: &[Chunk]) -> (BTreeMap<String, Vec<usize>>, BTreeMap<String, BTreeSet<i64>>) {
         let mut entities: BTreeMap<String, Vec<usize>> = BTreeMap::new();
         let mut times: BTreeMap<String, BTreeSet<i64>> = BTreeMap::new();
-        for msg in DecoderApp::decode_eager(file).unwrap() {
-            let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() else { continue };
-            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+        for chunk in chunks {
             for (name, column) in chunk.timelines() {
                 times.entry(name.to_string()).or_default().extend(column.times_raw().iter().copied());
             }
@@ -398,20 +407,11 @@ mod tests {
 
     /// Every value of component `C` (by its identifier) logged at `entity`,
     /// in the order logged.
-    fn logged<C: rerun::Component>(
-        path: &std::path::Path,
-        entity: &str,
-        component: rerun::ComponentIdentifier,
-    ) -> Vec<C> {
-        let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    fn logged<C: rerun::Component>(chunks: &[Chunk], entity: &str, component: rerun::ComponentIdentifier) -> Vec<C> {
         let mut values = Vec::new();
-        for msg in DecoderApp::decode_eager(file).unwrap() {
-            let LogMsg::ArrowMsg(_, arrow) = msg.unwrap() else { continue };
-            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
-            if chunk.entity_path().to_string() == entity {
-                for row in chunk.iter_component::<C>(component) {
-                    values.extend(row.as_slice().iter().cloned());
-                }
+        for chunk in chunks.iter().filter(|c| c.entity_path().to_string() == entity) {
+            for row in chunk.iter_component::<C>(component) {
+                values.extend(row.as_slice().iter().cloned());
             }
         }
         values
@@ -455,7 +455,8 @@ mod tests {
         assert_eq!(rec.finish().unwrap(), path);
         assert!(!dir.join("picks.rrd.partial").exists());
 
-        let (entities, times) = read(&path);
+        let chunks = chunks(&path);
+        let (entities, times) = read(&chunks);
         assert_eq!(times.get("pick"), Some(&BTreeSet::from([0, 1])), "{times:?}");
         assert_eq!(times.get("frame"), Some(&BTreeSet::from([7])), "{times:?}");
         for e in [
@@ -479,16 +480,16 @@ mod tests {
         // Colour and HHA are PNG blobs that decode to what was logged; depth
         // is 16-bit millimetres.
         let blob = rerun::EncodedImage::descriptor_blob().component;
-        let colour: Vec<rerun::components::Blob> = logged(&path, "/world/camera/image/colour", blob);
+        let colour: Vec<rerun::components::Blob> = logged(&chunks, "/world/camera/image/colour", blob);
         assert_eq!(colour.len(), 3, "one colour image per pick and frame");
         for b in &colour {
             assert_eq!(rgbd_fusion::io::decode_rgb(&b.0.0, "colour").unwrap(), rgb);
         }
         let media: Vec<rerun::components::MediaType> =
-            logged(&path, "/world/camera/image/colour", rerun::EncodedImage::descriptor_media_type().component);
+            logged(&chunks, "/world/camera/image/colour", rerun::EncodedImage::descriptor_media_type().component);
         assert!(!media.is_empty() && media.iter().all(|m| m.as_str() == "image/png"), "{media:?}");
         let buffer = rerun::DepthImage::descriptor_buffer().component;
-        let filled: Vec<rerun::components::ImageBuffer> = logged(&path, "/sensors/filled_depth", buffer);
+        let filled: Vec<rerun::components::ImageBuffer> = logged(&chunks, "/sensors/filled_depth", buffer);
         assert_eq!(filled.len(), 3);
         let mm: Vec<u8> = super::depth_mm(&t.depth.depth).into_iter().flat_map(u16::to_le_bytes).collect();
         assert_eq!(&mm[..4], &[0, 0, 0xf4, 0x01], "missing, then 0.5 m = 500 mm");
@@ -496,12 +497,12 @@ mod tests {
             assert_eq!(&b.0.0[..], &mm[..], "the filled depth in 16-bit millimetres");
         }
         let meter: Vec<rerun::components::DepthMeter> =
-            logged(&path, "/sensors/filled_depth", rerun::DepthImage::descriptor_meter().component);
+            logged(&chunks, "/sensors/filled_depth", rerun::DepthImage::descriptor_meter().component);
         assert!(!meter.is_empty() && meter.iter().all(|m| m.0.0 == 1000.0), "{meter:?}");
-        let raw_depth: Vec<rerun::components::ImageBuffer> = logged(&path, "/sensors/raw_depth", buffer);
+        let raw_depth: Vec<rerun::components::ImageBuffer> = logged(&chunks, "/sensors/raw_depth", buffer);
         assert_eq!(raw_depth.len(), 2, "the raw sensor of the two picks");
         assert!(raw_depth.iter().all(|b| b.0.0.len() == 2 * 12), "4 × 3 pixels of 16 bits");
-        let hha: Vec<rerun::components::Blob> = logged(&path, "/sensors/encoded_depth", blob);
+        let hha: Vec<rerun::components::Blob> = logged(&chunks, "/sensors/encoded_depth", blob);
         assert_eq!(hha.len(), 3);
         assert_eq!(rgbd_fusion::io::decode_rgb(&hha[0].0.0, "hha").unwrap(), t.depth.image);
         std::fs::remove_dir_all(&dir).ok();
