@@ -5,6 +5,8 @@ use burn::module::{Module, ModuleVisitor, Param};
 use burn::nn::conv::Conv2d;
 use burn::nn::{Linear, PaddingConfig2d};
 use burn::tensor::{Device, Tensor, TensorData};
+use std::cell::Cell;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use crate::weights::{HostTensor, StateDict};
 
@@ -235,14 +237,108 @@ pub fn initialize_now<M: Module>(module: &M) {
 }
 
 /// `build()` run with `device` seeded to `seed`, its parameters drawn at
-/// once ([`initialize_now`]), under one process-wide lock: seeded nets
-/// built on several threads at the same time each get the values of their
-/// seed instead of draws interleaved with another's.
+/// once ([`initialize_now`]), while holding the random stream
+/// ([`hold_random_stream`]): seeded nets built on several threads at the
+/// same time each get the values of their seed instead of draws
+/// interleaved with another's.
 pub fn build_seeded<M: Module>(device: &Device, seed: u64, build: impl FnOnce() -> M) -> M {
-    static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _only_this_build = SEEDED.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let _only_this_build = hold_random_stream();
     device.seed(seed);
     let module = build();
     initialize_now(&module);
     module
+}
+
+/// Exclusive use of the backend's random number generator, held by one
+/// thread until dropped ([`hold_random_stream`]).
+#[derive(Debug)]
+#[must_use = "the random stream is held only while the guard lives"]
+pub struct RandomStream {
+    /// `None` when this thread already held the stream (a nested hold).
+    guard: Option<MutexGuard<'static, ()>>,
+}
+
+static RANDOM_STREAM: Mutex<()> = Mutex::new(());
+
+thread_local! {
+    /// Whether this thread holds [`RANDOM_STREAM`].
+    static HOLDS_STREAM: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Waits until no other thread holds the random stream, then holds it
+/// until the returned guard is dropped.
+///
+/// burn's CPU backend (and its others) keep **one** random number
+/// generator per process: `Device::seed` reseeds it for every thread, and
+/// every dropout mask or fresh parameter draws from it. Two trainings on
+/// two threads would each move the other's stream and neither would be
+/// repeatable. Seeding and the draws that follow belong under one hold:
+/// [`build_seeded`] holds it, and the detector's and segmenter's training
+/// loops hold it over each epoch (they reseed at its start). A thread that
+/// already holds the stream may hold it again (the inner guard does
+/// nothing), so code run inside a hold, such as a training progress
+/// callback, can build seeded nets without deadlocking.
+///
+/// ```
+/// use burn::tensor::{Device, Distribution, Tensor};
+/// use cnn_backbones::layers::hold_random_stream;
+///
+/// fn seeded_draw(seed: u64) -> Vec<f32> {
+///     let device = Device::default();
+///     let _stream = hold_random_stream();
+///     device.seed(seed);
+///     let values = Tensor::<1>::random([8], Distribution::Default, &device);
+///     values.into_data().to_vec().unwrap()
+/// }
+/// // Another thread seeding and drawing all the while cannot get between
+/// // this thread's seed and its draw.
+/// let other = std::thread::spawn(|| (0..50).map(|_| seeded_draw(99)).last());
+/// let first = seeded_draw(7);
+/// for _ in 0..50 {
+///     assert_eq!(seeded_draw(7), first);
+/// }
+/// assert_ne!(other.join().unwrap(), Some(first));
+/// ```
+pub fn hold_random_stream() -> RandomStream {
+    if HOLDS_STREAM.with(Cell::get) {
+        return RandomStream { guard: None };
+    }
+    let guard = RANDOM_STREAM.lock().unwrap_or_else(PoisonError::into_inner);
+    HOLDS_STREAM.with(|h| h.set(true));
+    RandomStream { guard: Some(guard) }
+}
+
+impl Drop for RandomStream {
+    fn drop(&mut self) {
+        if let Some(guard) = self.guard.take() {
+            HOLDS_STREAM.with(|h| h.set(false));
+            drop(guard);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    #[test]
+    fn the_random_stream_is_held_by_one_thread_and_nests_within_it() {
+        let outer = hold_random_stream();
+        // A nested hold on the same thread returns at once (no deadlock).
+        let inner = hold_random_stream();
+        drop(inner);
+        // Another thread waits while this one still holds the stream...
+        let (tx, rx) = mpsc::channel();
+        let other = std::thread::spawn(move || {
+            let _stream = hold_random_stream();
+            tx.send(()).unwrap();
+        });
+        assert!(rx.recv_timeout(Duration::from_millis(200)).is_err(), "the other thread got the stream");
+        // ...and gets it once the outer hold (not the inner one) is dropped.
+        drop(outer);
+        rx.recv_timeout(Duration::from_secs(30)).expect("the stream was not released");
+        other.join().unwrap();
+    }
 }

@@ -155,15 +155,21 @@ impl FrozenFront {
                 Nets::Fast(Box::new(EfficientNetLite0::load(weights, cfg, device)?))
             }
             FrontKind::Faithful { seed } => {
+                // Drawn now, from the seed alone (burn draws a parameter when
+                // first read: at the first frame otherwise, from whatever the
+                // random stream held then).
+                let _stream = cnn_backbones::layers::hold_random_stream();
                 device.seed(seed);
                 let rgb = FaithfulRgbFront {
                     conv1: he_conv(3, 96, 11, device),
                     conv2: he_conv(96, FAITHFUL_CHANNELS[0], 5, device),
                 };
-                let depth = config
-                    .depth
-                    .is_used()
-                    .then(|| FaithfulDepthFront { conv1: he_conv(3, FAITHFUL_CHANNELS[1], 11, device) });
+                cnn_backbones::layers::initialize_now(&rgb);
+                let depth = config.depth.is_used().then(|| {
+                    let depth = FaithfulDepthFront { conv1: he_conv(3, FAITHFUL_CHANNELS[1], 11, device) };
+                    cnn_backbones::layers::initialize_now(&depth);
+                    depth
+                });
                 Nets::Faithful(Box::new((rgb, depth)))
             }
         };

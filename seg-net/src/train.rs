@@ -302,6 +302,12 @@ fn view_loss(net: &SegNet, view: &CachedView, weights: &[f32], device: &Device) 
 /// epoch, and a run finding a checkpoint of the same options (the epoch
 /// count aside) resumes after its last epoch.
 ///
+/// A run is repeatable: each epoch reseeds the backend's random stream from
+/// [`TrainConfig::seed`] and holds it
+/// ([`cnn_backbones::layers::hold_random_stream`]) until its last step, so
+/// trainings and seeded builds on other threads wait instead of moving it
+/// (`progress` runs inside that hold).
+///
 /// # Errors
 /// [`SegError::InvalidConfig`] for options [`TrainConfig::validate`]
 /// refuses; [`SegError::NoTrainingData`] for an empty cache; features that do not
@@ -353,6 +359,10 @@ pub fn train(
     let views = if tc.flips { 2 } else { 1 };
     for epoch in first_epoch..tc.epochs {
         let start = Instant::now();
+        // Dropout draws from the backend's one random stream per process:
+        // held over the epoch, another thread's training or seeded build
+        // cannot move it between this seed and this epoch's draws.
+        let stream = cnn_backbones::layers::hold_random_stream();
         let mut rng = StdRng::seed_from_u64(tc.seed.wrapping_mul(1_000_003).wrapping_add(epoch as u64));
         device.seed(rng.random());
         let mut order: Vec<(usize, usize)> =
@@ -373,6 +383,7 @@ pub fn train(
             sum += value as f64;
             progress(&TrainProgress { epoch, step: k + 1, steps, loss: value });
         }
+        drop(stream);
         report.epoch_loss.push((sum / steps.max(1) as f64) as f32);
         report.epoch_seconds.push(start.elapsed().as_secs_f64());
         if let Some(dir) = checkpoint {

@@ -91,9 +91,10 @@ fn three_real_frames_teach_the_fourth() {
     let m = eval.finish();
     eprintln!("losses {:?}, pixel F1 {:.3}, per class {:?}", report.epoch_loss, m.mean_f1, m.per_class);
     assert_eq!(m.per_class.len(), 4);
-    // Three frames teach little about a fourth view: 0.76 mean with the
-    // seeded initialisation; 0.60–0.69 (weakest object 0.30–0.63) with other
-    // initialisations. Untrained, the net labels nothing right.
+    // Three frames teach little about a fourth view: 0.726 mean with the
+    // seeded initialisation (the same every run, the other tests of this
+    // binary training beside it); 0.60–0.69 (weakest object 0.30–0.63) with
+    // other initialisations. Untrained, the net labels nothing right.
     assert!(m.mean_f1 > 0.45, "{m:?}");
     assert!(m.per_class.values().all(|c| c.f1 > 0.2), "{m:?}");
     assert!(report.epoch_loss[9] < report.epoch_loss[0] * 0.25, "{:?}", report.epoch_loss);
