@@ -454,6 +454,48 @@ fn image_loss(
 mod tests {
     use super::*;
 
+    /// burn's random stream is one per process: each epoch holds it, so a
+    /// training beside another (dropout drawing all the while) gives the
+    /// losses it gives alone.
+    #[test]
+    fn a_training_beside_others_gives_what_it_gives_alone() {
+        let device = Device::default().autodiff();
+        let mut config = crate::DenseCapConfig::fast(vec!["a".into(), "b".into()]);
+        config.longest_side_px = 160;
+        let (h, w) = (8, 10);
+        let mut cache = FeatureCache::default();
+        for id in 0..2u64 {
+            let n = config.frozen_channels() * h * w;
+            let values: Vec<f32> = (0..n).map(|i| ((i as u64 * 7919 + id * 104_729) % 1000) as f32 / 1000.0).collect();
+            let features = Features {
+                tensor: Tensor::from_data(TensorData::new(values, [1, config.frozen_channels(), h, w]), &device),
+                fine: None,
+                input_size: (160, 128),
+                image_size: (160, 128),
+                flipped: false,
+            };
+            let objects = vec![(0, BoxXyxy::new(20.0, 20.0, 70.0, 60.0)), (1, BoxXyxy::new(90.0, 50.0, 150.0, 120.0))];
+            cache.push(TrainTarget { image_id: id, objects }, vec![CachedFeatures::new(&features).unwrap()]);
+        }
+        let run = |seed: u64| {
+            let mut model = DenseCap::new_seeded(config.clone(), seed, &device).unwrap();
+            let mut tc = TrainConfig::short(4);
+            tc.seed = seed;
+            train(&mut model, &cache, &tc, None, |_| {}).unwrap().epoch_loss
+        };
+        let run = &run;
+        let alone = run(1);
+        let beside = std::thread::scope(|s| {
+            let others: Vec<_> = (2..4).map(|seed| s.spawn(move || run(seed))).collect();
+            let mine = run(1);
+            for other in others {
+                assert_ne!(other.join().unwrap(), alone, "another seed trained alike");
+            }
+            mine
+        });
+        assert_eq!(beside, alone);
+    }
+
     #[test]
     fn a_subset_keeps_the_chosen_images_in_order() {
         let device = Device::default();

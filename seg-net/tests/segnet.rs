@@ -85,6 +85,34 @@ fn tiny_case_overfits_and_segments_the_held_out_shift() {
     assert!(m.mean_f1 > 0.85, "{m:?}");
 }
 
+/// burn's random stream is one per process: each epoch holds it, so a
+/// training beside others (their dropout drawing all the while) gives the
+/// losses it gives alone.
+#[test]
+fn a_training_beside_others_gives_what_it_gives_alone() {
+    let mut config = tiny_config();
+    config.head.dropout = [0.5, 0.5];
+    let device = Device::default();
+    let front = FrozenFront::load(&config, "unused".as_ref(), &device).unwrap();
+    let cache = tiny_cache(&front, &config, &[0, 4]);
+    let run = |seed: u64| {
+        let mut net = SegNet::new_seeded(config.clone(), seed, &device.clone().autodiff()).unwrap();
+        let tc = TrainConfig { seed, ..TrainConfig::paper(6) };
+        train(&mut net, &cache, &tc, None, |_| {}).unwrap().epoch_loss
+    };
+    let run = &run;
+    let alone = run(1);
+    let beside = std::thread::scope(|s| {
+        let others: Vec<_> = (2..4).map(|seed| s.spawn(move || run(seed))).collect();
+        let mine = run(1);
+        for other in others {
+            assert_ne!(other.join().unwrap(), alone, "another seed trained alike");
+        }
+        mine
+    });
+    assert_eq!(beside, alone);
+}
+
 #[test]
 fn model_directories_round_trip_and_refuse_mismatches() {
     let config = tiny_config();
