@@ -158,17 +158,16 @@ impl FrozenFront {
                 // Drawn now, from the seed alone (burn draws a parameter when
                 // first read: at the first frame otherwise, from whatever the
                 // random stream held then).
-                let _stream = cnn_backbones::layers::hold_random_stream();
-                device.seed(seed);
-                let rgb = FaithfulRgbFront {
-                    conv1: he_conv(3, 96, 11, device),
-                    conv2: he_conv(96, FAITHFUL_CHANNELS[0], 5, device),
-                };
-                cnn_backbones::layers::initialize_now(&rgb);
-                let depth = config.depth.is_used().then(|| {
-                    let depth = FaithfulDepthFront { conv1: he_conv(3, FAITHFUL_CHANNELS[1], 11, device) };
-                    cnn_backbones::layers::initialize_now(&depth);
-                    depth
+                let (rgb, depth) = cnn_backbones::layers::build_seeded(device, seed, || {
+                    let rgb = FaithfulRgbFront {
+                        conv1: he_conv(3, 96, 11, device),
+                        conv2: he_conv(96, FAITHFUL_CHANNELS[0], 5, device),
+                    };
+                    let depth = config
+                        .depth
+                        .is_used()
+                        .then(|| FaithfulDepthFront { conv1: he_conv(3, FAITHFUL_CHANNELS[1], 11, device) });
+                    (rgb, depth)
                 });
                 Nets::Faithful(Box::new((rgb, depth)))
             }
