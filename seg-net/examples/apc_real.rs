@@ -9,7 +9,8 @@
 //! ```
 //! Prints `{"train_frames", "test_frames", "pixel_f1", "per_object", "iou",
 //! "train_s", "ms_per_image", "uninformed", …}` (pixel_f1: the released
-//! code's mean F1 over the objects present, informed). With
+//! code's mean F1 over the objects present, informed; `frames_per_object`:
+//! the test frames behind each object's F1). With
 //! `--with-detector` densecap-net is trained on the same frames, the test
 //! frames use the combination (paper rule; the released and competition
 //! rules under `"combined"`): every top-level figure (`pixel_f1`,

@@ -74,6 +74,9 @@ pub struct Options {
     /// One anchor octave below DenseCap's (15 anchors).
     #[arg(long)]
     pub small_anchors: bool,
+    /// Longest side of the network input, px (`DenseCapConfig::with_input_side`: the anchors scale with it; 720 when absent).
+    #[arg(long, value_name = "PX")]
+    pub longest_side: Option<usize>,
     /// External RGB-D proposals added to the RPN's.
     #[arg(long = "external-proposals")]
     pub external: bool,
@@ -136,6 +139,10 @@ impl Options {
         c.inference.refine_passes = self.refine_passes;
         c.inference.box_voting = self.box_voting;
         c.inference.flip_test = self.flip_test;
+        let c = match self.longest_side {
+            Some(px) => c.with_input_side(px),
+            None => c,
+        };
         if self.small_anchors { c.with_small_anchors() } else { c }
     }
 }
@@ -339,13 +346,19 @@ fn classifier_rows(
 /// (`proposal_recall_50` / `_70`), the share
 /// that some detection of any class covers at IoU >= 0.5 (`found_any_class`),
 /// and of those, the share whose best-scoring covering detection has the
-/// right class (`right_class_of_found`); plus the informed AP per class.
+/// right class (`right_class_of_found`); plus the informed AP per class and
+/// the test objects behind each (a class with a handful of them moves the
+/// mean by a large step per object).
 fn diagnose(test_set: &[LabelledFrame], r: &EvalResult, classes: &[String]) -> Value {
     let (mut objects, mut found, mut right) = (0usize, 0usize, 0usize);
+    let mut per_class_objects = vec![0usize; classes.len()];
     for f in test_set {
         let dets: Vec<_> = r.detections.iter().filter(|d| d.image_id == f.image_id).collect();
         for g in f.ground_truth().into_iter().filter(|g| !g.difficult) {
             objects += 1;
+            if let Some(n) = per_class_objects.get_mut(g.class) {
+                *n += 1;
+            }
             let best = dets.iter().filter(|d| d.bbox.iou(&g.bbox) >= 0.5).max_by(|a, b| a.score.total_cmp(&b.score));
             if let Some(d) = best {
                 found += 1;
@@ -360,10 +373,17 @@ fn diagnose(test_set: &[LabelledFrame], r: &EvalResult, classes: &[String]) -> V
         .enumerate()
         .filter_map(|(k, ap)| ap.map(|ap| (classes[k].clone(), json!(ap))))
         .collect();
+    let objects_per_class: serde_json::Map<String, Value> = classes
+        .iter()
+        .zip(&per_class_objects)
+        .filter(|&(_, &n)| n > 0)
+        .map(|(name, &n)| (name.clone(), json!(n)))
+        .collect();
     let recall = |i: usize| r.proposal_recall.map(|p| p[i]);
     json!({"test_objects": objects, "proposal_recall_50": recall(0), "proposal_recall_70": recall(1),
            "found_any_class": share(found, objects),
-           "right_class_of_found": share(right, found), "informed_ap_per_class": per_class})
+           "right_class_of_found": share(right, found), "informed_ap_per_class": per_class,
+           "test_objects_per_class": objects_per_class})
 }
 
 fn write_coco(dir: &Path, test_set: &[LabelledFrame], classes: &[String], r: &EvalResult) -> Result<()> {

@@ -281,10 +281,15 @@ fn detections(o: &Options, classes: &[String], train: &[Source], test: &[Source]
     Ok(FrameDetections { informed: convert(&r.informed_detections), uninformed: convert(&r.detections), summary })
 }
 
+/// The metrics as JSON; `frames_per_object`: the test frames behind each
+/// object's F1 (a class in a handful of frames moves the mean by a large
+/// step per frame).
 fn metrics_json(m: &PixelMetrics, classes: &[String]) -> Value {
-    let per: BTreeMap<&str, f64> = m.per_class.iter().map(|(&k, c)| (classes[k as usize - 1].as_str(), c.f1)).collect();
-    json!({"pixel_f1": m.mean_f1, "per_object": per, "iou": m.mean_iou, "dataset_f1": m.mean_dataset_f1,
-           "background_f1": m.background.map(|b| b.f1)})
+    let name = |k: u16| classes[k as usize - 1].as_str();
+    let per: BTreeMap<&str, f64> = m.per_class.iter().map(|(&k, c)| (name(k), c.f1)).collect();
+    let frames: BTreeMap<&str, usize> = m.per_class.iter().map(|(&k, c)| (name(k), c.frames)).collect();
+    json!({"pixel_f1": m.mean_f1, "per_object": per, "frames_per_object": frames, "iou": m.mean_iou,
+           "dataset_f1": m.mean_dataset_f1, "background_f1": m.background.map(|b| b.f1)})
 }
 
 /// What training took.
